@@ -1,0 +1,130 @@
+"""Physics backend: N robots on one world, stepped by `mujoco.batch.Batch`, seen through (N, ...) arrays.
+
+This is the narrow seam a GPU backend (MuJoCo Warp) would replace: the env only calls `set_targets`, `step`,
+`reset`, `apply_push` and reads `state()`. Nothing else of MuJoCo leaks into the env.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from mujoco.batch import Batch, SimulationError
+
+from sim.math import quat_to_mat, to_body
+from sim.model import ModelIndex
+from sim.robot import RobotSpec
+
+
+@dataclass
+class State:
+    """One policy-step snapshot; world-frame unless the name says `_b` (base frame)."""
+
+    base_pos: np.ndarray
+    base_quat: np.ndarray
+    rot: np.ndarray
+    lin_vel_b: np.ndarray
+    ang_vel_b: np.ndarray
+    lin_vel_w: np.ndarray
+    gravity_b: np.ndarray
+    joint_pos: np.ndarray
+    joint_vel: np.ndarray
+    torque: np.ndarray  # applied (clipped at the effort limit)
+    torque_desired: np.ndarray  # PD output before clipping, for the torque-limit term
+    foot_force: np.ndarray  # (N, feet) contact force norm
+    foot_vel: np.ndarray  # (N, feet, 3)
+    collision: np.ndarray  # (N,) any knee/shank contact
+
+
+class BatchBackend:
+    def __init__(self, model: mujoco.MjModel, index: ModelIndex, robot: RobotSpec, num_envs: int,
+                 nthread: int = 0):
+        self.model, self.index, self.robot = model, index, robot
+        self.num_envs = num_envs
+        self.batch = Batch(model, nsim=num_envs, nthread=nthread or os.cpu_count() or 1)
+        # Bind every field before the first step: output fields are only copied back once registered.
+        b = self.batch
+        self._qpos, self._qvel, self._ctrl = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl")
+        self._time, self._xfrc = b.bind("time"), b.bind("xfrc_applied")
+        self._sensordata, self._actuator_force = b.bind("sensordata"), b.bind("actuator_force")
+        self.default_pose = robot.default_pose()
+        self._kp = np.full((num_envs, 1), robot.stiffness)
+        self._kd = np.full((num_envs, 1), robot.damping)
+        self._expected_time = np.zeros(num_envs)
+        self.nan_resets = np.zeros(num_envs, dtype=bool)
+
+    # --- randomisation (per env, drawn once by the env) ---
+    def randomize(self, friction: np.ndarray, added_mass: np.ndarray, motor_strength: np.ndarray) -> None:
+        fr = self.batch.expand("geom_friction")
+        robot_geoms = np.array([g for g in range(self.model.ngeom) if self.model.geom_bodyid[g] != 0])
+        fr[:, robot_geoms, 0] = friction[:, None]
+        mass = self.batch.expand("body_mass")
+        mass[:, self.index.base_body] = self.model.body_mass[self.index.base_body] + added_mass
+        gain, bias = self.batch.expand("actuator_gainprm"), self.batch.expand("actuator_biasprm")
+        self._kp = (self.robot.stiffness * motor_strength)[:, None]
+        self._kd = (self.robot.damping * motor_strength)[:, None]
+        gain[:, :, 0] = self._kp
+        bias[:, :, 1] = -self._kp
+        bias[:, :, 2] = -self._kd
+        self.batch.set_const()
+
+    # --- control ---
+    def set_targets(self, joint_targets: np.ndarray) -> None:
+        self._ctrl[:] = joint_targets
+
+    def step(self, nstep: int) -> None:
+        bad = ~(np.isfinite(self._qpos).all(1) & np.isfinite(self._qvel).all(1))
+        try:
+            self.batch.step(nstep=nstep, stage=mujoco.mjtStage.mjSTAGE_VEL)
+        except SimulationError as err:  # those sims kept their old state; the env resets them
+            bad[np.asarray(err.ids)] = True
+        self._expected_time += nstep * self.model.opt.timestep
+        # MuJoCo resets a diverged simulation to qpos0 by itself (mj_checkAcc); its clock going back reveals it.
+        bad |= self._time < self._expected_time - 0.5 * self.model.opt.timestep
+        bad |= ~(np.isfinite(self._qpos).all(1) & np.isfinite(self._qvel).all(1))
+        self.nan_resets = bad
+
+    def apply_push(self, ids: np.ndarray, dv_xy: np.ndarray) -> None:
+        self._qvel[ids, 0:2] += dv_xy
+
+    def reset(self, ids: np.ndarray, base_pos: np.ndarray, yaw_quat: np.ndarray, joint_pos: np.ndarray) -> None:
+        if ids.size == 0:
+            return
+        self.batch.reset(ids, stage=mujoco.mjtStage.mjSTAGE_NONE)
+        q = self._qpos
+        q[ids, 0:3] = base_pos
+        q[ids, 3:7] = yaw_quat
+        q[ids[:, None], self.index.joint_qpos[None, :]] = joint_pos
+        self._qvel[ids] = 0.0
+        self._ctrl[ids] = joint_pos
+        self.batch.forward(ids, stage=mujoco.mjtStage.mjSTAGE_VEL)
+        self._expected_time[ids] = self._time[ids]
+
+    # --- observation ---
+    def state(self) -> State:
+        q, v, sd = self._qpos, self._qvel, self._sensordata
+        idx = self.index
+        quat = q[:, 3:7].copy()
+        rot = quat_to_mat(quat)
+        lin_w = v[:, 0:3].copy()
+        jp, jv = q[:, idx.joint_qpos], v[:, idx.joint_qvel]
+        tau_des = self._kp * (self._ctrl - jp) - self._kd * jv
+        forces = sd[:, idx.foot_force[:, 1:]]  # (N, feet, 3)
+        return State(
+            base_pos=q[:, 0:3].copy(),
+            base_quat=quat,
+            rot=rot,
+            lin_vel_b=to_body(rot, lin_w),
+            ang_vel_b=v[:, 3:6].copy(),  # a free joint's angular velocity is already in the body frame
+            lin_vel_w=lin_w,
+            gravity_b=to_body(rot, np.broadcast_to(np.array([0.0, 0.0, -1.0]), lin_w.shape)),
+            joint_pos=jp,
+            joint_vel=jv,
+            torque=self._actuator_force.copy(),
+            torque_desired=tau_des,
+            foot_force=np.linalg.norm(forces, axis=-1),
+            foot_vel=sd[:, idx.foot_vel],
+            collision=(sd[:, idx.collision_touch] > 0).any(1),
+        )

@@ -1,0 +1,107 @@
+"""Env configuration: one frozen pydantic tree, so a stage's config hash covers every simulation setting."""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from sim.layout import CRITIC_OBS, EXPERT_OBS, GROUPS
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+# Table 2 of the paper, name -> weight. `move_to_target` is not in Table 2: it is the exploration term of Rudin et al.
+# 2022 (the position-command paper the experts follow), kept at 0 unless a laptop-scale config switches it on.
+PAPER_REWARDS: dict[str, float] = {
+    "track_position": 10.0,
+    "track_heading": 5.0,
+    "joint_velocity": -1e-3,
+    "torque": -1e-5,
+    "joint_velocity_limit": -1.0,
+    "torque_limit": -0.2,
+    "base_acceleration": -1e-3,
+    "feet_acceleration": -2e-3,
+    "action_rate": -1e-2,
+    "feet_force": -1e-5,
+    "dont_wait": -1.0,
+    "stand_at_target": -0.5,
+    "collision": -1.0,
+    "termination": -2e3,
+    "move_to_target": 0.0,
+}
+
+
+class RewardConfig(_Frozen):
+    weights: dict[str, float] = Field(default_factory=lambda: dict(PAPER_REWARDS))
+    scale_by_dt: bool = True  # legged_gym convention: a weight is per second of simulated time
+    tracking_window_s: float = 1.0  # the 1{t* < 1} of Table 2
+    feet_force_threshold: float = 700.0
+    dont_wait_speed: float = 0.2
+
+    @field_validator("weights")
+    @classmethod
+    def _known(cls, v: dict[str, float]) -> dict[str, float]:
+        unknown = set(v) - set(PAPER_REWARDS)
+        if unknown:
+            raise ValueError(f"unknown reward terms {sorted(unknown)}; known: {sorted(PAPER_REWARDS)}")
+        return {**{k: 0.0 for k in PAPER_REWARDS}, **v}
+
+
+class DomainRandomization(_Frozen):
+    friction_range: tuple[float, float] = (0.5, 1.25)
+    added_mass_range: tuple[float, float] = (-3.0, 5.0)  # kg on the base
+    motor_strength_range: tuple[float, float] = (0.9, 1.1)  # scales PD gains, i.e. the torque
+    push_interval_s: float = 8.0
+    push_velocity: float = 0.5  # m/s, max xy velocity kick
+    joint_pos_reset_noise: float = 0.1  # rad, uniform around the default pose
+    camera_delay_range_s: tuple[float, float] = (0.0, 0.04)
+    enabled: bool = True
+
+
+class ObsNoise(_Frozen):
+    """Uniform noise half-widths per proprio segment (legged_gym's scales), and elevation-map noise."""
+
+    base_lin_vel: float = 0.1
+    base_ang_vel: float = 0.2
+    projected_gravity: float = 0.05
+    joint_pos: float = 0.01
+    joint_vel: float = 1.5
+    elevation: float = 0.05
+    enabled: bool = True
+
+
+class EnvConfig(_Frozen):
+    num_envs: int = Field(64, ge=1)
+    terrains: dict[str, float] = Field(default_factory=lambda: {"walk": 1.0})
+    num_rows: int = Field(5, ge=1, description="difficulty levels of the curriculum")
+    num_cols: int | None = None
+    difficulty_range: tuple[float, float] = (0.0, 1.0)
+    initial_max_row: int = Field(0, ge=0, description="robots start on rows [0, initial_max_row]")
+    curriculum: bool = True
+    obs_groups: tuple[str, ...] = tuple(dict.fromkeys(EXPERT_OBS + CRITIC_OBS + ("terrain_id",)))
+    decimation: int = 4
+    episode_margin_s: float = 1.0  # episode = goal time t* + margin, so the final-second reward can be earned
+    termination_tilt_deg: float = 135.0
+    joint_velocity_termination: bool = True
+    rewards: RewardConfig = Field(default_factory=RewardConfig)
+    randomization: DomainRandomization = Field(default_factory=DomainRandomization)
+    noise: ObsNoise = Field(default_factory=ObsNoise)
+    depth_rate_hz: float = 15.0
+    nthread: int = Field(0, ge=0, description="MuJoCo batch threads; 0 = all cores")
+    seed: int = 0
+
+    @field_validator("obs_groups")
+    @classmethod
+    def _groups(cls, v: tuple[str, ...]) -> tuple[str, ...]:
+        unknown = set(v) - set(GROUPS)
+        if unknown:
+            raise ValueError(f"unknown observation groups {sorted(unknown)}; known: {sorted(GROUPS)}")
+        return v
+
+    @field_validator("difficulty_range")
+    @classmethod
+    def _difficulty(cls, v: tuple[float, float]) -> tuple[float, float]:
+        if not 0.0 <= v[0] <= v[1] <= 1.0:
+            raise ValueError(f"difficulty_range must satisfy 0 <= lo <= hi <= 1, got {v}")
+        return v

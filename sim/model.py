@@ -1,0 +1,84 @@
+"""Compile robot + terrain into one MjModel, adding the PD actuators and sensors the env reads.
+
+Actuators and sensors are generated from the RobotSpec rather than written in the robot's MJCF, so another robot
+only needs its bodies, joints and geoms. Robot geoms collide with the terrain only (no self-collision: contype 1 /
+conaffinity 0 against the terrain's 0 / 1), which keeps contact counts and cost low.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import mujoco
+import numpy as np
+
+from sim.robot import RobotSpec
+
+SIM_DT = 0.005
+
+
+def flat_ground(spec: mujoco.MjSpec) -> None:
+    """A plane: the terrain used by robot-only tests."""
+    spec.worldbody.add_geom(name="terrain_plane", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[50, 50, 0.1],
+                            contype=0, conaffinity=1)
+
+
+def _sensor_xml(robot: RobotSpec) -> str:
+    force = [f'<contact name="force_{g}" geom1="{g}" data="found force" reduce="netforce"/>' for g in robot.foot_geoms]
+    touch = [f'<contact name="touch_{g}" geom1="{g}" data="found"/>' for g in robot.collision_geoms]
+    vel = [f'<framelinvel name="vel_{g}" objtype="geom" objname="{g}"/>' for g in robot.foot_geoms]
+    pos = [f'<framepos name="pos_{g}" objtype="geom" objname="{g}"/>' for g in robot.foot_geoms]
+    return "<sensor>" + "".join(force + touch + vel + pos) + "</sensor>"
+
+
+def _actuator_xml(robot: RobotSpec) -> str:
+    e = robot.effort_limit
+    return "<actuator>" + "".join(
+        f'<position name="{j}" joint="{j}" kp="{robot.stiffness}" kv="{robot.damping}" forcerange="{-e} {e}"/>'
+        for j in robot.joint_names) + "</actuator>"
+
+
+@dataclass(frozen=True)
+class ModelIndex:
+    """Addresses into qpos/qvel/sensordata, resolved once by name so the env never uses raw indices."""
+
+    base_body: int
+    joint_qpos: np.ndarray  # (12,)
+    joint_qvel: np.ndarray
+    foot_force: np.ndarray  # (feet, 4): found, force xyz
+    collision_touch: np.ndarray  # (geoms,)
+    foot_vel: np.ndarray  # (feet, 3)
+    foot_pos: np.ndarray  # (feet, 3)
+
+
+def _sensor_slice(model: mujoco.MjModel, name: str) -> np.ndarray:
+    s = model.sensor(name)
+    return np.arange(s.adr[0], s.adr[0] + s.dim[0])
+
+
+def build_model(robot: RobotSpec, add_terrain: Callable[[mujoco.MjSpec], None] = flat_ground,
+                ) -> tuple[mujoco.MjModel, ModelIndex]:
+    xml = robot.mjcf.rstrip()
+    if not xml.endswith("</mujoco>"):
+        raise ValueError(f"robot {robot.name}: MJCF must end with </mujoco>")
+    xml = xml[: -len("</mujoco>")] + _actuator_xml(robot) + _sensor_xml(robot) + "</mujoco>"
+    spec = mujoco.MjSpec.from_string(xml)
+    for geom in spec.geoms:
+        geom.contype, geom.conaffinity = 1, 0
+    spec.option.timestep = SIM_DT
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL
+    add_terrain(spec)
+    model = spec.compile()
+    joints = [model.joint(j) for j in robot.joint_names]
+    index = ModelIndex(
+        base_body=model.body(robot.base_body).id,
+        joint_qpos=np.array([j.qposadr[0] for j in joints]),
+        joint_qvel=np.array([j.dofadr[0] for j in joints]),
+        foot_force=np.stack([_sensor_slice(model, f"force_{g}") for g in robot.foot_geoms]),
+        collision_touch=np.concatenate([_sensor_slice(model, f"touch_{g}") for g in robot.collision_geoms]),
+        foot_vel=np.stack([_sensor_slice(model, f"vel_{g}") for g in robot.foot_geoms]),
+        foot_pos=np.stack([_sensor_slice(model, f"pos_{g}") for g in robot.foot_geoms]),
+    )
+    return model, index

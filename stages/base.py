@@ -1,0 +1,132 @@
+"""The contract between stages and the orchestrator.
+
+A stage has a frozen pydantic config, typed inputs (resolved artifacts) and `run(ctx) -> StageOutput`. It never
+imports the orchestrator or the registry: it reads inputs from local directories, writes checkpoints and metrics
+through `ctx`, and returns an output directory the driver registers. Workers never touch MLflow (SQLite locks under
+concurrent writers); the driver is the only registry writer.
+"""
+
+from __future__ import annotations
+
+import importlib
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar, Protocol
+
+from pydantic import BaseModel, ConfigDict
+
+ARTIFACT_KINDS = ("expert", "foundation", "finetuned", "evaluation")
+
+
+class StageConfig(BaseModel):
+    """Base of every stage config: frozen and strict, so a typo in YAML is an error, not a silent default."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class InputArtifact:
+    """A resolved input: what the registry knows of an artifact, plus the local directory holding its files."""
+
+    name: str
+    version: int
+    kind: str
+    path: Path
+    terrains: tuple[str, ...] = ()
+    content_key: str = ""
+    env_spec: dict[str, Any] = field(default_factory=dict)
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def ref(self) -> str:
+        return f"{self.name}@v{self.version}"
+
+
+@dataclass
+class StageOutput:
+    """What a stage hands back: a directory of finished files and what the registry should record about it."""
+
+    kind: str
+    path: Path
+    terrains: tuple[str, ...] = ()
+    env_spec: dict[str, Any] = field(default_factory=dict)
+    metrics: dict[str, float] = field(default_factory=dict)
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.kind not in ARTIFACT_KINDS:
+            raise ValueError(f"unknown artifact kind {self.kind!r}; expected one of {ARTIFACT_KINDS}")
+
+
+class StageContext(Protocol):
+    """What the orchestrator gives a running stage."""
+
+    workdir: Path  # persists across crashes of this stage (same content key): resume from here
+    output_dir: Path  # empty directory for the finished artifact's files
+    inputs: dict[str, InputArtifact | list[InputArtifact]]
+    num_threads: int
+
+    def log_metrics(self, metrics: dict[str, float], step: int) -> None: ...
+
+    def log_params(self, params: dict[str, Any]) -> None: ...
+
+    def progress(self, step: int, total: int, **fields: float) -> None: ...
+
+    def checkpoint_path(self) -> Path:
+        """Where the stage writes its resumable checkpoint (inside workdir)."""
+        ...
+
+
+class Stage(ABC):
+    kind: ClassVar[str]
+    Config: ClassVar[type[StageConfig]]
+
+    def __init__(self, config: StageConfig):
+        if not isinstance(config, self.Config):
+            raise TypeError(f"stage {self.kind}: expected {self.Config.__name__}, got {type(config).__name__}")
+        self.config = config
+
+    @abstractmethod
+    def run(self, ctx: StageContext) -> StageOutput: ...
+
+
+# kind -> ("module:Stage", "module:Config"), imported lazily: configs live in torch-free `config.py` modules so the
+# orchestrator can validate a pipeline (and `parkour --help` stays fast) without importing torch or mujoco.
+STAGE_KINDS: dict[str, tuple[str, str]] = {
+    "expert": ("stages.expert.stage:ExpertStage", "stages.expert.config:ExpertConfig"),
+    "distill": ("stages.distill.stage:DistillStage", "stages.distill.config:DistillConfig"),
+    "finetune": ("stages.finetune.stage:FinetuneStage", "stages.finetune.config:FinetuneConfig"),
+    "evaluate": ("stages.evaluate.stage:EvaluateStage", "stages.evaluate.config:EvaluateConfig"),
+}
+
+
+def _path(obj: type) -> str:
+    return f"{obj.__module__}:{obj.__qualname__}"
+
+
+def register_stage_kind(kind: str, stage: str | type[Stage], config: str | type[StageConfig]) -> None:
+    """Add a stage kind (plugins, tests): classes or "module:Class" strings."""
+    STAGE_KINDS[kind] = (stage if isinstance(stage, str) else _path(stage),
+                         config if isinstance(config, str) else _path(config))
+
+
+def _load(target: str) -> Any:
+    module, _, name = target.partition(":")
+    return getattr(importlib.import_module(module), name)
+
+
+def _entry(kind: str) -> tuple[str, str]:
+    if kind not in STAGE_KINDS:
+        raise KeyError(f"unknown stage kind {kind!r}; known: {', '.join(sorted(STAGE_KINDS))}")
+    return STAGE_KINDS[kind]
+
+
+def stage_class(kind: str) -> type[Stage]:
+    return _load(_entry(kind)[0])
+
+
+def config_class(kind: str) -> type[StageConfig]:
+    return _load(_entry(kind)[1])
