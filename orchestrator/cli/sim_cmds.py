@@ -1,0 +1,127 @@
+"""`parkour sim …`: depth-camera demo picture and depth benchmark. Heavy imports live inside the commands."""
+
+from __future__ import annotations
+
+import typer
+
+app = typer.Typer(no_args_is_help=True)
+
+BASE_HEIGHT = 0.55  # m above the spawn point: ANYmal D standing
+
+
+def register_top_level(root: typer.Typer) -> None:
+    """No top-level commands from this sub-app."""
+
+
+def _tile(terrain: str, difficulty: float, rng):
+    """A catalogue tile; bad names, specs or meshes end the command with one line naming the problem."""
+    from terrains.catalogue import generate
+
+    try:
+        return generate(terrain, difficulty, rng)
+    except ValueError as err:  # unknown terrain (the message lists the available ones), bad spec, bad mesh
+        typer.echo(f"error: {err}", err=True)
+        raise typer.Exit(1) from None
+
+
+def save_demo_figure(steps: dict, camera_names: list[str], out: str, title: str, max_depth: float) -> None:
+    """One row per camera, one column per processing step (raw first); empty/no-hit pixels drawn at max depth."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    names = list(steps)
+    rows, cols = len(camera_names), len(names)
+    fig, axes = plt.subplots(rows, cols, figsize=(1.9 * cols + 1.0, 1.35 * rows + 0.5), squeeze=False,
+                             layout="constrained")
+    im = None
+    for c, cam in enumerate(camera_names):
+        for s, step in enumerate(names):
+            img = np.nan_to_num(steps[step][0, c], posinf=max_depth)
+            ax = axes[c, s]
+            im = ax.imshow(np.minimum(img, max_depth), cmap="viridis", vmin=0.0, vmax=max_depth)
+            ax.set_xticks([])
+            ax.set_yticks([])
+            if c == 0:
+                ax.set_title(step, fontsize=9)
+            if s == 0:
+                ax.set_ylabel(cam, fontsize=8)
+    fig.suptitle(title, fontsize=10)
+    fig.colorbar(im, ax=axes, shrink=0.9, label="depth [m]")
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+
+
+@app.command("depth-demo")
+def depth_demo(terrain: str = typer.Option(..., "--terrain", help="Catalogue terrain name."),
+               difficulty: float = typer.Option(0.5, "--difficulty", min=0.0, max=1.0),
+               seed: int = typer.Option(0, "--seed"),
+               out: str = typer.Option(..., "--out", help="PNG file to write.")) -> None:
+    """Render the four depth cameras at the tile's first spawn: raw, then after each noise-model step."""
+    import numpy as np
+
+    from sim.sensors.depth import ANYMAL_D_MOUNTS, DepthCameras, yaw_quat
+    from sim.sensors.noise import DepthNoiseConfig, DepthNoiseModel
+    from sim.sensors.raycast import RayCaster
+    from terrains.mesh import tile_mesh
+
+    tile = _tile(terrain, difficulty, np.random.default_rng(seed))
+    caster = RayCaster(tile_mesh(tile))
+    spawn = tile.spawns[0]
+    pos = np.array([spawn.position]) + np.array([0.0, 0.0, BASE_HEIGHT])
+    quat = yaw_quat(np.array([spawn.yaw]))
+    cams = DepthCameras(caster, ANYMAL_D_MOUNTS)
+    cfg = DepthNoiseConfig()
+    noise = DepthNoiseModel(cfg, 1, cams.num_cams, np.random.default_rng(seed))
+    steps = noise.steps(cams.render(pos, quat))
+    save_demo_figure(steps, [m.name for m in cams.mounts], out,
+                     f"{terrain} @ difficulty {difficulty:g}, seed {seed}", cfg.max_depth)
+    typer.echo(out)
+
+
+@app.command("depth-bench")
+def depth_bench(terrain: str = typer.Option("walk", "--terrain"),
+                difficulty: float = typer.Option(0.5, "--difficulty", min=0.0, max=1.0),
+                num_envs: list[int] = typer.Option([64, 256], "--num-envs"),
+                threads: int = typer.Option(2, "--threads", min=1),
+                repeats: int = typer.Option(5, "--repeats", min=1),
+                seed: int = typer.Option(0, "--seed")) -> None:
+    """Print one JSON line per env count: ray-cast depth render and noise-model cost for all 4 cameras (ms)."""
+    import json
+    import time
+
+    import numpy as np
+
+    from sim.sensors.depth import ANYMAL_D_MOUNTS, DepthCameras, yaw_quat
+    from sim.sensors.noise import DepthNoiseConfig, DepthNoiseModel
+    from sim.sensors.raycast import RayCaster
+    from terrains.mesh import surface_at, tile_mesh
+
+    rng = np.random.default_rng(seed)
+    tile = _tile(terrain, difficulty, rng)
+    mesh = tile_mesh(tile)
+    caster = RayCaster(mesh, num_threads=threads)
+    cams = DepthCameras(caster, ANYMAL_D_MOUNTS)
+    half = tile.size / 2 - 1.0
+    for n in num_envs:
+        xy = rng.uniform(-half, half, (n, 2))
+        pos = np.c_[xy, surface_at(tile.heights, tile.boxes, xy, tile.size, tile.resolution) + BASE_HEIGHT]
+        quat = yaw_quat(rng.uniform(-np.pi, np.pi, n))
+        noise = DepthNoiseModel(DepthNoiseConfig(), n, cams.num_cams, rng)
+        cams.render(pos, quat)  # warm-up
+        render, apply = [], []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            img = cams.render(pos, quat)
+            t1 = time.perf_counter()
+            noise.apply(img)
+            render.append(t1 - t0)
+            apply.append(time.perf_counter() - t1)
+        rays = img.size
+        typer.echo(json.dumps({"num_envs": n, "cams": cams.num_cams, "threads": threads,
+                               "triangles": caster.num_triangles, "render_ms": round(1e3 * min(render), 2),
+                               "noise_ms": round(1e3 * min(apply), 2),
+                               "rays_per_s": round(rays / min(render))}))
+

@@ -1,0 +1,51 @@
+"""`parkour bench env`: env throughput against bare `Batch.step` of the same world, in the same run."""
+
+from __future__ import annotations
+
+import resource
+import time
+
+import mujoco
+import torch
+
+from sim.config import EnvConfig
+from sim.layout import CRITIC_OBS, EXPERT_OBS, STUDENT_OBS
+
+OBS_SETS = {
+    "expert": tuple(dict.fromkeys(EXPERT_OBS + CRITIC_OBS + ("terrain_id",))),
+    "student": tuple(dict.fromkeys(STUDENT_OBS + CRITIC_OBS + ("terrain_id",))),
+}
+ALL_TERRAINS = ("walk", "climb", "climb_down", "jump", "tables", "rock_pile", "low_wall", "beams", "stepping_stones")
+
+
+def bench_env(num_envs: int = 256, obs: str = "expert", steps: int = 100, num_rows: int = 5,
+              terrains: tuple[str, ...] = ALL_TERRAINS, seed: int = 0) -> dict:
+    from sim.env import ParkourEnv
+
+    torch.set_num_threads(1)
+    cfg = EnvConfig(num_envs=num_envs, terrains={t: 1.0 for t in terrains}, num_rows=num_rows,
+                    obs_groups=OBS_SETS[obs], seed=seed)
+    t0 = time.perf_counter()
+    env = ParkourEnv(cfg)
+    build_s = time.perf_counter() - t0
+    rng = torch.Generator().manual_seed(seed)
+    actions = 0.3 * torch.randn((steps, num_envs, env.num_actions), generator=rng)
+    env.step(actions[0])  # warm-up
+    t0 = time.perf_counter()
+    for k in range(steps):
+        env.step(actions[k])
+    env_s = time.perf_counter() - t0
+
+    # Bare physics: the same batch stepped with constant targets, no observations, rewards or resets.
+    batch = env.backend.batch
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        batch.step(nstep=cfg.decimation, stage=mujoco.mjtStage.mjSTAGE_VEL)
+    physics_s = time.perf_counter() - t0
+    env_rate, physics_rate = steps * num_envs / env_s, steps * num_envs / physics_s
+    return {
+        "num_envs": num_envs, "obs": obs, "env_steps_per_s": round(env_rate, 1),
+        "physics_steps_per_s": round(physics_rate, 1), "ratio": round(env_rate / physics_rate, 3),
+        "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
+        "build_s": round(build_s, 2), "world_tiles": int(env.world.num_rows * env.world.num_cols),
+    }

@@ -1,0 +1,204 @@
+"""ParkourEnv: rsl_rl's VecEnv over N robots on one MuJoCo world.
+
+One step: actions -> joint targets (scale * a + default) -> PD actuators for `decimation` substeps of 5 ms ->
+terminations, Table-2 rewards, success S_L at episode end, curriculum, resets -> observation groups.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from rsl_rl.env import VecEnv
+from tensordict import TensorDict
+
+from sim import rewards as reward_terms
+from sim.backend import BatchBackend, State
+from sim.config import EnvConfig
+from sim.math import mat_yaw, yaw_quat
+from sim.model import build_model
+from sim.observations import ObservationBuilder, TaskView
+from sim.robot import RobotSpec, anymal_d
+from sim.task import Curriculum, allocate_columns, success
+
+
+class ParkourEnv(VecEnv):
+    def __init__(self, cfg: EnvConfig, robot: RobotSpec | None = None, device: str = "cpu"):
+        from sim.world import World, WorldConfig
+
+        self.cfg, self.device = cfg, device
+        self.robot = robot or anymal_d()
+        self.rng = np.random.default_rng(cfg.seed)
+        self.world = World.build(WorldConfig(terrains=cfg.terrains, num_rows=cfg.num_rows, num_cols=cfg.num_cols,
+                                             difficulty_range=cfg.difficulty_range, seed=cfg.seed), self.rng)
+        model, index = build_model(self.robot, self.world.add_to)
+        self.num_envs, self.num_actions = cfg.num_envs, len(self.robot.joint_names)
+        self.backend = BatchBackend(model, index, self.robot, cfg.num_envs, nthread=cfg.nthread)
+        self.dt = cfg.decimation * model.opt.timestep
+        self.default_pose = self.robot.default_pose()
+        self._randomize()
+
+        fractions = np.array([cfg.terrains[n] for n in self.world.terrain_names])
+        per_col = fractions[self.world.col_terrain] / np.bincount(self.world.col_terrain)[self.world.col_terrain]
+        self.curriculum = Curriculum(self.num_envs, self.world.num_rows, allocate_columns(self.num_envs, per_col),
+                                     cfg.initial_max_row, cfg.curriculum, self.rng)
+        self.terrain_of_env = self.world.col_terrain[self.curriculum.cols]
+
+        self._make_sensors()
+        n = self.num_envs
+        self.targets = np.tile(self.default_pose, (n, 1))
+        self.prev_targets = self.targets.copy()
+        self.last_action = np.zeros((n, self.num_actions), dtype=np.float32)
+        self.target_pos, self.target_heading = np.zeros((n, 3)), np.zeros(n)
+        self.time_limit = np.ones(n, dtype=np.int64)
+        self.episode_length_buf = torch.zeros(n, dtype=torch.long)
+        self.push_steps = max(1, int(round(cfg.randomization.push_interval_s / self.dt)))
+        self.common_step = 0
+        self.nan_reset_count = 0
+        self._reset_envs(np.arange(n))
+        self._state = self.backend.state()
+        self.max_episode_length = int(self.time_limit.max())
+        self._obs = self._observe(self._state)
+
+    # --- VecEnv ---
+    def get_observations(self) -> TensorDict:
+        return self._obs
+
+    def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
+        cfg = self.cfg
+        a = np.clip(actions.detach().cpu().numpy().astype(np.float64), -100.0, 100.0)
+        self.prev_targets = self.targets
+        self.targets = self.default_pose + self.robot.action_scale * a
+        self.backend.set_targets(self.targets)
+        self.common_step += 1
+        if cfg.randomization.enabled and self.common_step % self.push_steps == 0:
+            kick = self.rng.uniform(-1, 1, size=(self.num_envs, 2)) * cfg.randomization.push_velocity
+            self.backend.apply_push(np.arange(self.num_envs), kick)
+        prev = self._state
+        self.backend.step(cfg.decimation)
+        state = self.backend.state()
+        self.episode_length_buf += 1
+        steps = self.episode_length_buf.numpy()
+
+        nan = self.backend.nan_resets
+        heading = mat_yaw(state.rot)
+        time_left = (self.time_limit - steps) * self.dt - cfg.episode_margin_s
+        at_target = success(state.base_pos[:, :2], heading, self.target_pos[:, :2], self.target_heading)
+        tilt = np.degrees(np.arccos(np.clip(-state.gravity_b[:, 2], -1.0, 1.0)))
+        terminated = tilt > cfg.termination_tilt_deg
+        if cfg.joint_velocity_termination:
+            terminated |= (np.abs(state.joint_vel) > self.robot.velocity_limit).any(1)
+        terminated |= state.base_pos[:, 2] < -5.0  # fell off the world
+        terminated &= ~nan
+        timeouts = (steps >= self.time_limit) & ~terminated & ~nan
+
+        inputs = reward_terms.RewardInputs(
+            state=state, prev=prev, targets=self.targets, prev_targets=self.prev_targets, target_pos=self.target_pos,
+            target_heading=self.target_heading, heading=heading, time_left=time_left, at_target=at_target,
+            terminated=terminated, dt=self.dt, default_pose=self.default_pose,
+            velocity_limit=self.robot.velocity_limit, effort_limit=self.robot.effort_limit, cfg=cfg.rewards)
+        reward, terms = reward_terms.compute(inputs)
+        reward[nan] = 0.0
+        self.last_action = a.astype(np.float32)
+
+        done = terminated | timeouts | nan
+        log = {f"/reward/{k}": float(v.mean()) for k, v in terms.items()}
+        ended = np.flatnonzero(done)
+        if ended.size:
+            # S_L is judged at the episode's end: only a timeout can be a success.
+            won = timeouts[ended] & at_target[ended]
+            for t, name in enumerate(self.world.terrain_names):
+                mine = self.terrain_of_env[ended] == t
+                if mine.any():
+                    log[f"/success/{name}"] = torch.from_numpy(won[mine].astype(np.float32))
+            self.curriculum.update(ended, won)
+            log["/curriculum/mean_row"] = float(self.curriculum.rows.mean())
+        self.nan_reset_count += int(nan.sum())
+        log["/sim/nan_resets"] = float(self.nan_reset_count)
+        log["/episode/termination_rate"] = float(terminated.mean())
+
+        if ended.size:
+            self._reset_envs(ended)
+            state = self.backend.state()
+        self._state = state
+        self._obs = self._observe(state)
+        extras = {"time_outs": torch.from_numpy(timeouts), "log": log,
+                  "episode_end": {"ids": ended, "success": timeouts[ended] & at_target[ended],
+                                  "terrain": self.terrain_of_env[ended], "row": self.curriculum.rows[ended]}}
+        return self._obs, torch.from_numpy(reward.astype(np.float32)), torch.from_numpy(done), extras
+
+    # --- internals ---
+    def _randomize(self) -> None:
+        dr, n = self.cfg.randomization, self.num_envs
+        if not dr.enabled:
+            return
+        self.backend.randomize(friction=self.rng.uniform(*dr.friction_range, size=n),
+                               added_mass=self.rng.uniform(*dr.added_mass_range, size=n),
+                               motor_strength=self.rng.uniform(*dr.motor_strength_range, size=n))
+
+    def _make_sensors(self) -> None:
+        groups = self.cfg.obs_groups
+        scan = depth = None
+        if "scan" in groups or "depth" in groups:
+            from sim.sensors.raycast import RayCaster
+
+            caster = RayCaster(self.world.mesh)
+            if "scan" in groups:
+                from sim.sensors.scan import LidarScan
+
+                scan = LidarScan(caster)
+            if "depth" in groups:
+                from sim.sensors.depth import CameraMount, DepthCameras
+                from sim.sensors.noise import DepthNoiseConfig, DepthNoiseModel
+                from sim.sensors.stream import DepthStream
+
+                mounts = [CameraMount(name=c.name, position=c.position, pitch_deg=c.pitch_deg, yaw_deg=c.yaw_deg)
+                          for c in self.robot.cameras]
+                cams = DepthCameras(caster, mounts)
+                noise = DepthNoiseModel(DepthNoiseConfig(), self.num_envs, len(mounts), self.rng)
+                depth = DepthStream(cams, noise, self.num_envs, policy_dt=self.dt, rate_hz=self.cfg.depth_rate_hz,
+                                    delay_range_s=self.cfg.randomization.camera_delay_range_s, rng=self.rng)
+        self.depth = depth
+        self.observations = ObservationBuilder(groups, self.world.heights, scan=scan, depth=depth,
+                                               noise=self.cfg.noise, rng=self.rng)
+
+    def _reset_envs(self, ids: np.ndarray) -> None:
+        rows, cols = self.curriculum.rows[ids], self.curriculum.cols[ids]
+        task = self.world.sample_tasks(rows, cols, self.rng)
+        base = task.spawn_pos.copy()
+        base[:, 2] += self.robot.nominal_base_height + 0.05
+        noise = self.cfg.randomization.joint_pos_reset_noise if self.cfg.randomization.enabled else 0.0
+        joints = self.default_pose + self.rng.uniform(-noise, noise, size=(ids.size, self.num_actions))
+        self.backend.reset(ids, base, yaw_quat(task.spawn_yaw), joints)
+        self.target_pos[ids] = task.goal_pos
+        self.target_heading[ids] = task.goal_heading
+        self.time_limit[ids] = np.ceil((task.goal_time + self.cfg.episode_margin_s) / self.dt).astype(np.int64)
+        self.episode_length_buf[torch.from_numpy(ids)] = 0
+        self.targets[ids] = joints
+        self.prev_targets[ids] = joints
+        self.last_action[ids] = 0.0
+        if self.depth is not None:
+            st = self.backend.state()
+            self.depth.reset(ids, st.base_pos[ids], st.base_quat[ids])
+
+    def _observe(self, state: State) -> TensorDict:
+        task = TaskView(target_pos=self.target_pos, target_heading=self.target_heading, heading=mat_yaw(state.rot),
+                        time_left=(self.time_limit - self.episode_length_buf.numpy()) * self.dt
+                        - self.cfg.episode_margin_s,
+                        terrain_id=self.terrain_of_env)
+        images = None
+        if self.depth is not None:
+            images, changed = self.depth.step(state.base_pos, state.base_quat)
+            self.observations.depth_changed = changed
+        return self.observations.build(state, task, self.default_pose, self.last_action, images)
+
+    # --- helpers for stages and tests ---
+    def set_rows(self, rows: np.ndarray | int) -> None:
+        """Place every env on given curriculum rows (evaluation at a fixed difficulty) and reset them all."""
+        self.curriculum.set_rows(np.broadcast_to(rows, (self.num_envs,)))
+        self.reset()
+
+    def reset(self) -> TensorDict:
+        self._reset_envs(np.arange(self.num_envs))
+        self._state = self.backend.state()
+        self._obs = self._observe(self._state)
+        return self._obs

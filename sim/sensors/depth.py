@@ -1,0 +1,135 @@
+"""Pinhole depth cameras ray-cast against the static world mesh.
+
+Camera frame: x along the optical axis, y left, z up (the base frame's convention), so a mount with zero pitch and
+yaw looks straight ahead. Image row 0 is the top, column 0 the left edge (the stereo blind spot of a D435 is on the
+left). Pixels hold z-depth (distance along the optical axis), as a RealSense reports it, not ray length.
+The robot's own legs are not in the scene (as in Isaac Lab's ray-cast camera).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sim.sensors.raycast import RayCaster
+
+
+@dataclass(frozen=True)
+class CameraMount:
+    """A camera on the base: position (base frame, m), pitch (deg, positive = looking down), yaw (deg, about z)."""
+
+    name: str
+    position: tuple[float, float, float]
+    pitch_deg: float = 0.0
+    yaw_deg: float = 0.0
+
+    def rotation(self) -> np.ndarray:
+        """Camera-to-base rotation: yaw about z after pitch about y (a positive y-rotation tilts +x down)."""
+        p, y = np.deg2rad(self.pitch_deg), np.deg2rad(self.yaw_deg)
+        ry = np.array([[np.cos(p), 0, np.sin(p)], [0, 1, 0], [-np.sin(p), 0, np.cos(p)]])
+        rz = np.array([[np.cos(y), -np.sin(y), 0], [np.sin(y), np.cos(y), 0], [0, 0, 1]])
+        return rz @ ry
+
+
+def _rear(mount: CameraMount, name: str) -> CameraMount:
+    # The rear pair mirrors the front pair front-to-back (x -> -x) and looks backwards (yaw 180 deg).
+    x, y, z = mount.position
+    return CameraMount(name, (-x, y, z), mount.pitch_deg, mount.yaw_deg + 180.0)
+
+
+_FRONT_UPPER = CameraMount("front_upper", (0.399, -0.025, -0.021), pitch_deg=15.0)
+_FRONT_LOWER = CameraMount("front_lower", (0.368, -0.025, -0.060), pitch_deg=60.0)
+ANYMAL_D_MOUNTS: tuple[CameraMount, ...] = (
+    _FRONT_UPPER, _FRONT_LOWER, _rear(_FRONT_UPPER, "rear_upper"), _rear(_FRONT_LOWER, "rear_lower"))
+
+
+def quat_to_matrix(quat: np.ndarray) -> np.ndarray:
+    """(..., 4) unit quaternions, w x y z (MuJoCo order) -> (..., 3, 3) rotation matrices."""
+    q = np.asarray(quat, dtype=np.float64)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
+    ], -2)
+
+
+def yaw_quat(yaw: np.ndarray | float) -> np.ndarray:
+    """Quaternion (w x y z) of a rotation about z by `yaw` rad; (..., 4)."""
+    yaw = np.asarray(yaw, dtype=np.float64)
+    return np.stack([np.cos(yaw / 2), np.zeros_like(yaw), np.zeros_like(yaw), np.sin(yaw / 2)], -1)
+
+
+class DepthCameras:
+    """Renders every mount of every env in one ray-cast batch; `render_subset` renders only chosen (env, camera) pairs.
+
+    `max_depth` (m) bounds the rays: anything farther along the optical axis is reported as inf, which costs nothing
+    when the noise model clips there anyway (and saves Embree traversal).
+    """
+
+    def __init__(self, caster: RayCaster, mounts: list[CameraMount] | tuple[CameraMount, ...] = ANYMAL_D_MOUNTS,
+                 width: int = 48, height: int = 32, hfov_deg: float = 87.0, vfov_deg: float = 58.0,
+                 max_depth: float | None = None) -> None:
+        if not mounts:
+            raise ValueError("DepthCameras: needs at least one CameraMount")
+        if not (0 < hfov_deg < 180 and 0 < vfov_deg < 180):
+            raise ValueError(f"DepthCameras: field of view must be in (0, 180) deg, got {hfov_deg} x {vfov_deg}")
+        if width < 1 or height < 1:
+            raise ValueError(f"DepthCameras: image size must be positive, got {width} x {height}")
+        self.caster = caster
+        self.mounts = tuple(mounts)
+        self.width, self.height = int(width), int(height)
+        self.hfov_deg, self.vfov_deg = float(hfov_deg), float(vfov_deg)
+        self.max_depth = max_depth
+        # Pixel centres on the image plane at unit focal distance: u to the right, v downwards.
+        u = (np.arange(self.width) + 0.5) / self.width * 2 - 1
+        v = (np.arange(self.height) + 0.5) / self.height * 2 - 1
+        vv, uu = np.meshgrid(v, u, indexing="ij")
+        rays = np.stack([np.ones_like(uu), -uu * np.tan(np.deg2rad(hfov_deg) / 2),
+                         -vv * np.tan(np.deg2rad(vfov_deg) / 2)], -1).reshape(-1, 3)
+        norm = np.linalg.norm(rays, axis=1)
+        self.ray_dirs_cam = rays / norm[:, None]  # (P, 3) unit, camera frame, row-major over (H, W)
+        self.z_per_t = 1.0 / norm  # z-depth = ray length * cos(angle to the axis)
+        self._mount_rot = np.stack([m.rotation() for m in self.mounts])  # (C, 3, 3)
+        self._mount_pos = np.array([m.position for m in self.mounts], dtype=np.float64)  # (C, 3)
+        # Ray directions of each mount in the base frame, so a render is one rotation per (env, camera).
+        self._dirs_base = np.einsum("cij,pj->cpi", self._mount_rot, self.ray_dirs_cam).astype(np.float32)  # (C, P, 3)
+        self._z_per_t32 = self.z_per_t.astype(np.float32)
+
+    @property
+    def num_cams(self) -> int:
+        return len(self.mounts)
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        return (self.num_cams, self.height, self.width)
+
+    def render(self, base_pos: np.ndarray, base_quat: np.ndarray) -> np.ndarray:
+        """(N, 3) positions and (N, 4) w x y z orientations -> (N, C, H, W) float32 z-depth, inf where no hit."""
+        n = len(base_pos)
+        env_ids = np.repeat(np.arange(n), self.num_cams)
+        cam_ids = np.tile(np.arange(self.num_cams), n)
+        return self.render_subset(base_pos, base_quat, env_ids, cam_ids).reshape(n, *self.shape)
+
+    def render_subset(self, base_pos: np.ndarray, base_quat: np.ndarray, env_ids: np.ndarray,
+                      cam_ids: np.ndarray) -> np.ndarray:
+        """Render only the pairs (env_ids[k], cam_ids[k]) -> (K, H, W); base_pos/base_quat are indexed by env id."""
+        env_ids = np.asarray(env_ids, dtype=np.int64).ravel()
+        cam_ids = np.asarray(cam_ids, dtype=np.int64).ravel()
+        if env_ids.shape != cam_ids.shape:
+            raise ValueError(f"render_subset: env_ids and cam_ids must pair up, got {env_ids.shape} / {cam_ids.shape}")
+        k = len(env_ids)
+        if k == 0:
+            return np.zeros((0, self.height, self.width), dtype=np.float32)
+        rot = quat_to_matrix(np.asarray(base_quat)[env_ids])  # (K, 3, 3)
+        pos = np.asarray(base_pos, dtype=np.float64)[env_ids]
+        origins = pos + np.einsum("kij,kj->ki", rot, self._mount_pos[cam_ids])  # (K, 3)
+        # Batched matmul in float32: ~20x faster than a float64 einsum over K * P rays.
+        dirs = np.matmul(self._dirs_base[cam_ids], rot.astype(np.float32).transpose(0, 2, 1))  # (K, P, 3)
+        tfar = None
+        if self.max_depth is not None:
+            tfar = np.tile(self.max_depth / self.z_per_t, k)
+        depth = self.caster.cast_bundles(origins, dirs, max_dist=tfar) * self._z_per_t32
+        return depth.reshape(k, self.height, self.width)

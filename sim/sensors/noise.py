@@ -1,0 +1,271 @@
+"""The paper's depth noise model (sim) and the matching real-image processing (deployment).
+
+Sim: 1) clip, 2) edge noise, 3) Perlin holes, 4) blind spot, 5) Gaussian blur, each step switchable in
+`DepthNoiseConfig`. Real: clip, downsample (INTER_AREA), crop, the same blur. Empty pixels read `max_depth` (2 m),
+like the paper. Output range: every value is in [min_depth, max_depth] once clipping is on (blurring a picture whose
+values lie in that range keeps them there), so a policy never sees a depth below 0.15 m or above 2 m.
+
+Images are batches (B, H, W); OpenCV filters run once on the batch stacked into one tall image (see `_per_image`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from sim.sensors.perlin import PerlinField
+
+class DepthNoiseConfig(BaseModel):
+    """Parameters of the five sim steps and of the real-image path (export these with a student policy)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    # 1) clip: depth beyond max_depth, below min_depth (too close for stereo) or missing reads max_depth
+    clip: bool = True
+    min_depth: float = Field(0.15, ge=0.0)
+    max_depth: float = Field(2.0, gt=0.0)
+    # 2) edge noise around depth discontinuities
+    edge_noise: bool = True
+    edge_threshold: float = Field(0.15, gt=0.0)  # m per pixel of Sobel gradient magnitude (Sobel / 8)
+    edge_width_px: int = Field(1, ge=0)  # edge mask dilated by this many pixels
+    edge_empty_prob: float = Field(0.35, ge=0.0, le=1.0)  # edge pixel -> empty
+    edge_shuffle_prob: float = Field(0.35, ge=0.0, le=1.0)  # edge pixel -> copy of a random neighbour
+    edge_shuffle_radius_px: int = Field(1, ge=1)
+    # 3) holes where slowly evolving Perlin noise exceeds a threshold (in sigmas, drawn per env/camera at reset)
+    holes: bool = True
+    hole_cell_px: float = Field(8.0, gt=0.0)  # Perlin lattice spacing: size of a hole blob
+    hole_speed: float = Field(0.03, ge=0.0)  # lattice time units per frame (15 Hz -> a new pattern every ~2 s)
+    hole_threshold_range: tuple[float, float] = (1.3, 3.0)  # 1.3 sigma ~ 10 % of pixels, 3 sigma ~ none
+    # 4) stereo blind spot: leftmost k columns empty, k drawn per env/camera at reset
+    blind_spot: bool = True
+    blind_spot_cols_range: tuple[int, int] = (1, 5)
+    # 5) Gaussian blur, the same kernel for sim and real images
+    blur: bool = True
+    blur_ksize: int = Field(3, ge=1)
+    blur_sigma: float = Field(1.0, gt=0.0)
+    # real-image path: downsample to image_hw plus the crop, then crop (top, bottom, left, right) pixels away
+    image_hw: tuple[int, int] = (32, 48)
+    real_crop_px: tuple[int, int, int, int] = (0, 0, 0, 0)
+
+    @model_validator(mode="after")
+    def _check(self) -> "DepthNoiseConfig":
+        if self.min_depth >= self.max_depth:
+            raise ValueError(f"min_depth ({self.min_depth}) must be < max_depth ({self.max_depth})")
+        if self.edge_empty_prob + self.edge_shuffle_prob > 1.0:
+            raise ValueError("edge_empty_prob + edge_shuffle_prob must be <= 1")
+        for name in ("hole_threshold_range", "blind_spot_cols_range"):
+            lo, hi = getattr(self, name)
+            if lo > hi:
+                raise ValueError(f"{name}: low {lo} > high {hi}")
+        if self.blind_spot_cols_range[0] < 0 or self.blind_spot_cols_range[1] > self.image_hw[1]:
+            raise ValueError(f"blind_spot_cols_range must lie in [0, {self.image_hw[1]}]")
+        if self.blur_ksize % 2 == 0:
+            raise ValueError(f"blur_ksize must be odd, got {self.blur_ksize}")
+        if min(self.image_hw) < 1 or min(self.real_crop_px) < 0:
+            raise ValueError("image_hw must be positive and real_crop_px non-negative")
+        return self
+
+    def real_params(self) -> dict:
+        """What a deployment needs to reproduce `process_real` (export alongside the policy)."""
+        return self.model_dump(include={"min_depth", "max_depth", "clip", "blur", "blur_ksize", "blur_sigma",
+                                        "image_hw", "real_crop_px"})
+
+
+# ---- stateless steps on (B, H, W) float32 batches ------------------------------------------------------------------
+
+def _per_image(fn, images: np.ndarray, radius: int) -> np.ndarray:
+    """Apply a 2-D OpenCV filter of at most `radius` pixels to each image of a (B, H, W) batch in one call.
+
+    The images are stacked into one tall image, each padded with `radius` replicated rows above and below, so a
+    filter with BORDER_REPLICATE sees exactly the borders it would see on a single image; the pad rows (the only
+    ones that mix neighbouring images) are cropped away. Equal to a per-image loop, without its per-call overhead.
+    """
+    b, h, w = images.shape
+    if b == 0:
+        return images.copy()
+    padded = np.pad(images, ((0, 0), (radius, radius), (0, 0)), mode="edge") if radius else images
+    tall = np.ascontiguousarray(padded).reshape(b * (h + 2 * radius), w)
+    return fn(tall).reshape(b, h + 2 * radius, w)[:, radius:radius + h]
+
+
+def clip_depth(depth: np.ndarray, cfg: DepthNoiseConfig) -> np.ndarray:
+    """Step 1: > max -> max; < min, NaN or inf -> max (empty). Returns a new float32 array."""
+    d = np.array(depth, dtype=np.float32, copy=True)
+    d[~np.isfinite(d) | (d < cfg.min_depth)] = cfg.max_depth
+    np.minimum(d, cfg.max_depth, out=d)
+    return d
+
+
+def edge_mask(depth: np.ndarray, cfg: DepthNoiseConfig) -> np.ndarray:
+    """Pixels within `edge_width_px` of a depth-gradient magnitude above `edge_threshold` (m/px)."""
+    def grad(stack: np.ndarray) -> np.ndarray:
+        gx = cv2.Sobel(stack, cv2.CV_32F, 1, 0, ksize=3, borderType=cv2.BORDER_REPLICATE)
+        gy = cv2.Sobel(stack, cv2.CV_32F, 0, 1, ksize=3, borderType=cv2.BORDER_REPLICATE)
+        return np.sqrt(gx * gx + gy * gy)
+
+    edges = (_per_image(grad, depth, 1) / 8.0 > cfg.edge_threshold).astype(np.uint8)  # Sobel of a unit ramp is 8
+    if cfg.edge_width_px > 0:
+        kernel = np.ones((2 * cfg.edge_width_px + 1,) * 2, np.uint8)
+        edges = _per_image(lambda s: cv2.dilate(s, kernel, borderType=cv2.BORDER_REPLICATE), edges, cfg.edge_width_px)
+    return edges.astype(bool)
+
+
+def edge_noise(depth: np.ndarray, cfg: DepthNoiseConfig, rng: np.random.Generator) -> np.ndarray:
+    """Step 2: each edge pixel is emptied, replaced by a random neighbour within the radius, or kept."""
+    b, h, w = np.nonzero(edge_mask(depth, cfg))
+    out = depth.copy()
+    u = rng.random(len(b))
+    empty = u < cfg.edge_empty_prob
+    shuffle = (u >= cfg.edge_empty_prob) & (u < cfg.edge_empty_prob + cfg.edge_shuffle_prob)
+    r = cfg.edge_shuffle_radius_px
+    bs, hs, ws = b[shuffle], h[shuffle], w[shuffle]
+    hn = np.clip(hs + rng.integers(-r, r + 1, len(hs)), 0, depth.shape[1] - 1)
+    wn = np.clip(ws + rng.integers(-r, r + 1, len(ws)), 0, depth.shape[2] - 1)
+    out[bs, hs, ws] = depth[bs, hn, wn]  # neighbours read from the image before this step
+    out[b[empty], h[empty], w[empty]] = cfg.max_depth
+    return out
+
+
+def blind_spot(depth: np.ndarray, cols: np.ndarray, cfg: DepthNoiseConfig) -> np.ndarray:
+    """Step 4: the leftmost cols[i] columns of image i are empty."""
+    out = depth.copy()
+    mask = np.arange(depth.shape[2])[None, :] < np.asarray(cols)[:, None]  # (B, W)
+    out[np.broadcast_to(mask[:, None, :], depth.shape)] = cfg.max_depth
+    return out
+
+
+def gaussian_blur(depth: np.ndarray, cfg: DepthNoiseConfig) -> np.ndarray:
+    """Step 5 (sim and real): Gaussian blur, borders replicated so the image edge is not darkened or brightened."""
+    k = (cfg.blur_ksize, cfg.blur_ksize)
+    blur = _per_image(lambda s: cv2.GaussianBlur(s, k, cfg.blur_sigma, borderType=cv2.BORDER_REPLICATE), depth,
+                      cfg.blur_ksize // 2)
+    return np.ascontiguousarray(blur)
+
+
+def process_real(frame_m: np.ndarray, cfg: DepthNoiseConfig) -> np.ndarray:
+    """A RealSense depth frame (h, w) in metres (0 = no data) -> the policy's (H, W) image.
+
+    Clip, downsample (INTER_AREA), crop, blur: the deployment side of the noise model.
+    """
+    frame = np.asarray(frame_m, dtype=np.float32)
+    if frame.ndim != 2 or min(frame.shape) < 1:
+        raise ValueError(f"process_real: expected one (h, w) depth frame in metres, got shape {frame.shape}")
+    if cfg.clip:
+        frame = clip_depth(frame, cfg)
+    h, w = cfg.image_hw
+    top, bottom, left, right = cfg.real_crop_px
+    small = cv2.resize(frame, (w + left + right, h + top + bottom), interpolation=cv2.INTER_AREA)
+    small = np.ascontiguousarray(small[top:top + h, left:left + w])
+    return gaussian_blur(small[None], cfg)[0] if cfg.blur else small
+
+
+def matched_fov_deg(cfg: DepthNoiseConfig, real_hfov_deg: float = 87.0,
+                    real_vfov_deg: float = 58.0) -> tuple[float, float]:
+    """The sim camera's field of view that matches the cropped real image (for symmetric crops).
+
+    With no crop (the default) it is the real camera's own 87 x 58 deg: the sim renders the whole D435 view at
+    48 x 32, the same non-square pixels the real frame has after resizing.
+    """
+    h, w = cfg.image_hw
+    top, bottom, left, right = cfg.real_crop_px
+    hf = 2 * math.degrees(math.atan(math.tan(math.radians(real_hfov_deg) / 2) * w / (w + left + right)))
+    vf = 2 * math.degrees(math.atan(math.tan(math.radians(real_vfov_deg) / 2) * h / (h + top + bottom)))
+    return hf, vf
+
+
+# ---- the stateful sim model -----------------------------------------------------------------------------------------
+
+class DepthNoiseModel:
+    """Per env and camera state (Perlin hole field, hole threshold, blind-spot width) plus the five steps.
+
+    Images come either as (n, C, H, W) for envs `env_ids` (default: all, n == num_envs) with all cameras, or flat as
+    (K, H, W) for the pairs (env_ids[k], cam_ids[k]) — what the stream renders when only some cameras are due.
+    Each call advances the hole field of the images it noises by `hole_speed`, so holes move a little per frame.
+    """
+
+    STEPS = ("clip", "edge_noise", "holes", "blind_spot", "blur")
+
+    def __init__(self, cfg: DepthNoiseConfig, num_envs: int, num_cams: int, rng: np.random.Generator) -> None:
+        self.cfg, self.num_envs, self.num_cams, self.rng = cfg, int(num_envs), int(num_cams), rng
+        h, w = cfg.image_hw
+        slots = self.num_envs * self.num_cams
+        self.perlin = PerlinField(slots, h, w, cfg.hole_cell_px, rng)
+        self.hole_threshold = np.zeros(slots)
+        self.blind_cols = np.zeros(slots, dtype=np.int64)
+        self.reset(np.arange(self.num_envs))
+
+    def reset(self, env_ids: np.ndarray | None = None) -> None:
+        """New hole fields, hole thresholds and blind-spot widths for every camera of these envs."""
+        env_ids = np.arange(self.num_envs) if env_ids is None else np.asarray(env_ids, dtype=np.int64).ravel()
+        slots = (env_ids[:, None] * self.num_cams + np.arange(self.num_cams)[None, :]).ravel()
+        self.perlin.reset(slots)
+        self.hole_threshold[slots] = self.rng.uniform(*self.cfg.hole_threshold_range, len(slots))
+        lo, hi = self.cfg.blind_spot_cols_range
+        self.blind_cols[slots] = self.rng.integers(lo, hi + 1, len(slots))
+
+    def _slots(self, depth: np.ndarray, env_ids, cam_ids) -> tuple[np.ndarray, np.ndarray]:
+        """Flatten the input to (K, H, W) and return it with its state slots."""
+        if depth.shape[-2:] != tuple(self.cfg.image_hw):
+            raise ValueError(f"DepthNoiseModel: images must be {tuple(self.cfg.image_hw)}, got {depth.shape[-2:]}")
+        if depth.ndim == 4:
+            if cam_ids is not None:
+                raise ValueError("DepthNoiseModel: cam_ids only go with flat (K, H, W) input")
+            env_ids = np.arange(self.num_envs) if env_ids is None else np.asarray(env_ids, dtype=np.int64).ravel()
+            if depth.shape[:2] != (len(env_ids), self.num_cams):
+                raise ValueError(f"DepthNoiseModel: expected ({len(env_ids)}, {self.num_cams}, H, W), "
+                                 f"got {depth.shape}")
+            slots = (env_ids[:, None] * self.num_cams + np.arange(self.num_cams)[None, :]).ravel()
+            return depth.reshape(-1, *depth.shape[2:]), slots
+        if depth.ndim == 3 and env_ids is not None and cam_ids is not None:
+            env_ids = np.asarray(env_ids, dtype=np.int64).ravel()
+            cam_ids = np.asarray(cam_ids, dtype=np.int64).ravel()
+            if not (len(env_ids) == len(cam_ids) == len(depth)):
+                raise ValueError("DepthNoiseModel: flat input needs one env_id and cam_id per image")
+            return depth, env_ids * self.num_cams + cam_ids
+        raise ValueError(f"DepthNoiseModel: expected (n, C, H, W), or (K, H, W) with env_ids and cam_ids; "
+                         f"got {depth.shape}")
+
+    def _run(self, depth: np.ndarray, env_ids, cam_ids, record: bool) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        cfg = self.cfg
+        flat, slots = self._slots(np.asarray(depth), env_ids, cam_ids)
+        steps: dict[str, np.ndarray] = {}
+        x = np.asarray(flat, dtype=np.float32)
+        if record:
+            steps["raw"] = x.copy()
+        if cfg.clip:
+            x = clip_depth(x, cfg)
+        else:  # later steps need finite values: missing rays still read as empty
+            x = np.where(np.isfinite(x), x, np.float32(cfg.max_depth)).astype(np.float32)
+        if record:
+            steps["clip"] = x
+        if cfg.edge_noise:
+            x = edge_noise(x, cfg, self.rng)
+            if record:
+                steps["edge_noise"] = x
+        if cfg.holes:
+            x = x.copy() if record else x
+            x[self.perlin.sample(slots) > self.hole_threshold[slots, None, None]] = cfg.max_depth
+            self.perlin.advance(slots, cfg.hole_speed)
+            if record:
+                steps["holes"] = x
+        if cfg.blind_spot:
+            x = blind_spot(x, self.blind_cols[slots], cfg)
+            if record:
+                steps["blind_spot"] = x
+        if cfg.blur:
+            x = gaussian_blur(x, cfg)
+            if record:
+                steps["blur"] = x
+        shape = np.shape(depth)
+        return x.reshape(shape), {k: v.reshape(shape) for k, v in steps.items()}
+
+    def apply(self, depth: np.ndarray, env_ids=None, cam_ids=None) -> np.ndarray:
+        """Noisy copy of `depth` (same shape, float32); advances the hole fields of these images by one frame."""
+        return self._run(depth, env_ids, cam_ids, record=False)[0]
+
+    def steps(self, depth: np.ndarray, env_ids=None, cam_ids=None) -> dict[str, np.ndarray]:
+        """The image after each enabled step, in order, starting with "raw" (advances state like `apply`)."""
+        return self._run(depth, env_ids, cam_ids, record=True)[1]

@@ -1,0 +1,106 @@
+"""One static Embree scene of the world mesh, shared by every ray sensor (depth cameras, scan).
+
+embreex's `EmbreeScene.run` loops `rtcIntersect1` over the rays with the GIL released, so splitting a batch into
+one chunk per core and running the chunks on a thread pool scales with cores (measured ~1.8x on 2 cores).
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import trimesh
+
+_MIN_CHUNK = 4096  # below this the thread hand-off costs more than it saves
+
+
+class RayCaster:
+    """Casts batches of rays against one static triangle mesh; distances in metres, `inf` where nothing is hit.
+
+    Vertices are shifted by the mesh centre before the float32 conversion so that a large world keeps millimetre
+    precision far from the origin; origins are shifted the same way on every cast.
+    """
+
+    def __init__(self, mesh: trimesh.Trimesh, num_threads: int = 2) -> None:
+        from embreex import rtcore_scene
+        from embreex.mesh_construction import TriangleMesh
+
+        vertices = np.asarray(mesh.vertices, dtype=np.float64)
+        faces = np.asarray(mesh.faces, dtype=np.int64)
+        if vertices.ndim != 2 or vertices.shape[1:] != (3,) or len(faces) == 0:
+            raise ValueError(f"RayCaster: mesh needs vertices (V, 3) and >= 1 face, got {vertices.shape} / "
+                             f"{faces.shape}")
+        if not np.all(np.isfinite(vertices)):
+            raise ValueError("RayCaster: mesh vertices contain NaN or inf")
+        if faces.min() < 0 or faces.max() >= len(vertices):
+            raise ValueError("RayCaster: mesh faces index outside the vertex array")
+        self.offset = 0.5 * (vertices.min(axis=0) + vertices.max(axis=0))
+        self.num_triangles = len(faces)
+        self.num_threads = max(1, int(num_threads))
+        self._scene = rtcore_scene.EmbreeScene()
+        # TriangleMesh registers itself with the scene; keep a reference so its buffers live as long as the scene.
+        self._mesh = TriangleMesh(scene=self._scene, vertices=(vertices - self.offset).astype(np.float32),
+                                  indices=faces.astype(np.int32))
+        self._pool = ThreadPoolExecutor(self.num_threads) if self.num_threads > 1 else None
+
+    def cast(self, origins: np.ndarray, dirs: np.ndarray, max_dist: np.ndarray | float | None = None) -> np.ndarray:
+        """Distances along unit `dirs` from `origins` (both (M, 3)) to the first hit, float32 (M,), inf for no hit.
+
+        `max_dist` (scalar or (M,)) stops the search early; a hit farther than it is reported as inf. Bounding the
+        rays is both faster and what a range-limited sensor sees.
+        """
+        origins = np.asarray(origins)
+        dirs = np.asarray(dirs)
+        if origins.shape != dirs.shape or origins.ndim != 2 or origins.shape[1] != 3:
+            raise ValueError(f"RayCaster.cast: origins and dirs must both be (M, 3), got {origins.shape} / "
+                             f"{dirs.shape}")
+        return self._run(np.ascontiguousarray(origins - self.offset, dtype=np.float32), dirs, max_dist)
+
+    def cast_bundles(self, origins: np.ndarray, dirs: np.ndarray, max_dist: np.ndarray | float | None = None
+                     ) -> np.ndarray:
+        """Bundles of rays sharing an origin (a camera): origins (K, 3), dirs (K, P, 3) -> distances (K, P).
+
+        Same as `cast` on the repeated origins, without building them in float64 first.
+        """
+        origins = np.asarray(origins)
+        dirs = np.asarray(dirs)
+        if origins.ndim != 2 or origins.shape[1] != 3 or dirs.ndim != 3 or dirs.shape[::2] != (len(origins), 3):
+            raise ValueError(f"RayCaster.cast_bundles: need origins (K, 3) and dirs (K, P, 3), got {origins.shape} / "
+                             f"{dirs.shape}")
+        k, p = dirs.shape[:2]
+        org = np.repeat((origins - self.offset).astype(np.float32), p, axis=0)
+        return self._run(org, dirs.reshape(k * p, 3), max_dist).reshape(k, p)
+
+    def _run(self, org: np.ndarray, dirs: np.ndarray, max_dist) -> np.ndarray:
+        m = len(org)
+        if m == 0:
+            return np.zeros(0, dtype=np.float32)
+        dr = np.ascontiguousarray(dirs, dtype=np.float32)
+        if max_dist is None:
+            tfar = np.full(m, np.inf, dtype=np.float32)
+        else:
+            tfar = np.ascontiguousarray(np.broadcast_to(np.asarray(max_dist, dtype=np.float32), (m,)))
+        out = np.empty(m, dtype=np.float32)
+
+        def run(lo: int, hi: int) -> None:
+            # `dists` is Embree's tfar on input; a miss comes back unchanged (or 1e37 when unbounded).
+            out[lo:hi] = self._scene.run(org[lo:hi], dr[lo:hi], dists=tfar[lo:hi].copy(), query="DISTANCE")
+
+        if self._pool is None or m < 2 * _MIN_CHUNK:
+            run(0, m)
+        else:
+            bounds = np.linspace(0, m, self.num_threads + 1).astype(int)
+            list(self._pool.map(run, bounds[:-1], bounds[1:]))
+        out[(out >= tfar) | (out >= 1e36)] = np.inf
+        return out
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=False)
+            self._pool = None
+
+    def __del__(self) -> None:  # threads of a dropped caster should not linger
+        try:
+            self.close()
+        except Exception:
+            pass

@@ -1,0 +1,82 @@
+"""The success-rate matrix in the layout of the paper's Table 3: terrains as rows, policies as columns.
+
+The best rate of each row, and every rate within 0.5 points of it, is bold (the paper's rule).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from dataclasses import dataclass
+
+BOLD_WITHIN = 0.5  # percentage points
+
+# Row groups of Table 3; a terrain outside them is listed last, in the order given.
+TABLE3_GROUPS = (
+    ("walk", "climb", "climb_down", "jump", "tables", "rock_pile", "low_wall", "beams", "stepping_stones"),
+    ("parkour_line", "scan", "rubble"),
+    ("arranged_rocks", "gap_climb", "climb_down_stones"),
+)
+
+
+@dataclass(frozen=True)
+class Cell:
+    policy: str
+    terrain: str
+    success_rate: float  # in [0, 1]
+    episodes: int
+
+
+class SuccessMatrix:
+    def __init__(self, cells: list[Cell], policies: list[str] | None = None, terrains: list[str] | None = None):
+        self.cells = {(c.policy, c.terrain): c for c in cells}
+        self.policies = policies or list(dict.fromkeys(c.policy for c in cells))
+        given = terrains or list(dict.fromkeys(c.terrain for c in cells))
+        self.groups = [[t for t in g if t in given] for g in TABLE3_GROUPS]
+        rest = [t for t in given if not any(t in g for g in TABLE3_GROUPS)]
+        self.groups = [g for g in self.groups + [rest] if g]
+
+    @property
+    def terrains(self) -> list[str]:
+        return [t for g in self.groups for t in g]
+
+    def rate(self, policy: str, terrain: str) -> float | None:
+        c = self.cells.get((policy, terrain))
+        return None if c is None else 100.0 * c.success_rate
+
+    def bold(self, policy: str, terrain: str) -> bool:
+        rates = [r for p in self.policies if (r := self.rate(p, terrain)) is not None]
+        r = self.rate(policy, terrain)
+        return r is not None and bool(rates) and r >= max(rates) - BOLD_WITHIN
+
+    def to_json(self) -> str:
+        return json.dumps([{"policy": c.policy, "terrain": c.terrain, "success_rate": c.success_rate,
+                            "episodes": c.episodes} for c in self.cells.values()], indent=2)
+
+    def to_csv(self) -> str:
+        out = io.StringIO()
+        w = csv.writer(out)
+        w.writerow(["terrain", *self.policies])
+        for t in self.terrains:
+            w.writerow([t, *[("" if (r := self.rate(p, t)) is None else f"{r:.1f}") for p in self.policies]])
+        return out.getvalue()
+
+    def to_markdown(self) -> str:
+        lines = ["| Terrain | " + " | ".join(self.policies) + " |",
+                 "|---|" + "---:|" * len(self.policies)]
+        for gi, group in enumerate(self.groups):
+            if gi:  # the paper's \midrule between row groups
+                lines.append("| | " + " | ".join("" for _ in self.policies) + " |")
+            for t in group:
+                cells = []
+                for p in self.policies:
+                    r = self.rate(p, t)
+                    text = "–" if r is None else f"{r:.1f}"
+                    cells.append(f"**{text}**" if r is not None and self.bold(p, t) else text)
+                lines.append(f"| `{t}` | " + " | ".join(cells) + " |")
+        return "\n".join(lines) + "\n"
+
+    @classmethod
+    def from_json(cls, text: str) -> "SuccessMatrix":
+        return cls([Cell(**d) for d in json.loads(text)])

@@ -1,0 +1,35 @@
+"""Expert stage config (torch-free: the orchestrator validates pipelines with it)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pydantic import Field, model_validator
+
+from sim.config import EnvConfig
+from sim.layout import CRITIC_OBS, EXPERT_OBS
+from stages.base import StageConfig
+from stages.settings import PPOSettings, env_config
+
+EXPERT_ENV_OBS = tuple(dict.fromkeys(EXPERT_OBS + CRITIC_OBS + ("terrain_id",)))
+
+
+class ExpertConfig(StageConfig):
+    """PPO on one terrain (or a mix) with elevation-map perception: the paper's expert skill training."""
+
+    terrains: dict[str, float] = Field(default_factory=lambda: {"walk": 1.0})
+    num_envs: int = Field(256, ge=1)
+    iterations: int = Field(300, ge=1)
+    checkpoint_every: int = Field(10, ge=1)
+    ppo: PPOSettings = Field(default_factory=PPOSettings)
+    env: dict[str, Any] = Field(default_factory=dict, description="EnvConfig overrides (rows, rewards, ...)")
+    eval_episodes: int = Field(64, ge=0, description="final success per difficulty row, episodes per row")
+
+    @model_validator(mode="after")
+    def _valid_env(self) -> "ExpertConfig":
+        self.env_config()  # surfaces bad env fields when the pipeline loads, not mid-run
+        return self
+
+    def env_config(self, num_envs: int | None = None) -> EnvConfig:
+        return env_config(self.env, terrains=self.terrains, num_envs=num_envs or self.num_envs,
+                          obs_groups=EXPERT_ENV_OBS, seed=self.seed)

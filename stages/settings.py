@@ -1,0 +1,46 @@
+"""Torch-free settings shared by stage configs, so a pipeline validates without importing torch or MuJoCo."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from sim.config import EnvConfig
+
+# Set by the stage, not by the user's `env:` block.
+_STAGE_OWNED = ("terrains", "num_envs", "obs_groups", "seed")
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+class PPOSettings(_Frozen):
+    """rsl_rl PPO hyper-parameters (legged_gym's defaults)."""
+
+    num_steps_per_env: int = Field(24, ge=1)
+    learning_rate: float = Field(1e-3, gt=0)
+    schedule: str = "adaptive"
+    desired_kl: float = 0.01
+    num_learning_epochs: int = Field(5, ge=1)
+    num_mini_batches: int = Field(4, ge=1)
+    clip_param: float = 0.2
+    gamma: float = 0.99
+    lam: float = 0.95
+    value_loss_coef: float = 1.0
+    entropy_coef: float = 0.005
+    max_grad_norm: float = 1.0
+    init_std: float = 1.0
+    actor_hidden_dims: tuple[int, ...] = (512, 256, 128)
+    critic_hidden_dims: tuple[int, ...] = (512, 256, 128)
+    symmetry: bool = True  # data augmentation with the left-right mirror (Mittal et al. 2024)
+
+
+def env_config(env: dict[str, Any], *, terrains: dict[str, float], num_envs: int, obs_groups: tuple[str, ...],
+               seed: int) -> EnvConfig:
+    """Merge a stage's `env:` overrides with what the stage itself decides."""
+    owned = sorted(set(env) & set(_STAGE_OWNED))
+    if owned:
+        raise ValueError(f"env.{owned[0]} is set by the stage; set it at the stage's top level instead")
+    return EnvConfig(**env, terrains=terrains, num_envs=num_envs, obs_groups=obs_groups, seed=seed)

@@ -1,0 +1,111 @@
+"""The on-policy loop shared by expert training and fine-tuning, around rsl_rl's runner and algorithm (unmodified).
+
+rsl_rl's `OnPolicyRunner.learn` has no per-iteration hook, so the same 20 lines live here with what a stage needs:
+metrics and progress through `ctx`, an atomic resumable checkpoint every few iterations that also carries the
+training curves, and torch on one thread while MuJoCo's threads step the batch (design §4: 2 threads fight the
+simulation's).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections import defaultdict
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import torch
+
+
+class EpisodeTracker:
+    """Success S_L per terrain over the episodes that ended, from the env's `extras["episode_end"]`."""
+
+    def __init__(self, terrain_names: list[str]):
+        self.names = terrain_names
+        self.clear()
+
+    def clear(self) -> None:
+        self.won = defaultdict(int)
+        self.count = defaultdict(int)
+        self.rows: list[np.ndarray] = []
+
+    def add(self, extras: dict) -> None:
+        end = extras.get("episode_end")
+        if end is None or len(end["ids"]) == 0:
+            return
+        for t, s in zip(end["terrain"], end["success"]):
+            self.count[self.names[t]] += 1
+            self.won[self.names[t]] += int(s)
+
+    def rates(self) -> dict[str, float]:
+        return {n: self.won[n] / self.count[n] for n in self.names if self.count[n]}
+
+
+def save_atomic(obj: Any, path: Path) -> None:
+    tmp = path.with_suffix(".tmp")
+    torch.save(obj, tmp)
+    os.replace(tmp, path)  # a crash mid-write never leaves a truncated checkpoint
+
+
+def resume(runner, path: Path) -> list[dict]:
+    """Load a checkpoint if one exists; return the curve rows recorded so far."""
+    if not path.exists():
+        return []
+    infos = runner.load(str(path))
+    return list((infos or {}).get("curves", []))
+
+
+def run_iterations(runner, env, total: int, ctx, checkpoint: Path, curves: list[dict], phase: str = "ppo",
+                   update: Callable[[], dict] | None = None, checkpoint_every: int = 10,
+                   extra_infos: dict | None = None) -> list[dict]:
+    """Run PPO-style iterations from `runner.current_learning_iteration` up to `total`."""
+    alg, cfg = runner.alg, runner.cfg
+    update = update or alg.update
+    tracker = EpisodeTracker(list(env.world.terrain_names))
+    threads = max(1, getattr(ctx, "num_threads", 1))
+    obs = env.get_observations()
+    alg.train_mode()
+    start_it = runner.current_learning_iteration
+    for it in range(start_it, total):
+        t0 = time.perf_counter()
+        rewards_sum = 0.0
+        torch.set_num_threads(1)
+        with torch.inference_mode():
+            for _ in range(cfg["num_steps_per_env"]):
+                actions = alg.act(obs)
+                obs, rewards, dones, extras = env.step(actions)
+                alg.process_env_step(obs, rewards, dones, extras)
+                tracker.add(extras)
+                rewards_sum += float(rewards.mean())
+            alg.compute_returns(obs)
+        t1 = time.perf_counter()
+        torch.set_num_threads(threads)
+        losses = update()
+        t2 = time.perf_counter()
+        steps = cfg["num_steps_per_env"] * env.num_envs
+        row = {"phase": phase, "iteration": it, "steps_per_s": steps / (t2 - t0),
+               "collect_steps_per_s": steps / (t1 - t0), "mean_step_reward": rewards_sum / cfg["num_steps_per_env"],
+               "mean_row": float(env.curriculum.rows.mean()),
+               "action_std": float(alg.get_policy().output_std.mean()) if hasattr(alg.get_policy(), "output_std")
+               else 0.0}
+        row.update({f"loss_{k}": float(v) for k, v in losses.items()})
+        rates = tracker.rates()
+        row.update({f"success_{k}": v for k, v in rates.items()})
+        if rates:
+            row["success"] = float(np.mean(list(rates.values())))
+        tracker.clear()
+        curves.append(row)
+        ctx.log_metrics({k: v for k, v in row.items() if isinstance(v, float)}, step=len(curves))
+        ctx.progress(it + 1, total, steps_per_s=row["steps_per_s"], success=row.get("success", float("nan")))
+        runner.current_learning_iteration = it + 1
+        if (it + 1) % checkpoint_every == 0 or it + 1 == total:
+            save_checkpoint(runner, checkpoint, curves, extra_infos)
+    return curves
+
+
+def save_checkpoint(runner, path: Path, curves: list[dict], extra_infos: dict | None = None) -> None:
+    saved = runner.alg.save()
+    saved["iter"] = runner.current_learning_iteration
+    saved["infos"] = {"curves": curves, **(extra_infos or {})}
+    save_atomic(saved, path)

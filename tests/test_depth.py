@@ -1,0 +1,270 @@
+"""Depth cameras (ray caster, pinhole geometry) and the paper's depth noise model, including the real-image path."""
+
+import numpy as np
+import pytest
+import trimesh
+
+from sim.sensors.depth import ANYMAL_D_MOUNTS, CameraMount, DepthCameras, quat_to_matrix, yaw_quat
+from sim.sensors.noise import DepthNoiseConfig, DepthNoiseModel, matched_fov_deg, process_real
+from sim.sensors.raycast import RayCaster
+
+ALL_OFF = dict(clip=True, edge_noise=False, holes=False, blind_spot=False, blur=False)
+
+
+def ground(size=40.0):
+    g = trimesh.creation.box((size, size, 1.0))
+    g.apply_translation((0, 0, -0.5))  # top face at z = 0
+    return g
+
+
+def with_box(center, extents):
+    b = trimesh.creation.box(extents)
+    b.apply_translation(center)
+    return trimesh.util.concatenate([ground(), b])
+
+
+def pitch_quat(theta):
+    return np.array([np.cos(theta / 2), 0.0, np.sin(theta / 2), 0.0])
+
+
+# ---- ray caster ------------------------------------------------------------------------------------------------------
+
+def test_raycaster_distances_misses_and_range_limit():
+    caster = RayCaster(ground())
+    o = np.array([[0, 0, 2.0], [0, 0, 2.0], [5, 5, 1.0]])
+    d = np.array([[0, 0, -1.0], [0, 0, 1.0], [0.6, 0, -0.8]])
+    r = caster.cast(o, d)
+    assert r.dtype == np.float32
+    np.testing.assert_allclose(r[[0, 2]], [2.0, 1.25], atol=1e-5)
+    assert np.isinf(r[1])
+    r = caster.cast(o, d, max_dist=1.5)
+    assert np.isinf(r[0]) and r[2] == pytest.approx(1.25, abs=1e-5)
+
+
+def test_raycaster_threads_give_identical_results_far_from_origin():
+    mesh = ground(10.0)
+    mesh.apply_translation((1000.0, -2000.0, 0))  # float32 precision is kept by centring the scene
+    rng = np.random.default_rng(0)
+    o = np.c_[rng.uniform(996, 1004, (20000, 1)), rng.uniform(-2004, -1996, (20000, 1)), np.full((20000, 1), 1.0)]
+    d = np.c_[rng.normal(0, 0.3, (20000, 2)), -np.ones((20000, 1))]
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    one, two = RayCaster(mesh, num_threads=1).cast(o, d), RayCaster(mesh, num_threads=2).cast(o, d)
+    np.testing.assert_array_equal(one, two)
+    hit = np.isfinite(one)
+    np.testing.assert_allclose(one[hit], (1.0 / -d[hit, 2]), rtol=1e-5)
+
+
+def test_raycaster_rejects_bad_mesh():
+    with pytest.raises(ValueError, match="face"):
+        RayCaster(trimesh.Trimesh(vertices=np.zeros((3, 3)), faces=np.zeros((0, 3), dtype=int)))
+
+
+# ---- camera geometry -------------------------------------------------------------------------------------------------
+
+def test_quaternion_convention_matches_mujoco_wxyz():
+    r = quat_to_matrix(yaw_quat(np.pi / 2))
+    np.testing.assert_allclose(r @ [1, 0, 0], [0, 1, 0], atol=1e-12)
+    r = quat_to_matrix(pitch_quat(np.deg2rad(30)))  # positive rotation about y tips the nose down
+    assert (r @ [1, 0, 0])[2] < 0
+
+
+@pytest.mark.parametrize("base_pitch_deg", [0.0, 10.0])
+def test_flat_ground_centre_pixel_is_analytic(base_pitch_deg):
+    # odd image size: the centre pixel lies exactly on the optical axis, so z-depth = camera height / sin(pitch)
+    cams = DepthCameras(RayCaster(ground()), ANYMAL_D_MOUNTS, width=49, height=33)
+    base = np.array([[3.0, -2.0, 0.55]])
+    rot = quat_to_matrix(yaw_quat(0.7)) @ quat_to_matrix(pitch_quat(np.deg2rad(base_pitch_deg)))
+    q = _mul(yaw_quat(0.7), pitch_quat(np.deg2rad(base_pitch_deg)))[None]  # the same rotation as a quaternion
+    img = cams.render(base, q)
+    assert img.shape == (1, 4, 33, 49) and img.dtype == np.float32
+    for c, mount in enumerate(ANYMAL_D_MOUNTS[:2]):  # front cameras look down at the ground
+        cam_z = base[0, 2] + (rot @ np.array(mount.position))[2]
+        expect = cam_z / np.sin(np.deg2rad(mount.pitch_deg + base_pitch_deg))
+        assert img[0, c, 16, 24] == pytest.approx(expect, rel=1e-4)
+    # a camera pointing straight down sees a plane perpendicular to its axis: the same z-depth in every pixel
+    down = DepthCameras(RayCaster(ground()), [CameraMount("down", (0.0, 0.0, 0.0), pitch_deg=90.0)])
+    np.testing.assert_allclose(down.render(np.array([[0, 0, 1.25]]), yaw_quat(np.array([0.3]))), 1.25, rtol=1e-5)
+
+
+def _mul(a, b):
+    w1, x1, y1, z1 = a
+    w2, x2, y2, z2 = b
+    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+
+
+def test_box_in_front_is_seen_by_front_camera_only():
+    base, quat = np.array([[0.0, 0.0, 0.55]]), yaw_quat(np.array([0.0]))
+    cams = DepthCameras(RayCaster(with_box((1.25, 0, 0.5), (0.5, 2.0, 1.0))), ANYMAL_D_MOUNTS, width=49, height=33)
+    bare = DepthCameras(RayCaster(ground()), ANYMAL_D_MOUNTS, width=49, height=33)
+    img, ref = cams.render(base, quat), bare.render(base, quat)
+    # front upper: the centre ray meets the box face at x = 1.0 after 0.601 m forward, 15 deg down
+    assert img[0, 0, 16, 24] == pytest.approx((1.0 - 0.399) / np.cos(np.deg2rad(15.0)), rel=1e-4)
+    assert np.isinf(ref[0, 0, 0]).all() and np.isfinite(img[0, 0, 0]).all()  # the box fills the sky row
+    np.testing.assert_allclose(img[0, 2:], ref[0, 2:], rtol=1e-5)  # rear cameras: unchanged
+    # and turning the robot around moves the box into the rear cameras
+    back = cams.render(base, yaw_quat(np.array([np.pi])))
+    assert np.isfinite(back[0, 2, 0]).all()
+
+
+def test_render_subset_matches_full_render():
+    rng = np.random.default_rng(1)
+    cams = DepthCameras(RayCaster(with_box((1.0, 0.5, 0.3), (0.4, 0.4, 0.6))), width=24, height=16)
+    pos = np.c_[rng.uniform(-0.5, 0.5, (5, 2)), np.full(5, 0.55)]
+    quat = yaw_quat(rng.uniform(-np.pi, np.pi, 5))
+    full = cams.render(pos, quat)
+    env_ids, cam_ids = np.array([4, 0, 2, 2]), np.array([1, 3, 0, 2])
+    np.testing.assert_array_equal(cams.render_subset(pos, quat, env_ids, cam_ids), full[env_ids, cam_ids])
+
+
+def test_max_depth_reports_far_pixels_as_inf():
+    cams = DepthCameras(RayCaster(ground()), max_depth=2.0)
+    free = DepthCameras(RayCaster(ground()))
+    base, quat = np.array([[0, 0, 0.55]]), yaw_quat(np.array([0.0]))
+    a, b = cams.render(base, quat), free.render(base, quat)
+    near = b <= 2.0
+    np.testing.assert_array_equal(a[near], b[near])
+    assert np.isinf(a[~near]).all()
+
+
+# ---- noise model -----------------------------------------------------------------------------------------------------
+
+def scene_images(n=4):
+    cams = DepthCameras(RayCaster(with_box((1.3, 0.2, 0.3), (0.5, 0.8, 0.6))))
+    rng = np.random.default_rng(3)
+    return cams.render(np.c_[rng.uniform(-0.3, 0.3, (n, 2)), np.full(n, 0.55)], yaw_quat(rng.uniform(-0.5, 0.5, n)))
+
+
+def test_clip_range_and_empties():
+    cfg = DepthNoiseConfig(**ALL_OFF)
+    raw = np.full((1, 1, 32, 48), 1.0, np.float32)
+    raw[0, 0, 0, :4] = [np.inf, 0.1, 3.0, -1.0]
+    out = DepthNoiseModel(cfg, 1, 1, np.random.default_rng(0)).apply(raw)
+    np.testing.assert_array_equal(out[0, 0, 0, :5], [2.0, 2.0, 2.0, 2.0, 1.0])
+    # full model on a rendered scene: everything within [min_depth, max_depth], the input untouched
+    img = scene_images()
+    before = img.copy()
+    full = DepthNoiseModel(DepthNoiseConfig(), 4, 4, np.random.default_rng(0)).apply(img)
+    np.testing.assert_array_equal(img, before)
+    assert full.shape == img.shape and full.dtype == np.float32
+    assert full.min() >= 0.15 and full.max() <= 2.0
+
+
+def hole_masks(frames=60, n=16):
+    cfg = DepthNoiseConfig(**{**ALL_OFF, "holes": True, "hole_threshold_range": (1.0, 1.0)})
+    model = DepthNoiseModel(cfg, n, 1, np.random.default_rng(0))
+    img = np.ones((n, 1, 32, 48), np.float32)
+    return np.stack([model.apply(img)[:, 0] == 2.0 for _ in range(frames)])  # (T, n, H, W)
+
+
+def test_holes_are_correlated_in_time_and_evolve():
+    masks = hole_masks()
+    p = masks.mean()
+    assert 0.05 < p < 0.35  # 1 sigma threshold on unit-variance noise: ~16 % of pixels
+    iou_next = (masks[1:] & masks[:-1]).sum() / (masks[1:] | masks[:-1]).sum()
+    iou_far = (masks[40:] & masks[:-40]).sum() / (masks[40:] | masks[:-40]).sum()
+    chance = p / (2 - p)  # IoU of two independent masks with p
+    assert iou_next > 0.8 and iou_next > 4 * chance
+    assert iou_far < 0.4  # after 40 frames (2 lattice units of time) the pattern has moved on
+
+
+def test_blind_spot_columns():
+    cfg = DepthNoiseConfig(**{**ALL_OFF, "blind_spot": True})
+    model = DepthNoiseModel(cfg, 200, 4, np.random.default_rng(0))
+    out = model.apply(np.ones((200, 4, 32, 48), np.float32))
+    empty_cols = (out == 2.0).all(axis=2)  # (N, C, W)
+    k = empty_cols.sum(-1)
+    assert k.min() == 1 and k.max() == 5 and len(np.unique(k)) == 5
+    leading = np.argmin(empty_cols, axis=-1)  # first non-empty column == number of empty leading ones
+    np.testing.assert_array_equal(leading, k)
+    kept = np.arange(48)[None, None, None, :] >= k[..., None, None]  # (N, C, 1, W)
+    assert (out[np.broadcast_to(kept, out.shape)] == 1.0).all()
+    before = model.blind_cols.copy()
+    model.reset(np.arange(100))
+    assert (model.blind_cols[:400] != before[:400]).any() and (model.blind_cols[400:] == before[400:]).all()
+
+
+def test_edge_noise_only_near_depth_edges():
+    cfg = DepthNoiseConfig(**{**ALL_OFF, "edge_noise": True, "edge_empty_prob": 0.5, "edge_shuffle_prob": 0.5})
+    img = np.full((8, 1, 32, 48), 1.0, np.float32)
+    img[:, :, :, 24:] = 1.8  # one vertical depth step between columns 23 and 24
+    out = DepthNoiseModel(cfg, 8, 1, np.random.default_rng(0)).apply(img)
+    changed = (out != img).any(axis=(0, 1, 2))
+    assert changed[21:27].any() and not changed[:21].any() and not changed[27:].any()
+    # emptied or swapped with a neighbour, never invented
+    assert set(np.unique(out).tolist()) <= set(np.float32([1.0, 1.8, 2.0]).tolist())
+
+
+def test_blur_reduces_high_frequency_energy_and_matches_real_path():
+    cfg = DepthNoiseConfig(**{**ALL_OFF, "blur": True})
+    checker = (np.indices((32, 48)).sum(0) % 2).astype(np.float32) + 0.5
+    out = DepthNoiseModel(cfg, 1, 1, np.random.default_rng(0)).apply(checker[None, None])[0, 0]
+
+    def hf(x):
+        return np.abs(np.fft.fft2(x - x.mean()))[8:-8, 12:-12].sum()
+
+    assert hf(out) < 0.3 * hf(checker)
+    np.testing.assert_allclose(process_real(checker, cfg), out, atol=1e-6)  # same size: same kernel, same result
+
+
+def test_batched_filters_equal_a_per_image_loop():
+    import cv2
+
+    from sim.sensors.noise import _per_image
+
+    x = np.random.default_rng(0).uniform(0.2, 2.0, (7, 32, 48)).astype(np.float32)
+    filters = [(lambda s: cv2.GaussianBlur(s, (5, 5), 1.3, borderType=cv2.BORDER_REPLICATE), 2),
+               (lambda s: cv2.Sobel(s, cv2.CV_32F, 0, 1, ksize=3, borderType=cv2.BORDER_REPLICATE), 1),
+               (lambda s: cv2.dilate(s, np.ones((5, 5), np.uint8), borderType=cv2.BORDER_REPLICATE), 2)]
+    for fn, radius in filters:
+        np.testing.assert_array_equal(_per_image(fn, x, radius), np.stack([fn(im) for im in x]))
+
+
+def test_same_seed_same_noise():
+    img = scene_images()
+    a = DepthNoiseModel(DepthNoiseConfig(), 4, 4, np.random.default_rng(7))
+    b = DepthNoiseModel(DepthNoiseConfig(), 4, 4, np.random.default_rng(7))
+    c = DepthNoiseModel(DepthNoiseConfig(), 4, 4, np.random.default_rng(8))
+    for _ in range(3):
+        x, y, z = a.apply(img), b.apply(img), c.apply(img)
+        np.testing.assert_array_equal(x, y)
+    assert not np.array_equal(x, z)
+
+
+def test_flat_subset_input_and_steps():
+    img = scene_images()
+    model = DepthNoiseModel(DepthNoiseConfig(), 4, 4, np.random.default_rng(0))
+    flat = model.apply(img[[1, 3], [0, 2]], env_ids=[1, 3], cam_ids=[0, 2])
+    assert flat.shape == (2, 32, 48)
+    steps = model.steps(img)
+    assert list(steps) == ["raw", "clip", "edge_noise", "holes", "blind_spot", "blur"]
+    assert all(v.shape == img.shape for v in steps.values())
+    with pytest.raises(ValueError, match="expected"):
+        model.apply(img[:2])
+
+
+def test_config_validation():
+    with pytest.raises(ValueError, match="hole_threshold_range"):
+        DepthNoiseConfig(hole_threshold_range=(2.0, 1.0))
+    with pytest.raises(ValueError, match="odd"):
+        DepthNoiseConfig(blur_ksize=4)
+    with pytest.raises(ValueError, match="min_depth"):
+        DepthNoiseConfig(min_depth=3.0)
+
+
+def test_process_real_shape_and_range():
+    rng = np.random.default_rng(0)
+    frame = rng.uniform(0.0, 6.0, (480, 848)).astype(np.float32)
+    frame[rng.random(frame.shape) < 0.1] = 0.0  # RealSense: 0 = no data
+    cfg = DepthNoiseConfig()
+    out = process_real(frame, cfg)
+    assert out.shape == (32, 48) and out.dtype == np.float32
+    assert out.min() >= 0.15 and out.max() <= 2.0
+    np.testing.assert_allclose(process_real(np.full((480, 848), 1.2), cfg), 1.2, atol=1e-6)
+    cropped = DepthNoiseConfig(real_crop_px=(1, 1, 4, 4))
+    assert process_real(frame, cropped).shape == (32, 48)
+    hf, vf = matched_fov_deg(cropped)
+    assert hf < 87.0 and vf < 58.0 and matched_fov_deg(cfg) == pytest.approx((87.0, 58.0))
+    assert set(cfg.real_params()) >= {"max_depth", "min_depth", "blur_ksize", "blur_sigma", "image_hw", "real_crop_px"}
+    with pytest.raises(ValueError, match="one \\(h, w\\) depth frame"):
+        process_real(np.zeros((2, 3, 4)), cfg)

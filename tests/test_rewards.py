@@ -1,0 +1,91 @@
+"""Each Table-2 reward term against a hand-computed case."""
+
+import numpy as np
+import pytest
+
+from sim import rewards
+from sim.backend import State
+from sim.config import PAPER_REWARDS, RewardConfig
+
+
+def _state(**overrides) -> State:
+    n = 1
+    base = dict(
+        base_pos=np.array([[1.0, 2.0, 0.5]]), base_quat=np.array([[1.0, 0, 0, 0]]), rot=np.eye(3)[None],
+        lin_vel_b=np.zeros((n, 3)), ang_vel_b=np.zeros((n, 3)), lin_vel_w=np.zeros((n, 3)),
+        gravity_b=np.array([[0, 0, -1.0]]), joint_pos=np.zeros((n, 12)), joint_vel=np.zeros((n, 12)),
+        torque=np.zeros((n, 12)), torque_desired=np.zeros((n, 12)), foot_force=np.zeros((n, 4)),
+        foot_vel=np.zeros((n, 4, 3)), collision=np.zeros(n, dtype=bool))
+    base.update(overrides)
+    return State(**base)
+
+
+def _inputs(state=None, prev=None, **overrides) -> rewards.RewardInputs:
+    base = dict(
+        state=state or _state(), prev=prev or _state(), targets=np.zeros((1, 12)), prev_targets=np.zeros((1, 12)),
+        target_pos=np.array([[1.0, 3.0, 0.5]]), target_heading=np.array([0.0]), heading=np.array([0.0]),
+        time_left=np.array([0.5]), at_target=np.array([False]), terminated=np.array([False]), dt=0.02,
+        default_pose=np.zeros(12), velocity_limit=8.5, effort_limit=80.0, cfg=RewardConfig())
+    base.update(overrides)
+    return rewards.RewardInputs(**base)
+
+
+def test_every_table2_term_exists_with_its_paper_weight():
+    assert set(rewards.TERMS) == set(PAPER_REWARDS)
+    cfg = RewardConfig()
+    assert cfg.weights["track_position"] == 10 and cfg.weights["termination"] == -2e3
+    assert cfg.weights["feet_force"] == -1e-5 and cfg.weights["dont_wait"] == -1
+
+
+def test_tracking_only_in_the_last_second():
+    x = _inputs()  # 1 m from the target, t* = 0.5
+    assert rewards.track_position(x) == pytest.approx([0.5])
+    assert rewards.track_position(_inputs(time_left=np.array([1.5]))) == pytest.approx([0.0])
+    h = _inputs(heading=np.array([0.4]), target_heading=np.array([-0.4]))
+    assert rewards.track_heading(h) == pytest.approx([1 - 0.5 * 0.8])
+    wrapped = _inputs(heading=np.array([3.1]), target_heading=np.array([-3.1]))  # 0.083 rad apart, not 6.2
+    assert rewards.track_heading(wrapped) == pytest.approx([1 - 0.5 * (2 * np.pi - 6.2)])
+
+
+def test_regularisers():
+    qd = np.zeros((1, 12)); qd[0, 0] = 10.0; qd[0, 1] = -3.0
+    tau = np.zeros((1, 12)); tau[0, 2] = 90.0; tau[0, 3] = -20.0
+    s = _state(joint_vel=qd, torque=tau, torque_desired=tau, foot_force=np.array([[800.0, 100, 0, 0]]))
+    x = _inputs(state=s)
+    assert rewards.joint_velocity(x) == pytest.approx([109.0])
+    assert rewards.torque(x) == pytest.approx([8100 + 400])
+    assert rewards.joint_velocity_limit(x) == pytest.approx([1.5])
+    assert rewards.torque_limit(x) == pytest.approx([10.0])
+    assert rewards.feet_force(x) == pytest.approx([100.0 ** 2])
+
+
+def test_accelerations_and_action_rate():
+    prev = _state(foot_vel=np.zeros((1, 4, 3)))
+    fv = np.zeros((1, 4, 3)); fv[0, 0] = [0.02, 0, 0]; fv[0, 1] = [0, 0.04, 0]
+    s = _state(lin_vel_b=np.array([[0.02, 0, 0]]), ang_vel_b=np.array([[0, 0.2, 0]]), foot_vel=fv)
+    t = np.zeros((1, 12)); t[0, 5] = 0.3
+    x = _inputs(state=s, prev=prev, targets=t)
+    assert rewards.base_acceleration(x) == pytest.approx([1.0 ** 2 + 0.02 * 10.0 ** 2])
+    assert rewards.feet_acceleration(x) == pytest.approx([1.0 + 2.0])
+    assert rewards.action_rate(x) == pytest.approx([0.09])
+
+
+def test_indicator_terms():
+    slow = _inputs(state=_state(lin_vel_b=np.array([[0.1, 0, 0]])))
+    fast = _inputs(state=_state(lin_vel_b=np.array([[0.5, 0, 0]])))
+    assert rewards.dont_wait(slow) == [1.0] and rewards.dont_wait(fast) == [0.0]
+    q = np.zeros((1, 12)); q[0, 0] = 0.3; q[0, 1] = 0.4
+    assert rewards.stand_at_target(_inputs(state=_state(joint_pos=q), at_target=np.array([True]))) == pytest.approx([0.5])
+    assert rewards.stand_at_target(_inputs(state=_state(joint_pos=q))) == pytest.approx([0.0])
+    assert rewards.collision(_inputs(state=_state(collision=np.array([True])))) == [1.0]
+    assert rewards.termination(_inputs(terminated=np.array([True]))) == [1.0]
+
+
+def test_total_is_weighted_and_scaled_by_dt():
+    x = _inputs(terminated=np.array([True]))
+    total, terms = rewards.compute(x)
+    assert terms["termination"] == pytest.approx([-2e3 * 0.02])
+    assert terms["track_position"] == pytest.approx([10 * 0.02 * 0.5])
+    assert total == pytest.approx(sum(terms.values()))
+    with pytest.raises(ValueError, match="unknown reward terms"):
+        RewardConfig(weights={"tracking": 1.0})
