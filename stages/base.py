@@ -24,7 +24,16 @@ class StageConfig(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
+    # Inputs the stage accepts, checked when a pipeline loads: name -> "one" (exactly one artifact), "many" (a list of
+    # one or more) or "optional" (zero or one). None accepts any inputs (the stage checks them at run time).
+    INPUTS: ClassVar[dict[str, str] | None] = None
+
     seed: int = 0
+
+    def env_spec(self) -> dict[str, Any]:
+        """The observation/action layout this config trains against (part of the content key). Torch-free: the
+        orchestrator calls it to decide what is cached without importing the stage."""
+        return {}
 
 
 @dataclass(frozen=True)

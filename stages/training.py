@@ -87,7 +87,7 @@ def run_iterations(runner, env, total: int, ctx, checkpoint: Path, curves: list[
         row = {"phase": phase, "iteration": it, "steps_per_s": steps / (t2 - t0),
                "collect_steps_per_s": steps / (t1 - t0), "mean_step_reward": rewards_sum / cfg["num_steps_per_env"],
                "mean_row": float(env.curriculum.rows.mean()),
-               "action_std": float(alg.get_policy().output_std.mean()) if hasattr(alg.get_policy(), "output_std")
+               "action_std": float(alg.get_policy().output_std.detach().mean()) if hasattr(alg.get_policy(), "output_std")
                else 0.0}
         row.update({f"loss_{k}": float(v) for k, v in losses.items()})
         rates = tracker.rates()

@@ -1,0 +1,80 @@
+"""Expert skill training: PPO with elevation-map perception and symmetry augmentation on one terrain (or a mix)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from sim.layout import EXPERT_OBS
+from stages.artifacts import policy_env_spec, write_curves
+from stages.base import InputArtifact, Stage, StageContext, StageOutput
+from stages.evaluate.rollout import success_rate
+from stages.expert.config import ExpertConfig
+from stages.models_io import check_layout, load_checkpoint, policy_infos, read_policy_infos
+from stages.rl_config import expert_ppo_cfg
+from stages.training import resume, run_iterations, save_atomic
+
+POLICY_FILE = "policy.pt"
+
+
+class ExpertStage(Stage):
+    kind = "expert"
+    Config = ExpertConfig
+
+    def run(self, ctx: StageContext) -> StageOutput:
+        from rsl_rl.runners import OnPolicyRunner
+
+        from sim.env import ParkourEnv
+
+        cfg: ExpertConfig = self.config
+        torch.manual_seed(cfg.seed)
+        env = ParkourEnv(cfg.env_config())
+        train_cfg = expert_ppo_cfg(cfg.ppo)
+        runner = OnPolicyRunner(env, train_cfg, log_dir=None)
+        obs = env.get_observations()
+        infos = policy_infos("expert", train_cfg["actor"], EXPERT_OBS, obs, tuple(cfg.terrains))
+        ctx.log_params({"terrains": ",".join(cfg.terrains), "num_envs": cfg.num_envs, "iterations": cfg.iterations,
+                        **{f"ppo.{k}": v for k, v in cfg.ppo.model_dump().items()}})
+
+        checkpoint = ctx.checkpoint_path()
+        curves = resume(runner, checkpoint)
+        if not curves and (start := ctx.inputs.get("init_from")) is not None:
+            self._init_from(runner, start, obs)  # the paper starts low wall from climb
+        curves = run_iterations(runner, env, cfg.iterations, ctx, checkpoint, curves,
+                                checkpoint_every=cfg.checkpoint_every, extra_infos=infos)
+
+        out = Path(ctx.output_dir)
+        saved = runner.alg.save()
+        saved.update(iter=runner.current_learning_iteration, infos={**infos, "curves": curves})
+        save_atomic(saved, out / POLICY_FILE)
+        write_curves(curves, out / "curves.csv")
+        metrics = self._final_success(runner, env, cfg)
+        (out / "config.json").write_text(json.dumps({"stage": cfg.model_dump(mode="json"), "runner": train_cfg},
+                                                    indent=2, default=str))
+        return StageOutput(kind="expert", path=out, terrains=tuple(cfg.terrains),
+                           env_spec=policy_env_spec(infos), metrics=metrics)
+
+    @staticmethod
+    def _init_from(runner, start: InputArtifact, obs) -> None:
+        path = Path(start.path) / POLICY_FILE
+        ckpt = load_checkpoint(path)
+        check_layout(read_policy_infos(ckpt, path, "expert"), obs, f"init_from {start.ref}")
+        runner.alg.load(ckpt, {"actor": True, "critic": True}, strict=True)
+
+    @staticmethod
+    def _final_success(runner, env, cfg: ExpertConfig) -> dict[str, float]:
+        """Success per difficulty row with the deterministic policy: the curriculum's view of the expert."""
+        if cfg.eval_episodes == 0:
+            return {}
+        policy = runner.get_inference_policy()
+        metrics = {}
+        env.curriculum.enabled = False
+        for row in range(env.world.num_rows):
+            env.set_rows(row)
+            rate, _ = success_rate(policy, env, cfg.eval_episodes)
+            metrics[f"success_row{row}"] = rate
+        metrics["success"] = float(np.mean(list(metrics.values())))
+        return metrics

@@ -1,0 +1,98 @@
+"""Policy checkpoints: the metadata stored with them, the layout check, and loading a student into a PPO actor.
+
+rsl_rl's runners save `{"actor_state_dict" | "student_state_dict", ..., "iter", "infos"}`; we put our metadata under
+`infos["policy"]` (`runner.save(path, infos=policy_infos(...))`): the model kind, its class config, the observation
+groups it reads and their layout (shapes + segment names) with `sim.layout.layout_hash`, so a checkpoint trained on
+another layout is refused with both layouts named.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import torch
+import torch.nn as nn
+from tensordict import TensorDict
+
+from sim.layout import GROUPS, layout_hash
+
+POLICY_KINDS = ("expert", "student")
+
+
+def obs_layout(obs: TensorDict, groups: list[str] | tuple[str, ...]) -> dict[str, list[int]]:
+    """{group: per-env shape} of the given groups in an env's observations."""
+    missing = [g for g in groups if g not in obs.keys()]
+    if missing:
+        raise KeyError(f"observation groups {missing} not in the env's observations {list(obs.keys())}")
+    return {g: list(obs[g].shape[1:]) for g in groups}
+
+
+def describe_layout(layout: dict[str, list[int]]) -> dict[str, dict[str, Any]]:
+    """Shapes plus segment names: what `layout_hash` fingerprints, in readable form for error messages."""
+    return {g: {"shape": list(s), "segments": [seg.name for seg in GROUPS[g].segments] if g in GROUPS else []}
+            for g, s in sorted(layout.items())}
+
+
+def policy_infos(kind: str, model_cfg: dict, obs_groups: list[str] | tuple[str, ...], obs: TensorDict,
+                 terrains: list[str] | tuple[str, ...] = (), name: str = "") -> dict[str, Any]:
+    """`infos` for `runner.save(path, infos=...)`: what a later stage needs to rebuild and check the policy."""
+    if kind not in POLICY_KINDS:
+        raise ValueError(f"policy kind must be one of {POLICY_KINDS}, got {kind!r}")
+    layout = obs_layout(obs, obs_groups)
+    return {"policy": {
+        "kind": kind,
+        "name": name,
+        "model_cfg": dict(model_cfg),
+        "obs_groups": list(obs_groups),
+        "obs_layout": describe_layout(layout),
+        "layout_hash": layout_hash(layout),
+        "terrains": list(terrains),
+    }}
+
+
+def read_policy_infos(checkpoint: dict, source: str | Path, kind: str) -> dict[str, Any]:
+    info = (checkpoint.get("infos") or {}).get("policy")
+    if info is None:
+        raise ValueError(f"{source}: checkpoint has no infos['policy'] metadata (save it with "
+                         "runner.save(path, infos=stages.models_io.policy_infos(...)))")
+    if info.get("kind") != kind:
+        raise ValueError(f"{source}: checkpoint holds a policy of kind {info.get('kind')!r}, expected {kind!r}")
+    return info
+
+
+def check_layout(info: dict[str, Any], obs: TensorDict, what: str) -> None:
+    """Refuse a policy whose observation layout differs from the env's, naming both."""
+    env = obs_layout(obs, info["obs_groups"])
+    if layout_hash(env) != info["layout_hash"]:
+        theirs, ours = info["obs_layout"], describe_layout(env)
+        differ = [g for g in ours if theirs.get(g) != ours[g]] or "segment names"
+        raise ValueError(f"{what}: observation layout differs from the env's in {differ}: trained on {theirs} "
+                         f"(hash {info['layout_hash']}), but the env provides {ours} (hash {layout_hash(env)})")
+
+
+def load_student_weights(actor: nn.Module, checkpoint: dict, source: str | Path = "checkpoint",
+                         drop_distribution: bool = True) -> None:
+    """Load a foundation (`student_state_dict`) or fine-tuned (`actor_state_dict`) student into `actor` exactly.
+
+    With `drop_distribution` the checkpoint's action std is dropped, so the actor keeps the (small) initial std it was
+    built with. Anything else that does not match the actor's parameters and buffers one-to-one is refused.
+    """
+    state = checkpoint.get("student_state_dict") or checkpoint.get("actor_state_dict")
+    if state is None:
+        raise ValueError(f"{source}: no student_state_dict or actor_state_dict; not a student checkpoint")
+    own = actor.state_dict()
+    if drop_distribution:
+        state = {k: v for k, v in state.items() if not k.startswith("distribution.")}
+        own = {k: v for k, v in own.items() if not k.startswith("distribution.")}
+    missing, unexpected = sorted(set(own) - set(state)), sorted(set(state) - set(own))
+    wrong = sorted(k for k in set(own) & set(state) if own[k].shape != state[k].shape)
+    if missing or unexpected or wrong:
+        raise ValueError(f"{source}: not a student of this architecture (missing {missing[:4]}, unexpected "
+                         f"{unexpected[:4]}, shape mismatch {wrong[:4]})")
+    actor.load_state_dict(state, strict=not drop_distribution)
+
+
+def load_checkpoint(path: str | Path) -> dict:
+    # rsl_rl checkpoints hold plain Python objects (infos); they are our own files, not untrusted input.
+    return torch.load(path, map_location="cpu", weights_only=False)
