@@ -1,1 +1,11 @@
+"""Artifact registry on MLflow 3: register stage outputs, resolve `name@alias|vN`, lineage, aliases.
 
+`from registry import Registry` is cheap: MLflow is imported only when something is written or a shared server is
+queried.
+"""
+
+from registry.record import ArtifactRecord
+from registry.refs import Ref, parse_ref
+from registry.store import Registry, RegistryError
+
+__all__ = ["ArtifactRecord", "Ref", "Registry", "RegistryError", "parse_ref"]

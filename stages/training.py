@@ -109,3 +109,13 @@ def save_checkpoint(runner, path: Path, curves: list[dict], extra_infos: dict | 
     saved["iter"] = runner.current_learning_iteration
     saved["infos"] = {"curves": curves, **(extra_infos or {})}
     save_atomic(saved, path)
+
+
+def recent_means(curves: list[dict], prefix: str, window: int) -> dict[str, float]:
+    """Mean of every `prefix*` curve column over the last `window` rows that have it (e.g. success per terrain)."""
+    values: dict[str, list[float]] = defaultdict(list)
+    for row in curves[-window:]:
+        for k, v in row.items():
+            if k.startswith(prefix) and isinstance(v, float) and np.isfinite(v):
+                values[k].append(v)
+    return {k: float(np.mean(v)) for k, v in values.items()}

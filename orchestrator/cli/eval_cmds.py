@@ -1,0 +1,102 @@
+"""`parkour evaluate REF… --terrain T…` and `parkour report PIPELINE --out DIR` (typer only at import time)."""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from orchestrator.clitools import fail, print_json
+
+
+def _input(ref: str):
+    """A registry reference (name@v3, name@alias, bare name) or a plain artifact directory."""
+    from stages.base import InputArtifact
+
+    path = Path(ref)
+    if path.is_dir():
+        if not (path / "policy.pt").is_file():
+            fail(f"{ref}: directory holds no policy.pt; not a policy artifact")
+        return InputArtifact(name=path.name, version=0, kind="policy", path=path)
+    from registry import Registry, RegistryError
+
+    try:
+        return Registry().resolve(ref).to_input()
+    except (RegistryError, ValueError) as e:
+        fail(str(e))
+
+
+def evaluate_cmd(refs: list[str] = typer.Argument(..., help="Policies: name@v3, name@alias, a bare name or a dir."),
+                 terrain: list[str] = typer.Option(..., "--terrain", help="Terrain to evaluate on (repeat)."),
+                 difficulty: float = typer.Option(0.9, "--difficulty", help="Fixed difficulty in [0, 1]."),
+                 episodes: int = typer.Option(1000, "--episodes", help="Roll-outs per policy and terrain."),
+                 num_envs: int = typer.Option(64, "--num-envs", help="Parallel envs."),
+                 seed: int = typer.Option(0, "--seed"),
+                 as_json: bool = typer.Option(False, "--json", help="One object per policy and terrain.")) -> None:
+    """Success rate of each policy on each terrain (not registered; use a pipeline's evaluate stage for that)."""
+    from pydantic import ValidationError
+
+    from orchestrator.context import WorkerContext
+    from stages.evaluate.config import EvaluateConfig
+    from stages.evaluate.stage import EvaluateStage
+    from stages.evaluate.table import SuccessMatrix
+
+    try:
+        cfg = EvaluateConfig(terrains=list(terrain), difficulty=difficulty, episodes=episodes, num_envs=num_envs,
+                             seed=seed)
+    except ValidationError as e:
+        err = e.errors()[0]
+        fail(f"evaluate: {'.'.join(map(str, err['loc'])) or 'config'}: {err['msg']}")
+    inputs = [_input(r) for r in refs]
+    with tempfile.TemporaryDirectory(prefix="parkour-eval-") as wd:
+        ctx = WorkerContext(Path(wd), {"policies": inputs}, 1)
+        try:
+            out = EvaluateStage(cfg).run(ctx)
+        except (ValueError, KeyError, FileNotFoundError) as e:
+            fail(f"evaluate: {e}", 1)
+        matrix = SuccessMatrix.from_json((out.path / "matrix.json").read_text())
+    if as_json:
+        print_json([{"policy": c.policy, "terrain": c.terrain, "success_rate": c.success_rate,
+                     "episodes": c.episodes} for c in matrix.cells.values()])
+    else:
+        typer.echo(matrix.to_markdown(), nl=False)
+
+
+def report_cmd(pipeline: str = typer.Argument(..., help="Pipeline YAML, pipeline name, or a directory of artifacts."),
+               out: Path = typer.Option(..., "--out", help="Directory for report.md, report.html and PNGs.")) -> None:
+    """The pipeline's success matrix and training curves as Markdown + HTML."""
+    from stages.evaluate.report import artifacts_in_dir, write_report
+
+    src = Path(pipeline)
+    if src.is_dir():
+        artifacts = artifacts_in_dir(src)
+        title = src.name
+    else:
+        artifacts, title = _pipeline_artifacts(pipeline)
+    if not artifacts:
+        fail(f"{pipeline}: no registered artifacts found (run the pipeline first)")
+    written = write_report(artifacts, out, title)
+    typer.echo(f"report: {written}")
+
+
+def _pipeline_artifacts(pipeline: str) -> tuple[list[tuple[str, str, Path]], str]:
+    """(name, kind, dir) of the newest version of each artifact the pipeline registered."""
+    from registry import Registry
+
+    name = pipeline
+    if Path(pipeline).is_file():
+        from orchestrator.clitools import load_or_fail
+
+        name = load_or_fail(Path(pipeline)).name
+    newest = {}
+    for rec in Registry().list():
+        if rec.pipeline == name and (rec.name not in newest or rec.version > newest[rec.name].version):
+            newest[rec.name] = rec
+    return [(r.name, r.kind, Path(r.path)) for r in sorted(newest.values(), key=lambda r: r.created)], name
+
+
+def register_top_level(root: typer.Typer) -> None:
+    root.command("evaluate")(evaluate_cmd)
+    root.command("report")(report_cmd)

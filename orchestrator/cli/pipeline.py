@@ -1,0 +1,156 @@
+"""`parkour pipeline plan|run|status` and the top-level `parkour add-terrain`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from orchestrator.clitools import fail, load_or_fail, print_json, split_ids
+
+app = typer.Typer(no_args_is_help=True)
+
+_FILE = typer.Argument(..., help="Pipeline YAML file.", show_default=False)
+_FORCE = typer.Option(None, "--force", help="Rerun this stage even if cached (repeatable, or comma-separated).")
+_JSON = typer.Option(False, "--json", help="Machine-readable output.")
+
+
+def _print_plan(rows, as_json: bool) -> None:
+    if as_json:
+        print_json([{"id": r.id, "kind": r.kind, "status": r.status, "key": r.key, "artifact": r.artifact,
+                     "reason": r.reason} for r in rows])
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table("stage", "kind", "status", "artifact / reason", box=None)
+    style = {"cached": "dim", "run": "cyan", "blocked": "yellow"}
+    for r in rows:
+        table.add_row(r.id, r.kind, f"[{style[r.status]}]{r.status}[/]", r.artifact or r.reason)
+    Console().print(table)
+
+
+@app.command("plan")
+def plan_cmd(file: Path = _FILE, force: Optional[list[str]] = _FORCE, as_json: bool = _JSON) -> None:
+    """Show what a run would do: each stage cached, run or blocked."""
+    from orchestrator.plan import plan
+    from registry import Registry
+
+    pipeline = load_or_fail(file)
+    try:
+        rows = plan(pipeline, Registry(), split_ids(force))
+    except KeyError as e:
+        fail(e.args[0])
+    _print_plan(rows, as_json)
+
+
+@app.command("run")
+def run_cmd(file: Path = _FILE,
+            executor: Optional[str] = typer.Option(None, "--executor", help="local or ray (default: the file's)."),
+            force: Optional[list[str]] = _FORCE,
+            dry_run: bool = typer.Option(False, "--dry-run", help="Print the plan; run nothing."),
+            as_json: bool = _JSON) -> None:
+    """Run the pipeline: reuse cached stages, resume interrupted ones, run the rest in parallel."""
+    pipeline = load_or_fail(file)
+    if executor not in (None, "local", "ray"):
+        fail(f"--executor: expected local or ray, got {executor!r}")
+    if dry_run:
+        return plan_cmd(file, force, as_json)
+    from orchestrator.display import NullDisplay, RichDisplay
+    from orchestrator.engine import Engine
+    from registry import Registry
+
+    display = NullDisplay() if as_json else RichDisplay()
+    try:
+        report = Engine(pipeline, Registry(), display).run(executor=executor, force=split_ids(force))
+    except KeyError as e:
+        fail(e.args[0])
+    except ImportError as e:
+        fail(f"executor {executor or pipeline.executor.kind}: {e}")
+    except KeyboardInterrupt:
+        display.close()
+        typer.echo("interrupted: running stages keep their checkpoints and resume at the next run", err=True)
+        raise typer.Exit(130)
+    display.close()
+    if as_json:
+        print_json(report.to_json())
+    else:
+        n = {s: sum(1 for o in report.stages if o.status == s) for s in ("cached", "done", "failed", "blocked")}
+        typer.echo(f"{pipeline.name}: {n['done']} ran, {n['cached']} cached, {n['failed']} failed, "
+                   f"{n['blocked']} blocked")
+        for o in report.stages:
+            if o.status == "failed":
+                typer.echo(f"failed {o.id}: {o.error}", err=True)
+    if not report.ok:
+        raise typer.Exit(1)
+
+
+@app.command("status")
+def status_cmd(file: Path = _FILE, as_json: bool = _JSON) -> None:
+    """Each stage: done (artifact), running, failed (error), resumable, pending or blocked."""
+    from orchestrator.status import pipeline_status
+    from registry import Registry
+
+    rows = pipeline_status(load_or_fail(file), Registry())
+    if as_json:
+        print_json(rows)
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table("stage", "kind", "status", "detail", box=None)
+    for r in rows:
+        detail = r["artifact"] or r["error"] or r["reason"]
+        if r["progress"] and r["status"] in ("running", "resumable"):
+            detail = f"step {r['progress']['step']}/{r['progress']['total']}"
+        table.add_row(r["id"], r["kind"], r["status"], detail or "")
+    Console().print(table)
+
+
+def add_terrain(name: str = typer.Argument(..., help="New terrain name (lowercase, digits, _)."),
+                mesh: Optional[Path] = typer.Option(None, "--mesh", help="A mesh file (.ply, .obj, .stl, ...)."),
+                spec: Optional[Path] = typer.Option(None, "--spec", help="A terrain spec YAML."),
+                pipeline: Optional[Path] = typer.Option(None, "--pipeline", help="Extend this pipeline."),
+                mix: float = typer.Option(0.03, "--mix", help="Sample fraction of the new terrain (1: alone)."),
+                out: Optional[Path] = typer.Option(None, "--out", help="Write the extended pipeline here."),
+                in_place: bool = typer.Option(False, "--in-place", help="Edit --pipeline itself."),
+                scale: float = typer.Option(1.0, "--scale", help="Mesh units to metres."),
+                up: str = typer.Option("z", "--up", help="The mesh's up axis.")) -> None:
+    """Add a terrain to the catalogue; with --pipeline, append a repeated fine-tune on it (and its evaluation)."""
+    if (mesh is None) == (spec is None):
+        fail("give exactly one of --mesh FILE or --spec FILE.yaml")
+    if not 0.0 < mix <= 1.0:
+        fail(f"--mix must be in (0, 1], got {mix}")
+    base = load_or_fail(pipeline) if pipeline else None
+    if base is not None:
+        from orchestrator.errors import PipelineError
+        from orchestrator.extend import new_entries
+
+        try:
+            new_entries(base, name, mix)  # fail before touching the catalogue
+        except PipelineError as e:
+            fail(str(e))
+    try:
+        from terrains.catalogue import register_user_terrain
+    except ImportError as e:
+        fail(f"the terrain catalogue is not available: {e}")
+    try:
+        info = register_user_terrain(name, mesh=mesh, spec=spec, scale=scale, up=up)
+    except (ValueError, OSError) as e:
+        fail(str(e))
+    typer.echo(f"terrain {info.name} added ({info.source})")
+    if base is None:
+        return
+    from orchestrator.errors import PipelineError
+    from orchestrator.extend import extend_pipeline
+
+    try:
+        target, ids = extend_pipeline(pipeline, name, mix, out=out, in_place=in_place)
+    except PipelineError as e:
+        fail(str(e))
+    typer.echo(f"{target}: added stages {', '.join(ids)} — run it with `parkour pipeline run {target}`")
+
+
+def register_top_level(root: typer.Typer) -> None:
+    root.command("add-terrain")(add_terrain)

@@ -1,0 +1,286 @@
+"""The driver: walks the DAG, reuses cached artifacts, dispatches the rest to an executor, and is the only process
+that writes the registry (one MLflow run per stage, nested under one pipeline run).
+
+Two drivers on one store coordinate through per-key claim locks: the second waits for the first's stage and then
+finds it cached. A stage that fails or is killed keeps its work directory, so the next run resumes it from its
+checkpoint; the other stages' artifacts are registered as they finish.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from orchestrator.context import read_curves, read_params, read_progress, write_json_atomic
+from orchestrator.display import Display, NullDisplay
+from orchestrator.executors import make_executor
+from orchestrator.plan import Blocked, flat_records, resolve_inputs, stage_key, workdir
+from orchestrator.schema import Pipeline, Stage
+from orchestrator.worker import StageTask, TaskResult
+from registry.locks import FileLock
+from registry.mirror import flatten_params
+from registry.record import ArtifactRecord
+from registry.store import Registry
+from stages.base import STAGE_KINDS
+
+POLL_S = 0.5
+
+
+@dataclass
+class StageOutcome:
+    id: str
+    kind: str
+    status: str  # cached | done | failed | blocked | interrupted
+    artifact: str | None = None
+    key: str | None = None
+    error: str = ""
+    seconds: float = 0.0
+
+    def to_json(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+@dataclass
+class RunReport:
+    pipeline: str
+    stages: list[StageOutcome] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return all(s.status in ("cached", "done") for s in self.stages)
+
+    def to_json(self) -> dict[str, Any]:
+        return {"pipeline": self.pipeline, "ok": self.ok, "stages": [s.to_json() for s in self.stages]}
+
+
+@dataclass
+class _Running:
+    stage: Stage
+    key: str
+    inputs: dict[str, Any]
+    claim: FileLock
+    run_id: str
+    started: float
+
+
+class Engine:
+    def __init__(self, pipeline: Pipeline, registry: Registry | None = None, display: Display | None = None):
+        self.pipeline = pipeline
+        self.registry = registry or Registry()
+        self.display = display or NullDisplay()
+        self._pipeline_run: str | None = None
+
+    # -- MLflow mirroring (driver only, under the registry lock) ----------------------------------------------------
+    def _start_stage_run(self, st: Stage, key: str, task: StageTask) -> str:
+        with self.registry.writing() as m:
+            if self._pipeline_run is None:
+                self._pipeline_run = m.start_run(self.pipeline.name, self.pipeline.name,
+                                                 tags={"parkour.pipeline": self.pipeline.file},
+                                                 params={"file": self.pipeline.file})
+            return m.start_run(self.pipeline.name, st.id, parent_run_id=self._pipeline_run,
+                               tags={"parkour.stage_kind": st.kind, "parkour.content_key": key,
+                                     "parkour.num_threads": str(task.num_threads)},
+                               params=flatten_params(st.config.model_dump(mode="json")))
+
+    def _mirror_logs(self, run_id: str, wd: Path, status: str) -> None:
+        with self.registry.writing() as m:
+            m.log_curves(run_id, read_curves(wd))
+            params = read_params(wd)
+            if params:
+                m.log_params(run_id, {f"stage.{k}": v for k, v in params.items()})
+            if (wd / "worker.log").exists():
+                m.client.log_artifact(run_id, str(wd / "worker.log"))
+            m.end_run(run_id, status)
+
+    # -- one finished task -----------------------------------------------------------------------------------------
+    def _finish(self, r: _Running, result: TaskResult) -> StageOutcome:
+        st, wd = r.stage, workdir(self.registry, r.key)
+        out = StageOutcome(st.id, st.kind, "failed", key=r.key, seconds=time.time() - r.started)
+        try:
+            if result.ok:
+                out.artifact, out.status = self._register(r, result).ref, "done"
+            else:
+                out.error = result.error
+        except Exception as e:  # noqa: BLE001 — a registry failure fails this stage, not the run
+            out.error = f"registering failed: {type(e).__name__}: {e}"
+        try:
+            if out.status != "done":
+                write_json_atomic(wd / "state.json", {"state": "failed", "error": out.error, "time": time.time(),
+                                                      "log": str(wd / "worker.log")})
+            self._mirror_logs(r.run_id, wd, "FINISHED" if out.status == "done" else "FAILED")
+        except Exception as e:  # noqa: BLE001 — curves are a mirror; the artifact (or the failure) stands
+            self.display.event(st.id, "warning", f"mirroring logs to MLflow failed: {e}")
+        finally:
+            if out.status == "done":
+                shutil.rmtree(wd, ignore_errors=True)  # registered: a forced rerun must start fresh
+            r.claim.release()
+        return out
+
+    def _register(self, r: _Running, result: TaskResult) -> ArtifactRecord:
+        st, output = r.stage, result.output
+        rec = self.registry.register(name=st.artifact_name, output=output, content_key=r.key, digest=result.digest,
+                                     parents=flat_records(r.inputs), config=st.config.model_dump(mode="json"),
+                                     stage_kind=st.kind, stage_id=st.id, pipeline=self.pipeline.name,
+                                     run_id=r.run_id)
+        if output.kind == "evaluation":
+            with self.registry.writing() as m:
+                m.log_artifacts(r.run_id, Path(output.path), "evaluation")
+        for ref, metrics in (output.metadata.get("policy_metrics") or {}).items():
+            self.registry.attach_metrics(ref, metrics, run_id=r.run_id)
+        return rec
+
+    # -- the loop ----------------------------------------------------------------------------------------------------
+    def run(self, executor: str | None = None, force: set[str] | frozenset[str] = frozenset()) -> RunReport:
+        p = self.pipeline
+        unknown = set(force) - set(p.stages)
+        if unknown:
+            raise KeyError(f"--force: no stage {', '.join(sorted(unknown))} in {p.file}")
+        kind = executor or p.executor.kind
+        pool = None
+        outcomes: dict[str, StageOutcome] = {}
+        records: dict[str, ArtifactRecord] = {}
+        keys: dict[str, str] = {}
+        running: dict[str, _Running] = {}
+        pending = list(p.order)
+        try:
+            while pending or running:
+                ready = []
+                for sid in list(pending):
+                    st = p.stages[sid]
+                    bad = [u for u in st.upstream() if u in outcomes and outcomes[u].status not in ("cached", "done")]
+                    if bad:
+                        outcomes[sid] = StageOutcome(sid, st.kind, "blocked", error=f"needs {bad[0]} "
+                                                     f"({outcomes[bad[0]].status})")
+                        pending.remove(sid)
+                        self.display.event(sid, "blocked", outcomes[sid].error)
+                        continue
+                    if not all(u in records for u in st.upstream()):
+                        continue
+                    try:
+                        inputs = resolve_inputs(st, self.registry, records)
+                    except Blocked as e:
+                        outcomes[sid] = StageOutcome(sid, st.kind, "blocked", error=str(e))
+                        pending.remove(sid)
+                        self.display.event(sid, "blocked", str(e))
+                        continue
+                    keys[sid] = key = keys.get(sid) or stage_key(st, inputs)
+                    rec = None if sid in force else self.registry.find(key)
+                    if rec is not None:
+                        records[sid] = rec
+                        outcomes[sid] = StageOutcome(sid, st.kind, "cached", artifact=rec.ref, key=key)
+                        pending.remove(sid)
+                        self.display.event(sid, "cached", rec.ref)
+                        continue
+                    ready.append((st, key, inputs))
+                if ready:
+                    if pool is None:
+                        pool = make_executor(kind, p.executor.threads, p.executor.max_workers, p.executor.address)
+                    for st, key, inputs, lock, threads in self._claim(ready, pool, force, records, outcomes):
+                        pending.remove(st.id)
+                        running[st.id] = self._dispatch(st, key, inputs, lock, threads, pool, force)
+                    pending = [s for s in pending if s not in outcomes]  # found cached once claimed
+                if not running:
+                    if pending and not ready:
+                        break  # nothing can make progress (cannot happen in a checked DAG)
+                    if ready:
+                        time.sleep(POLL_S)  # waiting for another driver's claim
+                    continue
+                for result in pool.poll(POLL_S):
+                    r = running.pop(result.stage_id)
+                    outcomes[r.stage.id] = o = self._finish(r, result)
+                    if o.status == "done":
+                        records[r.stage.id] = self.registry.index.get(*_split(o.artifact))
+                    self.display.event(r.stage.id, o.status, o.artifact or o.error)
+                for sid in running:
+                    prog = read_progress(workdir(self.registry, running[sid].key))
+                    if prog:
+                        self.display.progress(sid, prog["step"], prog["total"], prog.get("fields", {}))
+        except KeyboardInterrupt:
+            self._interrupt(pool, running, outcomes)
+            raise
+        finally:
+            if pool is not None:
+                pool.shutdown()
+            self._end_pipeline_run(outcomes)
+        for sid in pending:  # only reachable if the loop broke
+            outcomes.setdefault(sid, StageOutcome(sid, p.stages[sid].kind, "blocked", error="unreachable"))
+        return RunReport(p.name, [outcomes[s] for s in p.order if s in outcomes])
+
+    def _claim(self, ready, pool, force, records, outcomes):
+        """Take the stages that fit now: claim each key (another driver may be running it), share free threads."""
+        claimed = []
+        for st, key, inputs in ready:
+            if len(claimed) >= pool.free_slots():
+                break
+            lock = FileLock(self.registry.home / "locks" / f"{key}.lock")
+            if not lock.acquire(blocking=False):
+                self.display.event(st.id, "waiting", "another pipeline run is building it")
+                continue
+            rec = None if st.id in force else self.registry.find(key)  # it may have finished meanwhile
+            if rec is not None:
+                lock.release()
+                records[st.id] = rec
+                outcomes[st.id] = StageOutcome(st.id, st.kind, "cached", artifact=rec.ref, key=key)
+                self.display.event(st.id, "cached", rec.ref)
+                continue
+            claimed.append((st, key, inputs, lock))
+        free = pool.free_threads()
+        out = []
+        for i, (st, key, inputs, lock) in enumerate(claimed):
+            share = max(1, free // (len(claimed) - i)) if pool.name == "local" else 1
+            want = min(st.threads or share, pool.threads)
+            if pool.name == "local" and want > free and pool.running():
+                lock.release()  # not enough threads free: retry when something finishes
+                continue
+            free -= want
+            out.append((st, key, inputs, lock, want))
+        return out
+
+    def _dispatch(self, st: Stage, key: str, inputs, lock: FileLock, threads: int, pool, force) -> _Running:
+        wd = workdir(self.registry, key)
+        wd.mkdir(parents=True, exist_ok=True)
+        task = StageTask(stage_id=st.id, kind=st.kind, stage_path=STAGE_KINDS[st.kind][0], config=st.config,
+                         inputs={n: [r.to_input() for r in v] if isinstance(v, list) else v.to_input()
+                                 for n, v in inputs.items()},
+                         workdir=str(wd), num_threads=threads, fresh=st.id in force)
+        try:
+            run_id = self._start_stage_run(st, key, task)
+            info = pool.submit(task)
+        except BaseException:
+            lock.release()
+            raise
+        write_json_atomic(wd / "state.json", {"state": "running", "stage": st.id, "pipeline": self.pipeline.file,
+                                              "time": time.time(), "threads": threads, **info})
+        self.display.event(st.id, "running", f"{threads} thread(s)")
+        return _Running(st, key, inputs, lock, run_id, time.time())
+
+    def _interrupt(self, pool, running: dict[str, _Running], outcomes) -> None:
+        if pool is not None:
+            pool.shutdown()
+        for sid, r in running.items():
+            wd = workdir(self.registry, r.key)
+            write_json_atomic(wd / "state.json", {"state": "interrupted", "time": time.time()})
+            outcomes[sid] = StageOutcome(sid, r.stage.kind, "interrupted", key=r.key)
+            try:
+                self._mirror_logs(r.run_id, wd, "KILLED")
+            finally:
+                r.claim.release()
+
+    def _end_pipeline_run(self, outcomes: dict[str, StageOutcome]) -> None:
+        if self._pipeline_run is None:
+            return
+        ok = all(o.status in ("cached", "done") for o in outcomes.values())
+        with self.registry.writing() as m:
+            m.client.set_tag(self._pipeline_run, "parkour.summary",
+                             json.dumps({o.id: o.status for o in outcomes.values()})[:5000])
+            m.end_run(self._pipeline_run, "FINISHED" if ok else "FAILED")
+        self._pipeline_run = None
+
+
+def _split(ref: str) -> tuple[str, int]:
+    name, _, v = ref.rpartition("@v")
+    return name, int(v)

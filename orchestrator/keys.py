@@ -1,0 +1,114 @@
+"""Content keys: what decides whether a stage's artifact can be reused.
+
+key = hash(kind, resolved config, input artifact digests, env-spec hash, mujoco/torch/rsl-rl-lib versions, project
+code version, terrain fingerprints). Inputs enter by the digest of their *files*, so a forced rerun that changes an
+expert's weights reruns its descendants, while a bit-identical rerun does not. Nothing here imports torch or mujoco:
+versions come from package metadata, so a fully cached pipeline decides in milliseconds.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import json
+import os
+from functools import lru_cache
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+from stages.base import StageConfig
+
+LIBRARIES = ("mujoco", "torch", "rsl-rl-lib")
+CODE_PACKAGES = ("sim", "terrains", "stages")  # what a stage's result depends on (not the orchestrator)
+_CODE_SUFFIXES = (".py", ".yaml", ".yml", ".xml", ".json")
+
+
+def sha(data: Any) -> str:
+    return hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()
+
+
+@lru_cache(maxsize=None)
+def library_versions() -> dict[str, str]:
+    out = {}
+    for lib in LIBRARIES:
+        try:
+            out[lib] = metadata.version(lib)
+        except metadata.PackageNotFoundError:
+            out[lib] = "absent"
+    return out
+
+
+def code_version() -> str:
+    """Hash of the source files of sim/, terrains/ and stages/; `$PARKOUR_CODE_VERSION` (e.g. a git tag) overrides
+    it, to keep caches across edits you know change no result."""
+    return os.environ.get("PARKOUR_CODE_VERSION") or _source_hash()
+
+
+@lru_cache(maxsize=None)
+def _source_hash() -> str:
+    h = hashlib.sha256()
+    for pkg in CODE_PACKAGES:
+        spec = importlib.util.find_spec(pkg)
+        for root in (spec.submodule_search_locations or []) if spec else []:
+            root = Path(root)
+            for f in sorted(p for p in root.rglob("*") if p.suffix in _CODE_SUFFIXES and "__pycache__" not in p.parts):
+                h.update(f"{pkg}/{f.relative_to(root)}\0".encode())
+                h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def terrain_names(config: StageConfig) -> list[str]:
+    t = getattr(config, "terrains", None)
+    if t is None:
+        return []
+    if isinstance(t, str):
+        return [t]
+    if isinstance(t, dict):
+        return sorted(t)
+    return sorted(str(x) for x in t)
+
+
+@lru_cache(maxsize=None)
+def _fingerprint_fn():
+    try:
+        from terrains.catalogue import terrain_fingerprint
+    except ImportError:  # the catalogue is optional for plugin kinds and tests; a missing terrain fails elsewhere
+        return None
+    return terrain_fingerprint
+
+
+@lru_cache(maxsize=1024)
+def terrain_fingerprint(name: str) -> str:
+    fn = _fingerprint_fn()
+    return fn(name) if fn else ""
+
+
+def terrain_fingerprints(config: StageConfig) -> dict[str, str]:
+    return {n: terrain_fingerprint(n) for n in terrain_names(config)}
+
+
+def dir_digest(path: Path) -> str:
+    """Hash of a directory's files (relative names and bytes): an artifact's identity as an input."""
+    h = hashlib.sha256()
+    path = Path(path)
+    for f in sorted(p for p in path.rglob("*") if p.is_file()):
+        h.update(f"{f.relative_to(path)}\0".encode())
+        with f.open("rb") as fh:
+            for chunk in iter(lambda: fh.read(1 << 20), b""):
+                h.update(chunk)
+        h.update(b"\0")
+    return h.hexdigest()
+
+
+def content_key(kind: str, config: StageConfig, input_digests: dict[str, str | list[str]]) -> str:
+    payload = {
+        "kind": kind,
+        "config": config.model_dump(mode="json"),
+        "inputs": input_digests,
+        "env_spec": sha(config.env_spec()),
+        "libraries": library_versions(),
+        "code": code_version(),
+        "terrains": terrain_fingerprints(config),
+    }
+    return sha(payload)[:24]

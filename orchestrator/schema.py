@@ -1,0 +1,121 @@
+"""The pipeline file: pydantic v2 over YAML.
+
+```yaml
+name: full                        # optional, default: the file's stem (also the MLflow experiment)
+name_prefix: ""                   # registered model names are name_prefix + stage id unless a stage sets `name`
+executor: local                   # or {kind: ray, address: ...} / {kind: local, max_workers: 2, threads: 2}
+defaults:                         # per stage kind, merged under each stage's config
+  expert: {num_envs: 4096}
+stages:
+  expert_climb: {kind: expert, config: {terrains: {climb: 1.0}}}
+  expert_low_wall:
+    kind: expert
+    config: {terrains: {low_wall: 1.0}}
+    inputs: {init_from: "${expert_climb}"}   # another stage's output, or a registry ref name@alias / name@v3
+```
+
+A stage's `config` is typed by its kind: the loader validates it with `stages.base.config_class(kind)` — a union
+discriminated by `kind` that stays open to plugin kinds (a static pydantic Union could not).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from registry.refs import Ref
+from stages.base import StageConfig
+
+STAGE_ID_PATTERN = r"^[A-Za-z][A-Za-z0-9_]*$"
+
+
+class ExecutorSpec(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    kind: Literal["local", "ray"] = "local"
+    max_workers: int | None = Field(None, ge=1)  # stages running at once; default: the thread budget
+    threads: int | None = Field(None, ge=1)  # local: total CPU threads to share; default: os.cpu_count()
+    address: str | None = None  # ray: cluster address; default $RAY_ADDRESS, else a local cluster
+
+
+class StageSpec(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    kind: str
+    config: dict[str, Any] = Field(default_factory=dict)
+    inputs: dict[str, str | list[str]] = Field(default_factory=dict)
+    name: str | None = Field(None, pattern=r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$")  # registered model name
+    threads: int | None = Field(None, ge=1)  # fixed thread budget; default: a fair share of what is free
+
+
+class PipelineSpec(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    name: str | None = Field(None, pattern=r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$")
+    description: str = ""
+    name_prefix: str = Field("", pattern=r"^([A-Za-z0-9][A-Za-z0-9_.\-]*)?$")
+    executor: ExecutorSpec = Field(default_factory=ExecutorSpec)
+    defaults: dict[str, dict[str, Any]] = Field(default_factory=dict)
+    stages: dict[str, StageSpec] = Field(min_length=1)
+
+    @field_validator("executor", mode="before")
+    @classmethod
+    def _executor_shorthand(cls, v: Any) -> Any:
+        return {"kind": v} if isinstance(v, str) else v
+
+
+@dataclass(frozen=True)
+class StageRef:
+    """`${stage_id}`: the artifact another stage of this pipeline produces."""
+
+    stage: str
+
+    def __str__(self) -> str:
+        return "${" + self.stage + "}"
+
+
+InputRef = StageRef | Ref
+
+
+@dataclass
+class Stage:
+    id: str
+    kind: str
+    config: StageConfig
+    inputs: dict[str, InputRef | list[InputRef]]
+    artifact_name: str
+    threads: int | None = None
+    raw_config: dict[str, Any] = field(default_factory=dict)  # as written in the file (add-terrain copies it)
+
+    def input_refs(self) -> list[InputRef]:
+        out: list[InputRef] = []
+        for v in self.inputs.values():
+            out.extend(v if isinstance(v, list) else [v])
+        return out
+
+    def upstream(self) -> list[str]:
+        return list(dict.fromkeys(r.stage for r in self.input_refs() if isinstance(r, StageRef)))
+
+
+@dataclass
+class Pipeline:
+    name: str
+    file: str
+    stages: dict[str, Stage]
+    order: list[str]  # topological, file order among independent stages
+    executor: ExecutorSpec
+    spec: PipelineSpec | None = None
+
+    def children(self, stage_id: str) -> list[str]:
+        return [s for s in self.order if stage_id in self.stages[s].upstream()]
+
+    def descendants(self, stage_ids: list[str] | set[str]) -> set[str]:
+        out, todo = set(), list(stage_ids)
+        while todo:
+            for c in self.children(todo.pop()):
+                if c not in out:
+                    out.add(c)
+                    todo.append(c)
+        return out

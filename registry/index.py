@@ -1,0 +1,133 @@
+"""Our own index of artifacts, aliases and lineage, in SQLite next to MLflow's database.
+
+MLflow 3 has no parent→child link between model versions, and `import mlflow` costs 1–2 s, so the fast paths (cache
+lookups of a fully cached pipeline, `registry list`, lineage) read this index only; every row is mirrored into MLflow
+(model version tags, LoggedModelInput). Reads never create the file, so a failed load writes nothing.
+"""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+from pathlib import Path
+
+from registry.record import ArtifactRecord
+
+_SCHEMA = """
+create table if not exists artifacts (
+    name text not null, version integer not null, kind text not null, content_key text not null,
+    digest text not null, path text not null, terrains text, env_spec text, parents text, metrics text,
+    metadata text, config text, stage_kind text, stage_id text, pipeline text, model_id text, run_id text,
+    created real, primary key (name, version));
+create index if not exists artifacts_key on artifacts (content_key);
+create table if not exists aliases (
+    name text not null, alias text not null, version integer not null, primary key (name, alias));
+"""
+_JSON = ("terrains", "env_spec", "parents", "metrics", "metadata", "config")
+_COLUMNS = ("name", "version", "kind", "content_key", "digest", "path", *_JSON, "stage_kind", "stage_id",
+            "pipeline", "model_id", "run_id", "created")
+
+
+class Index:
+    def __init__(self, path: Path):
+        self.path = Path(path)
+
+    def _connect(self, write: bool) -> sqlite3.Connection | None:
+        if not write and not self.path.exists():
+            return None
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        conn = sqlite3.connect(self.path, timeout=60.0)
+        conn.row_factory = sqlite3.Row
+        if write:
+            conn.executescript(_SCHEMA)
+        return conn
+
+    def _query(self, sql: str, args: tuple = ()) -> list[sqlite3.Row]:
+        conn = self._connect(write=False)
+        if conn is None:
+            return []
+        try:
+            return conn.execute(sql, args).fetchall()
+        except sqlite3.OperationalError as e:  # index file exists but tables not yet created by the first writer
+            if "no such table" in str(e):
+                return []
+            raise
+        finally:
+            conn.close()
+
+    def _aliases(self, name: str, version: int) -> tuple[str, ...]:
+        rows = self._query("select alias from aliases where name = ? and version = ? order by alias", (name, version))
+        return tuple(r["alias"] for r in rows)
+
+    def _record(self, row: sqlite3.Row) -> ArtifactRecord:
+        data = {k: row[k] for k in _COLUMNS}
+        for k in _JSON:
+            data[k] = json.loads(data[k]) if data[k] else ({} if k in ("env_spec", "metrics", "metadata", "config")
+                                                          else [])
+        data["terrains"], data["parents"] = tuple(data["terrains"]), tuple(data["parents"])
+        return ArtifactRecord(**data, aliases=self._aliases(row["name"], row["version"]))
+
+    # -- reads ---------------------------------------------------------------------------------------------------
+    def get(self, name: str, version: int) -> ArtifactRecord | None:
+        rows = self._query("select * from artifacts where name = ? and version = ?", (name, version))
+        return self._record(rows[0]) if rows else None
+
+    def find_key(self, content_key: str) -> ArtifactRecord | None:
+        """The newest version made with this content key (a forced rerun adds a newer one)."""
+        rows = self._query("select * from artifacts where content_key = ? order by created desc limit 1",
+                           (content_key,))
+        return self._record(rows[0]) if rows else None
+
+    def latest_version(self, name: str) -> int | None:
+        rows = self._query("select max(version) as v from artifacts where name = ?", (name,))
+        return rows[0]["v"] if rows and rows[0]["v"] is not None else None
+
+    def alias_version(self, name: str, alias: str) -> int | None:
+        rows = self._query("select version from aliases where name = ? and alias = ?", (name, alias))
+        return rows[0]["version"] if rows else None
+
+    def list(self, kind: str | None = None, name: str | None = None) -> list[ArtifactRecord]:
+        sql, args = "select * from artifacts where 1 = 1", []
+        if kind:
+            sql, args = sql + " and kind = ?", [*args, kind]
+        if name:
+            sql, args = sql + " and name = ?", [*args, name]
+        return [self._record(r) for r in self._query(sql + " order by name, version", tuple(args))]
+
+    # -- writes (callers hold the registry lock) -------------------------------------------------------------------
+    def insert(self, rec: ArtifactRecord) -> None:
+        values = []
+        for k in _COLUMNS:
+            v = getattr(rec, k)
+            values.append(json.dumps(list(v) if isinstance(v, tuple) else v, sort_keys=True) if k in _JSON else v)
+        conn = self._connect(write=True)
+        try:
+            with conn:
+                conn.execute(f"insert or replace into artifacts ({', '.join(_COLUMNS)}) values "
+                             f"({', '.join('?' * len(_COLUMNS))})", values)
+        finally:
+            conn.close()
+
+    def set_alias(self, name: str, alias: str, version: int) -> None:
+        conn = self._connect(write=True)
+        try:
+            with conn:
+                conn.execute("insert or replace into aliases (name, alias, version) values (?, ?, ?)",
+                             (name, alias, version))
+        finally:
+            conn.close()
+
+    def merge_metrics(self, name: str, version: int, metrics: dict[str, float]) -> None:
+        rec = self.get(name, version)
+        if rec is None:
+            raise KeyError(f"{name}@v{version}")
+        merged = {**rec.metrics, **{k: float(v) for k, v in metrics.items()}}
+        conn = self._connect(write=True)
+        try:
+            with conn:
+                conn.execute("update artifacts set metrics = ? where name = ? and version = ?",
+                             (json.dumps(merged, sort_keys=True), name, version))
+        finally:
+            conn.close()
+
+

@@ -1,0 +1,182 @@
+"""The artifact registry: our index for lineage and fast lookups, MLflow 3 as the mirror users browse.
+
+A version becomes visible only when complete: files → READY LoggedModel → model version → index row, all under the
+registry lock; cache lookups read the index, so a crash anywhere before the last step leaves nothing a consumer sees.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import time
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any, Iterator
+
+from registry.home import artifact_root, index_path, is_embedded, lock_root, parkour_home, tracking_uri
+from registry.index import Index
+from registry.locks import FileLock
+from registry.mirror import MlflowMirror, flatten_params, local_path
+from registry.record import ArtifactRecord
+from registry.refs import LATEST, Ref, check_alias, parse_ref
+from stages.base import StageOutput
+
+
+class RegistryError(LookupError):
+    pass
+
+
+class Registry:
+    def __init__(self, home: Path | None = None):
+        self.home = Path(home) if home else parkour_home()
+        self.index = Index(index_path(self.home))
+        self.lock = FileLock(lock_root(self.home) / "registry.lock")
+        self._mirror: MlflowMirror | None = None
+
+    @property
+    def tracking_uri(self) -> str:
+        return tracking_uri(self.home)
+
+    @property
+    def mirror(self) -> MlflowMirror:
+        if self._mirror is None:
+            self._mirror = MlflowMirror(self.tracking_uri, artifact_root(self.home) if is_embedded() else None)
+        return self._mirror
+
+    @contextmanager
+    def writing(self) -> Iterator[MlflowMirror]:
+        """Hold the single-writer lock for MLflow and the index (across processes)."""
+        with self.lock:
+            yield self.mirror
+
+    # -- reads ---------------------------------------------------------------------------------------------------
+    def _with_latest(self, rec: ArtifactRecord) -> ArtifactRecord:
+        if self.index.latest_version(rec.name) == rec.version and LATEST not in rec.aliases:
+            rec.aliases = (*rec.aliases, LATEST)
+        return rec
+
+    def find(self, content_key: str) -> ArtifactRecord | None:
+        """The newest READY artifact made with this content key, or None."""
+        rec = self.index.find_key(content_key)
+        if rec is None and not is_embedded():
+            rec = self._adopt(f"tags.content_key = '{content_key}'")
+        return self._with_latest(rec) if rec else None
+
+    def resolve(self, ref: str | Ref) -> ArtifactRecord:
+        r = parse_ref(ref, allow_bare=True) if isinstance(ref, str) else ref
+        version = r.version
+        if version is None:
+            version = self.index.latest_version(r.name) if r.alias == LATEST else self.index.alias_version(r.name,
+                                                                                                            r.alias)
+        rec = self.index.get(r.name, version) if version is not None else None
+        if rec is None and not is_embedded():
+            rec = self._adopt_ref(r)
+        if rec is None:
+            known = sorted({x.name for x in self.index.list()})
+            hint = f"; known names: {', '.join(known)}" if known else "; the registry is empty"
+            raise RegistryError(f"no artifact {r}{hint}")
+        return self._with_latest(rec)
+
+    def list(self, kind: str | None = None, name: str | None = None) -> list[ArtifactRecord]:
+        return [self._with_latest(r) for r in self.index.list(kind=kind, name=name)]
+
+    def lineage(self, ref: str | Ref) -> dict[str, Any]:
+        """The tree of artifacts `ref` was made from, down to the experts (nodes carry kind)."""
+        def node(rec: ArtifactRecord, path: tuple[str, ...]) -> dict[str, Any]:
+            children = []
+            for p in rec.parents:
+                if p in path:  # cannot happen for registered data, but never loop
+                    continue
+                try:
+                    children.append(node(self.resolve(p), (*path, p)))
+                except RegistryError:
+                    children.append({"ref": p, "name": p.split("@")[0], "kind": "missing", "parents": []})
+            return {"ref": rec.ref, "name": rec.name, "version": rec.version, "kind": rec.kind,
+                    "terrains": list(rec.terrains), "content_key": rec.content_key, "parents": children}
+
+        rec = self.resolve(ref)
+        return node(rec, (rec.ref,))
+
+    # -- writes --------------------------------------------------------------------------------------------------
+    def register(self, *, name: str, output: StageOutput, content_key: str, digest: str,
+                 parents: list[ArtifactRecord], config: dict[str, Any], stage_kind: str, stage_id: str = "",
+                 pipeline: str = "standalone", run_id: str | None = None) -> ArtifactRecord:
+        """Register a finished stage output as a new version of `name` (the files are copied into the store)."""
+        files = Path(output.path)
+        if not files.is_dir() or not any(files.iterdir()):
+            raise RegistryError(f"stage output {files} is missing or empty; nothing registered")
+        parent_refs = [p.ref for p in parents]
+        tags = {"kind": output.kind, "stage_kind": stage_kind, "stage_id": stage_id, "pipeline": pipeline,
+                "content_key": content_key, "digest": digest, "terrains": json.dumps(list(output.terrains)),
+                "parents": json.dumps(parent_refs), "env_spec": json.dumps(output.env_spec, sort_keys=True)}
+        with self.writing() as mirror:
+            version, model_id, uri = mirror.register(
+                name, files, experiment=pipeline, run_id=run_id, tags=tags, params=flatten_params(config),
+                parent_model_ids=[p.model_id for p in parents if p.model_id], model_type=output.kind)
+            if run_id and output.metrics:
+                mirror.log_model_metrics(run_id, model_id, output.metrics)
+            path = local_path(uri)
+            if path is None or not path.is_dir():  # a shared server's store: keep a local copy to train from
+                path = self.home / "cache" / name / f"v{version}"
+                shutil.copytree(files, path, dirs_exist_ok=True)
+            rec = ArtifactRecord(name=name, version=version, kind=output.kind, content_key=content_key, digest=digest,
+                                 path=str(path), terrains=tuple(output.terrains), env_spec=dict(output.env_spec),
+                                 parents=tuple(parent_refs), metrics=dict(output.metrics),
+                                 metadata=dict(output.metadata), config=config, stage_kind=stage_kind,
+                                 stage_id=stage_id, pipeline=pipeline, model_id=model_id, run_id=run_id or "",
+                                 created=time.time())
+            self.index.insert(rec)
+        return self._with_latest(rec)
+
+    def promote(self, ref: str | Ref, alias: str) -> ArtifactRecord:
+        check_alias(alias)
+        rec = self.resolve(ref)
+        with self.writing() as mirror:
+            mirror.set_alias(rec.name, alias, rec.version)
+            self.index.set_alias(rec.name, alias, rec.version)
+        return self.resolve(f"{rec.name}@v{rec.version}")
+
+    def attach_metrics(self, ref: str | Ref, metrics: dict[str, float], run_id: str | None = None) -> None:
+        """Record metrics measured elsewhere (e.g. success rates from an evaluation) on an existing version."""
+        rec = self.resolve(ref)
+        with self.writing() as mirror:
+            if run_id and rec.model_id:
+                mirror.log_model_metrics(run_id, rec.model_id, metrics)
+            else:
+                mirror.set_version_tags(rec.name, rec.version, {f"metric.{k}": str(v) for k, v in metrics.items()})
+            self.index.merge_metrics(rec.name, rec.version, metrics)
+
+    # -- a shared MLflow server: versions another machine registered ----------------------------------------------
+    def _adopt_ref(self, r: Ref) -> ArtifactRecord | None:
+        if r.version is not None:
+            return self._adopt(f"name = '{r.name}'", version=r.version)
+        if r.alias == LATEST:
+            return self._adopt(f"name = '{r.name}'")
+        try:
+            mv = self.mirror.client.get_model_version_by_alias(r.name, r.alias)
+        except Exception:  # noqa: BLE001 — MLflow raises its own RESOURCE_DOES_NOT_EXIST
+            return None
+        return self._adopt(f"name = '{r.name}'", version=int(mv.version))
+
+    def _adopt(self, filter_string: str, version: int | None = None) -> ArtifactRecord | None:
+        versions = [mv for mv in self.mirror.find_versions(filter_string)
+                    if "content_key" in mv.tags and (version is None or int(mv.version) == version)]
+        if not versions:
+            return None
+        mv = max(versions, key=lambda m: int(m.version))
+        t = mv.tags
+        model_id = mv.source.removeprefix("models:/")
+        path = local_path(self.mirror.client.get_logged_model(model_id).artifact_location)
+        if path is None or not path.is_dir():
+            path = self.mirror.download(model_id, self.home / "cache" / mv.name / f"v{mv.version}")
+        rec = ArtifactRecord(name=mv.name, version=int(mv.version), kind=t["kind"], content_key=t["content_key"],
+                             digest=t.get("digest", ""), path=str(path), terrains=tuple(json.loads(t.get("terrains",
+                             "[]"))), env_spec=json.loads(t.get("env_spec", "{}")),
+                             parents=tuple(json.loads(t.get("parents", "[]"))), stage_kind=t.get("stage_kind", ""),
+                             stage_id=t.get("stage_id", ""), pipeline=t.get("pipeline", ""), model_id=model_id,
+                             run_id=mv.run_id or "", created=mv.creation_timestamp / 1000.0)
+        with self.writing():
+            self.index.insert(rec)
+            for alias in mv.aliases:
+                self.index.set_alias(mv.name, alias, rec.version)
+        return self.index.get(rec.name, rec.version)

@@ -1,0 +1,46 @@
+"""Distillation stage config (torch-free: the orchestrator validates pipelines with it)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pydantic import Field, model_validator
+
+from sim.config import EnvConfig
+from sim.layout import EXPERT_OBS, STUDENT_OBS
+from stages.base import StageConfig
+from stages.rl_config import TERRAIN_GROUP, DistillSettings, StudentSettings
+from stages.settings import env_config
+
+# The student reads depth, the experts label from elevation; terrain_id routes each env to its expert.
+DISTILL_ENV_OBS = tuple(dict.fromkeys(STUDENT_OBS + EXPERT_OBS + (TERRAIN_GROUP,)))
+
+
+class DistillConfig(StageConfig):
+    """Multi-expert DAgger: the depth student acts (with Gaussian action noise), each env's terrain expert labels."""
+
+    INPUTS = {"experts": "many"}
+
+    terrains: dict[str, float] | None = Field(
+        None, description="terrain mix of the world; default: every expert's terrains, equal fractions")
+    num_envs: int = Field(256, ge=1)
+    iterations: int = Field(1000, ge=1)
+    action_noise_std: float = Field(0.2, gt=0, description="sigma of the noise on the student's actions")
+    checkpoint_every: int = Field(10, ge=1)
+    distill: DistillSettings = Field(default_factory=DistillSettings)
+    student: StudentSettings = Field(default_factory=StudentSettings)
+    env: dict[str, Any] = Field(default_factory=dict, description="EnvConfig overrides (rows, rewards, ...)")
+    success_window: int = Field(10, ge=1, description="final success per terrain: mean over the last N iterations")
+
+    @model_validator(mode="after")
+    def _valid_env(self) -> "DistillConfig":
+        self.env_config(self.terrains or {"walk": 1.0})  # surfaces bad env fields when the pipeline loads
+        return self
+
+    def settings(self) -> DistillSettings:
+        """The rsl_rl settings with the top-level noise sigma (the field pipelines set)."""
+        return self.distill.model_copy(update={"action_noise_std": self.action_noise_std})
+
+    def env_config(self, terrains: dict[str, float], num_envs: int | None = None) -> EnvConfig:
+        return env_config(self.env, terrains=terrains, num_envs=num_envs or self.num_envs,
+                          obs_groups=DISTILL_ENV_OBS, seed=self.seed)

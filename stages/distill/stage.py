@@ -1,0 +1,109 @@
+"""Multi-expert DAgger (the paper's distillation): a depth student imitates each env's terrain expert.
+
+The world holds all the experts' terrains; each step the student acts with Gaussian noise of fixed sigma and the
+multi-expert teacher (`stages.teacher`) labels every env with its own terrain's expert. rsl_rl's `Distillation`
+(through `MultiExpertDistillation`, which also reports the imitation error per terrain) runs in the shared
+`stages.training.run_iterations` loop: its `compute_returns` is a no-op, so the on-policy loop fits unchanged.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import torch
+
+from sim.layout import STUDENT_OBS
+from stages.artifacts import policy_env_spec, write_curves
+from stages.base import InputArtifact, Stage, StageContext, StageOutput
+from stages.distill.config import DistillConfig
+from stages.models_io import check_layout, policy_infos
+from stages.rl_config import distill_cfg
+from stages.teacher import ExpertCheckpoint, load_teacher, read_expert
+from stages.training import recent_means, resume, run_iterations, save_atomic
+
+POLICY_FILE = "policy.pt"
+
+
+def expert_inputs(ctx: StageContext) -> list[InputArtifact]:
+    experts = ctx.inputs.get("experts")
+    if experts is None:
+        raise ValueError("distill: input 'experts' is missing (a list of expert artifacts)")
+    experts = experts if isinstance(experts, list) else [experts]
+    if not experts:
+        raise ValueError("distill: input 'experts' is empty")
+    wrong = [f"{e.ref} ({e.kind})" for e in experts if e.kind and e.kind != "expert"]
+    if wrong:
+        raise ValueError(f"distill: inputs.experts must be expert artifacts; got {wrong}")
+    return experts
+
+
+def read_experts(inputs: list[InputArtifact]) -> list[ExpertCheckpoint]:
+    # the artifact's ref names the expert (unique even for two versions of one name); its terrains override the file's
+    return [read_expert(Path(a.path) / POLICY_FILE, name=a.ref, terrains=list(a.terrains) or None) for a in inputs]
+
+
+def world_terrains(cfg: DistillConfig, experts: list[ExpertCheckpoint]) -> dict[str, float]:
+    """The configured mix, or every expert terrain at equal fractions; refuses a terrain no expert covers."""
+    covered = list(dict.fromkeys(t for e in experts for t in e.spec["terrains"]))
+    terrains = dict(cfg.terrains) if cfg.terrains is not None else {t: 1.0 for t in covered}
+    orphans = [t for t in terrains if t not in covered]
+    if orphans:
+        raise ValueError(f"distill: config.terrains {orphans} have no expert; the experts "
+                         f"{[e.name for e in experts]} cover {covered}")
+    return terrains
+
+
+class DistillStage(Stage):
+    kind = "distill"
+    Config = DistillConfig
+
+    def run(self, ctx: StageContext) -> StageOutput:
+        from rsl_rl.runners import DistillationRunner
+
+        from sim.env import ParkourEnv
+
+        cfg: DistillConfig = self.config
+        inputs = expert_inputs(ctx)
+        experts = read_experts(inputs)
+        terrains = world_terrains(cfg, experts)
+        torch.manual_seed(cfg.seed)
+        env = ParkourEnv(cfg.env_config(terrains))
+        obs = env.get_observations()
+        for a, e in zip(inputs, experts):  # before building the teacher: name the artifact and its file
+            check_layout(e.spec, obs, f"distill: expert {a.ref} ({Path(a.path) / POLICY_FILE})")
+
+        names = list(env.world.terrain_names)
+        train_cfg = distill_cfg(cfg.settings(), cfg.student, [e.spec for e in experts], names)
+        runner = DistillationRunner(env, train_cfg, log_dir=None)
+        infos = policy_infos("student", train_cfg["student"], STUDENT_OBS, obs, tuple(terrains))
+        ctx.log_params({"terrains": ",".join(terrains), "experts": ",".join(e.name for e in experts),
+                        "num_envs": cfg.num_envs, "iterations": cfg.iterations,
+                        "action_noise_std": cfg.action_noise_std,
+                        **{f"distill.{k}": v for k, v in cfg.distill.model_dump().items()}})
+
+        checkpoint = ctx.checkpoint_path()
+        curves = resume(runner, checkpoint)
+        load_teacher(runner.alg, experts)  # the experts' files are the truth, resumed or not
+        curves = run_iterations(runner, env, cfg.iterations, ctx, checkpoint, curves, phase="distill",
+                                checkpoint_every=cfg.checkpoint_every, extra_infos=infos)
+
+        out = Path(ctx.output_dir)
+        saved = runner.alg.save()
+        saved.update(iter=runner.current_learning_iteration, infos={**infos, "curves": curves})
+        save_atomic(saved, out / POLICY_FILE)
+        write_curves(curves, out / "curves.csv")
+        (out / "config.json").write_text(json.dumps({"stage": cfg.model_dump(mode="json"), "runner": train_cfg,
+                                                     "terrains": terrains}, indent=2, default=str))
+        return StageOutput(kind="foundation", path=out, terrains=tuple(terrains), env_spec=policy_env_spec(infos),
+                           metrics=self._metrics(curves, cfg.success_window),
+                           metadata={"parents": [a.ref for a in inputs]})
+
+    @staticmethod
+    def _metrics(curves: list[dict], window: int) -> dict[str, float]:
+        last = curves[-1] if curves else {}
+        metrics = {"imitation_loss": float(last.get("loss_behavior", float("nan")))}
+        metrics.update({k.replace("loss_imitation/", "imitation_loss_"): v for k, v in last.items()
+                        if k.startswith("loss_imitation/")})
+        metrics.update(recent_means(curves, "success", window))
+        return metrics

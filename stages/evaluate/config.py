@@ -1,0 +1,47 @@
+"""Evaluate stage config (torch-free: the orchestrator validates pipelines with it)."""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+from pydantic import Field, field_validator, model_validator
+
+from sim.config import EnvConfig
+from stages.base import StageConfig
+from stages.settings import env_config
+
+
+class EvaluateConfig(StageConfig):
+    """Success rate S_L of each input policy on each terrain at one fixed difficulty: the paper's Table 3."""
+
+    INPUTS: ClassVar[dict[str, str] | None] = {"policies": "many"}
+
+    terrains: list[str] = Field(min_length=1)
+    difficulty: float = Field(0.9, ge=0.0, le=1.0)
+    episodes: int = Field(1000, ge=1, description="roll-outs per (policy, terrain)")
+    num_envs: int = Field(64, ge=1)
+    env: dict[str, Any] = Field(default_factory=dict, description="EnvConfig overrides (num_cols, noise, ...)")
+
+    @field_validator("terrains")
+    @classmethod
+    def _unique(cls, v: list[str]) -> list[str]:
+        if len(set(v)) != len(v):
+            raise ValueError(f"terrains lists a terrain twice: {v}")
+        return v
+
+    @model_validator(mode="after")
+    def _valid_env(self) -> "EvaluateConfig":
+        owned = sorted({"num_rows", "difficulty_range", "curriculum", "initial_max_row"} & set(self.env))
+        if owned:
+            raise ValueError(f"env.{owned[0]} is fixed by the evaluate stage (one row at `difficulty`, no curriculum)")
+        self.env_config(self.terrains[0], ())
+        return self
+
+    def env_config(self, terrain: str, obs_groups: tuple[str, ...]) -> EnvConfig:
+        """One terrain, one row at the evaluation difficulty, curriculum off (several columns for tile variety)."""
+        d = self.difficulty
+        overrides = {**self.env, "num_rows": 1, "difficulty_range": (d, d), "curriculum": False,
+                     "initial_max_row": 0}
+        # no more envs than roll-outs: every env finishes at least one episode, so extra envs only add work
+        return env_config(overrides, terrains={terrain: 1.0}, num_envs=min(self.num_envs, self.episodes),
+                          obs_groups=obs_groups or EnvConfig().obs_groups, seed=self.seed)

@@ -1,0 +1,87 @@
+"""Load any policy artifact (expert, foundation student, fine-tuned student) into a deterministic callable.
+
+The checkpoint's `infos["policy"]` (stages.models_io.policy_infos) names the model class and its kwargs, the
+observation groups it reads and their layout; the actor is rebuilt from them, its weights loaded exactly, and the
+layout checked against the env it will run in.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import torch
+import torch.nn as nn
+from tensordict import TensorDict
+
+from sim.layout import CRITIC_OBS
+from stages.models_io import check_layout, load_checkpoint, read_policy_infos
+
+POLICY_FILE = "policy.pt"
+ACTOR_SET = "actor"
+
+
+@dataclass
+class PolicyArtifact:
+    """A policy checkpoint read from an artifact directory (model not built yet: that needs an env's obs)."""
+
+    path: Path
+    info: dict[str, Any]
+    state_dict: dict[str, torch.Tensor]
+    name: str = ""
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def kind(self) -> str:  # "expert" or "student"
+        return self.info["kind"]
+
+    @property
+    def obs_groups(self) -> list[str]:
+        return list(self.info["obs_groups"])
+
+    def env_obs_groups(self) -> tuple[str, ...]:
+        """Groups an evaluation env must produce: the policy's plus the critic's (cheap; keeps env layouts uniform)."""
+        return tuple(dict.fromkeys(self.obs_groups + list(CRITIC_OBS)))
+
+    def build(self, obs: TensorDict, what: str = "") -> "LoadedPolicy":
+        from rsl_rl.utils import resolve_class
+
+        what = what or str(self.path)
+        check_layout(self.info, obs, what)
+        cls, cfg = resolve_class(dict(self.info["model_cfg"]))
+        model = cls(obs, {ACTOR_SET: self.obs_groups}, ACTOR_SET, 12, **cfg)
+        model.load_state_dict(self.state_dict, strict=True)
+        model.eval()
+        return LoadedPolicy(model, self)
+
+
+def read_policy(artifact_dir: str | Path, name: str = "") -> PolicyArtifact:
+    """Read `policy.pt` of an artifact directory; a clear error for anything that is not a policy."""
+    path = Path(artifact_dir) / POLICY_FILE
+    if not path.is_file():
+        raise FileNotFoundError(f"{artifact_dir}: no {POLICY_FILE}; not a policy artifact directory")
+    ckpt = load_checkpoint(path)
+    kind = ((ckpt.get("infos") or {}).get("policy") or {}).get("kind", "expert")
+    info = read_policy_infos(ckpt, path, kind if kind in ("expert", "student") else "expert")
+    # PPO (expert, fine-tuned) saves the actor; distillation saves the student
+    state = ckpt.get("actor_state_dict") or ckpt.get("student_state_dict")
+    if state is None:
+        raise ValueError(f"{path}: neither actor_state_dict nor student_state_dict in the checkpoint")
+    return PolicyArtifact(Path(artifact_dir), info, state, name or info.get("name") or Path(artifact_dir).name)
+
+
+class LoadedPolicy:
+    """`policy(obs) -> actions` (deterministic) and `policy.reset(dones)` for recurrent students."""
+
+    def __init__(self, model: nn.Module, artifact: PolicyArtifact):
+        self.model = model
+        self.artifact = artifact
+        self.is_recurrent = bool(getattr(model, "is_recurrent", False))
+
+    def __call__(self, obs: TensorDict) -> torch.Tensor:
+        return self.model(obs)
+
+    def reset(self, dones: torch.Tensor) -> None:
+        if self.is_recurrent:
+            self.model.reset(dones)

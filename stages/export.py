@@ -1,0 +1,75 @@
+"""Export a policy artifact for deployment: TorchScript or ONNX, plus `export.json` describing its inputs.
+
+The exported expert takes the policy's observation groups concatenated in `export.json`'s `obs_groups` order (each
+group laid out as in sim/layout.py) and returns the deterministic joint actions; its observation normalizer is inside
+the exported graph. Students also carry the depth-preprocessing parameters (sim.sensors.noise.DepthNoiseConfig
+`real_params()`) a robot needs to turn its camera images into what the student saw in training.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import torch
+from tensordict import TensorDict
+
+from stages.evaluate.policy import PolicyArtifact, read_policy
+
+FORMATS = {"torchscript": ".pt", "onnx": ".onnx"}
+ONNX_OPSET = 18
+
+
+def layout_obs(artifact: PolicyArtifact, batch: int = 1) -> TensorDict:
+    """Zero observations with the checkpoint's recorded layout: enough to rebuild the model without an env."""
+    shapes = {g: d["shape"] for g, d in artifact.info["obs_layout"].items()}
+    return TensorDict({g: torch.zeros(batch, *shapes[g]) for g in artifact.obs_groups}, batch_size=[batch])
+
+
+def _targets(out: Path, fmt: str) -> tuple[Path, Path]:
+    """A directory (or a suffix-less path) gets policy.<ext> + export.json; a file path gets a sidecar JSON."""
+    out = Path(out)
+    if out.is_dir() or not out.suffix:
+        out.mkdir(parents=True, exist_ok=True)
+        return out / f"policy{FORMATS[fmt]}", out / "export.json"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    return out, out.with_name(f"{out.stem}.export.json")
+
+
+def export_policy(artifact_dir: str | Path, fmt: str, out: str | Path) -> Path:
+    """Write the deployable policy; return its path. Students are refused (see `_refuse_student`)."""
+    if fmt not in FORMATS:
+        raise ValueError(f"export format must be one of {sorted(FORMATS)}, got {fmt!r}")
+    artifact = read_policy(artifact_dir)
+    if artifact.kind != "expert":
+        _refuse_student(artifact)
+    model = artifact.build(layout_obs(artifact), f"export of {artifact_dir}").model
+    policy_file, meta_file = _targets(Path(out), fmt)
+    if fmt == "torchscript":
+        torch.jit.script(model.as_jit().cpu().eval()).save(str(policy_file))
+    else:
+        onnx_model = model.as_onnx(verbose=False).cpu().eval()
+        torch.onnx.export(onnx_model, onnx_model.get_dummy_inputs(), str(policy_file), export_params=True,
+                          opset_version=ONNX_OPSET, input_names=onnx_model.input_names,
+                          output_names=onnx_model.output_names, dynamic_axes={"obs": {0: "batch"}}, dynamo=False)
+    meta_file.write_text(json.dumps(export_info(artifact, fmt, policy_file), indent=2))
+    return policy_file
+
+
+def export_info(artifact: PolicyArtifact, fmt: str, policy_file: Path) -> dict[str, Any]:
+    info = artifact.info
+    meta = {"format": fmt, "file": policy_file.name, "kind": info["kind"], "name": artifact.name,
+            "source": str(artifact.path), "obs_groups": list(info["obs_groups"]), "obs_layout": info["obs_layout"],
+            "layout_hash": info["layout_hash"], "num_actions": 12, "input": "obs groups concatenated in order",
+            "output": "joint position actions (deterministic mean)"}
+    if info["kind"] == "student":
+        from sim.sensors.noise import DepthNoiseConfig
+
+        meta["depth_preprocessing"] = DepthNoiseConfig().real_params()
+    return meta
+
+
+def _refuse_student(artifact: PolicyArtifact) -> None:
+    raise ValueError(f"{artifact.path}: export of student policies (depth CNN + LSTM) is not implemented yet; "
+                     "only experts can be exported to torchscript/onnx")

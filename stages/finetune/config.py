@@ -1,0 +1,60 @@
+"""Fine-tuning stage config (torch-free: the orchestrator validates pipelines with it)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pydantic import Field, field_validator, model_validator
+
+from sim.config import EnvConfig
+from sim.layout import CRITIC_OBS, STUDENT_OBS
+from stages.base import StageConfig
+from stages.rl_config import TERRAIN_GROUP, FinetuneSettings
+from stages.settings import PPOSettings, env_config
+
+FINETUNE_ENV_OBS = tuple(dict.fromkeys(STUDENT_OBS + CRITIC_OBS + (TERRAIN_GROUP,)))
+_DEFAULT = FinetuneSettings()
+
+
+class FinetuneConfig(StageConfig):
+    """RL fine-tuning of a student: critic warm-up with the actor frozen, then PPO at a fixed, low learning rate."""
+
+    INPUTS = {"start": "one"}
+
+    terrains: dict[str, float] = Field(default_factory=lambda: {"walk": 1.0},
+                                       description="terrain mix, e.g. the previous terrains plus a new one at 0.03")
+    num_envs: int = Field(256, ge=1)
+    critic_warmup_iterations: int = Field(_DEFAULT.warmup_iterations, ge=0)
+    iterations: int = Field(1500, ge=0, description="PPO iterations after the warm-up (0: warm-up only)")
+    learning_rate: float = Field(_DEFAULT.ppo.learning_rate, gt=0, description="fixed; 10x below expert training")
+    init_std: float = Field(_DEFAULT.ppo.init_std, gt=0, description="replaces the loaded action std")
+    warmup_learning_rate: float = Field(_DEFAULT.warmup_learning_rate, gt=0)
+    warmup_num_learning_epochs: int = Field(_DEFAULT.warmup_num_learning_epochs, gt=0)
+    checkpoint_every: int = Field(10, ge=1)
+    ppo: PPOSettings = Field(default_factory=lambda: _DEFAULT.ppo,
+                             description="other PPO settings (learning_rate / init_std are the top-level fields)")
+    env: dict[str, Any] = Field(default_factory=dict, description="EnvConfig overrides (rows, rewards, ...)")
+    success_window: int = Field(10, ge=1, description="final success per terrain: mean over the last N iterations")
+
+    @field_validator("ppo", mode="before")
+    @classmethod
+    def _over_finetune_defaults(cls, v: Any) -> Any:
+        # a partial `ppo:` block overrides the fine-tuning defaults (fixed schedule, no symmetry), not PPOSettings'
+        return {**_DEFAULT.ppo.model_dump(), **v} if isinstance(v, dict) else v
+
+    @model_validator(mode="after")
+    def _valid(self) -> "FinetuneConfig":
+        self.env_config()  # surfaces bad env fields when the pipeline loads
+        self.settings()  # refuses symmetry with the recurrent student
+        return self
+
+    def settings(self) -> FinetuneSettings:
+        ppo = self.ppo.model_copy(update={"learning_rate": self.learning_rate, "init_std": self.init_std})
+        return FinetuneSettings.model_validate({
+            "ppo": ppo.model_dump(), "warmup_iterations": self.critic_warmup_iterations,
+            "warmup_learning_rate": self.warmup_learning_rate,
+            "warmup_num_learning_epochs": self.warmup_num_learning_epochs})
+
+    def env_config(self, num_envs: int | None = None) -> EnvConfig:
+        return env_config(self.env, terrains=self.terrains, num_envs=num_envs or self.num_envs,
+                          obs_groups=FINETUNE_ENV_OBS, seed=self.seed)

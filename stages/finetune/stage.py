@@ -1,0 +1,137 @@
+"""RL fine-tuning of a student (foundation or already fine-tuned): critic warm-up, then PPO.
+
+Phase 1 trains only the fresh critic with the actor frozen (`stages.rl_config.critic_warmup`), so PPO's first
+advantages are not noise that would wreck the distilled policy; phase 2 is PPO at a fixed learning rate 10x below
+expert training, from a small initial std (the loaded std is dropped). Iterations count across both phases; the
+checkpoint's infos carry the phase, so a resumed run knows where it is.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from sim.layout import STUDENT_OBS
+from stages.artifacts import policy_env_spec, write_curves
+from stages.base import InputArtifact, Stage, StageContext, StageOutput
+from stages.finetune.config import FinetuneConfig
+from stages.models_io import check_layout, load_checkpoint, load_student_weights, policy_infos, read_policy_infos
+from stages.rl_config import critic_warmup, finetune_cfg
+from stages.training import recent_means, resume, run_iterations, save_atomic
+
+POLICY_FILE = "policy.pt"
+STUDENT_KINDS = ("foundation", "finetuned")
+WARMUP, PPO = "critic_warmup", "ppo"
+
+
+def start_input(ctx: StageContext) -> InputArtifact:
+    start = ctx.inputs.get("start")
+    if isinstance(start, list):
+        if len(start) != 1:
+            raise ValueError(f"finetune: input 'start' takes one artifact, got {len(start)}")
+        start = start[0]
+    if start is None:
+        raise ValueError("finetune: input 'start' is missing (a foundation or finetuned artifact)")
+    if start.kind and start.kind not in STUDENT_KINDS:
+        raise ValueError(f"finetune: inputs.start {start.ref} is an artifact of kind {start.kind!r}, not a student; "
+                         f"fine-tuning starts from one of {STUDENT_KINDS}")
+    return start
+
+
+def read_start(start: InputArtifact) -> tuple[dict, dict, Path]:
+    """The start checkpoint and its policy metadata; refuses anything that is not a student."""
+    path = Path(start.path) / POLICY_FILE
+    ckpt = load_checkpoint(path)
+    try:
+        info = read_policy_infos(ckpt, path, "student")
+    except ValueError as e:
+        raise ValueError(f"finetune: inputs.start {start.ref} is not a student: {e}") from None
+    return ckpt, info, path
+
+
+def stored_phase(checkpoint: Path) -> str | None:
+    return (load_checkpoint(checkpoint).get("infos") or {}).get("phase") if checkpoint.exists() else None
+
+
+@dataclass
+class Setup:
+    start: InputArtifact
+    env: Any
+    runner: Any
+    train_cfg: dict
+    settings: Any
+    infos: dict
+    checkpoint: Path
+    phase: str | None
+    curves: list[dict]
+
+
+class FinetuneStage(Stage):
+    kind = "finetune"
+    Config = FinetuneConfig
+
+    def prepare(self, ctx: StageContext) -> "Setup":
+        """Env and PPO runner with the start student loaded (or the stage's own checkpoint resumed)."""
+        from rsl_rl.runners import OnPolicyRunner
+
+        from sim.env import ParkourEnv
+
+        cfg: FinetuneConfig = self.config
+        start = start_input(ctx)
+        start_ckpt, start_info, start_path = read_start(start)
+        torch.manual_seed(cfg.seed)
+        env = ParkourEnv(cfg.env_config())
+        obs = env.get_observations()
+        check_layout(start_info, obs, f"finetune: inputs.start {start.ref} ({start_path})")
+
+        settings = cfg.settings()
+        train_cfg = finetune_cfg(settings, start_model_cfg=start_info["model_cfg"])
+        runner = OnPolicyRunner(env, train_cfg, log_dir=None)
+        alg = runner.alg
+        checkpoint = ctx.checkpoint_path()
+        phase = stored_phase(checkpoint)
+        curves = resume(runner, checkpoint)
+        if phase is None:  # fresh start: the student's weights exactly, with the fine-tuning init std
+            load_student_weights(getattr(alg, "_raw_actor", alg.actor), start_ckpt, source=start_path)
+        infos = policy_infos("student", train_cfg["actor"], STUDENT_OBS, obs, tuple(cfg.terrains))
+        return Setup(start, env, runner, train_cfg, settings, infos, checkpoint, phase, curves)
+
+    def run(self, ctx: StageContext) -> StageOutput:
+        cfg: FinetuneConfig = self.config
+        s = self.prepare(ctx)
+        env, runner, alg, infos, curves = s.env, s.runner, s.runner.alg, s.infos, s.curves
+        ctx.log_params({"terrains": ",".join(f"{k}:{v}" for k, v in cfg.terrains.items()), "start": s.start.ref,
+                        "num_envs": cfg.num_envs, "critic_warmup_iterations": cfg.critic_warmup_iterations,
+                        "iterations": cfg.iterations, "learning_rate": cfg.learning_rate, "init_std": cfg.init_std})
+
+        warmup = cfg.critic_warmup_iterations
+        common = dict(checkpoint_every=cfg.checkpoint_every)
+        if s.phase != PPO and warmup > 0:
+            with critic_warmup(alg, s.settings.warmup_learning_rate, s.settings.warmup_num_learning_epochs):
+                curves = run_iterations(runner, env, warmup, ctx, s.checkpoint, curves, phase=WARMUP,
+                                        extra_infos={**infos, "phase": WARMUP}, **common)
+        total = warmup + cfg.iterations
+        curves = run_iterations(runner, env, total, ctx, s.checkpoint, curves, phase=PPO,
+                                extra_infos={**infos, "phase": PPO}, **common)
+
+        out = Path(ctx.output_dir)
+        saved = alg.save()
+        saved.update(iter=runner.current_learning_iteration, infos={**infos, "phase": PPO if cfg.iterations else WARMUP,
+                                                                      "curves": curves})
+        save_atomic(saved, out / POLICY_FILE)
+        write_curves(curves, out / "curves.csv")
+        (out / "config.json").write_text(json.dumps({"stage": cfg.model_dump(mode="json"), "runner": s.train_cfg},
+                                                    indent=2, default=str))
+        return StageOutput(kind="finetuned", path=out, terrains=tuple(cfg.terrains), env_spec=policy_env_spec(infos),
+                           metrics=self._metrics(curves, cfg.success_window), metadata={"parents": [s.start.ref]})
+
+    @staticmethod
+    def _metrics(curves: list[dict], window: int) -> dict[str, float]:
+        ppo = [r for r in curves if r.get("phase") == PPO]
+        metrics = recent_means(ppo, "success", window)
+        metrics.update({f"final_{k}": v for k, v in recent_means(ppo, "mean_step_reward", window).items()})
+        return metrics

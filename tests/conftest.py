@@ -1,0 +1,34 @@
+"""Shared fixtures."""
+
+from __future__ import annotations
+
+import pytest
+
+
+@pytest.fixture
+def parkour_home(tmp_path, monkeypatch):
+    """A private `$PARKOUR_HOME` (MLflow store, artifacts, index, work dirs, user terrains) for one test."""
+    home = tmp_path / "parkour_home"
+    monkeypatch.setenv("PARKOUR_HOME", str(home))
+    monkeypatch.delenv("PARKOUR_TRACKING_URI", raising=False)
+    return home
+
+
+@pytest.fixture(scope="session")
+def _mlflow_template(tmp_path_factory):
+    """An initialised, empty MLflow SQLite store: creating one runs MLflow's schema migrations (seconds)."""
+    from mlflow.store.tracking.sqlalchemy_store import SqlAlchemyStore
+
+    path = tmp_path_factory.mktemp("mlflow_template") / "mlflow.db"
+    SqlAlchemyStore(f"sqlite:///{path}", (path.parent / "artifacts").as_uri())
+    return path
+
+
+@pytest.fixture
+def store_home(parkour_home, _mlflow_template):
+    """`parkour_home` with an empty MLflow store already initialised in it (a copy, not a fresh migration)."""
+    import shutil
+
+    parkour_home.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(_mlflow_template, parkour_home / "mlflow.db")
+    return parkour_home

@@ -1,0 +1,217 @@
+"""Pipeline files: typed configs per kind, input references, DAG checks, one-line errors naming file:line."""
+
+from __future__ import annotations
+
+import textwrap
+from pathlib import Path
+
+import pytest
+import test_pipeline_kinds  # noqa: F401 — registers the t_* stage kinds
+from typer.testing import CliRunner
+
+from orchestrator.cli import app
+from orchestrator.errors import PipelineError
+from orchestrator.loader import load_pipeline
+from orchestrator.schema import StageRef
+from registry.refs import Ref
+from pydantic import ConfigDict
+
+from stages.base import STAGE_KINDS, StageConfig, config_class
+
+PIPELINES = Path(__file__).resolve().parent.parent / "pipelines"
+
+GOOD = """\
+name: demo
+defaults:
+  t_expert: {steps: 4}
+stages:
+  expert_a:
+    kind: t_expert
+    config: {value: 1}
+  expert_b:
+    kind: t_expert
+    config: {value: 2, steps: 2}
+    inputs: {init_from: "${expert_a}"}
+  distill:
+    kind: t_distill
+    inputs:
+      experts: ["${expert_a}", "${expert_b}", "outside@champion"]
+  finetune:
+    kind: t_finetune
+    inputs: {start: "${distill}"}
+"""
+
+
+def write(tmp_path: Path, text: str, name: str = "p.yaml") -> Path:
+    path = tmp_path / name
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
+def test_good_pipeline_is_typed_and_ordered(tmp_path):
+    p = load_pipeline(write(tmp_path, GOOD))
+    assert p.name == "demo" and p.order == ["expert_a", "expert_b", "distill", "finetune"]
+    a, b = p.stages["expert_a"], p.stages["expert_b"]
+    assert type(a.config).__name__ == "CountConfig" and a.config.steps == 4 and a.config.value == 1.0  # defaults
+    assert b.config.steps == 2  # the stage's own value beats the kind default
+    assert b.inputs == {"init_from": StageRef("expert_a")}
+    assert p.stages["distill"].inputs["experts"][2] == Ref("outside", alias="champion")
+    assert p.stages["finetune"].inputs["start"] == StageRef("distill")  # "one": a single ref, not a list
+    assert p.descendants({"expert_b"}) == {"distill", "finetune"}
+
+
+BAD = {
+    "cycle": ("""\
+        stages:
+          a: {kind: t_expert, inputs: {init_from: "${c}"}}
+          b: {kind: t_expert, inputs: {init_from: "${a}"}}
+          c: {kind: t_expert, inputs: {init_from: "${b}"}}
+        """, 2, "dependency cycle: a -> b -> c -> a"),
+    "unknown_kind": ("""\
+        stages:
+          a:
+            kind: t_expert
+          b:
+            kind: exprt
+        """, 5, "stages.b.kind: unknown stage kind 'exprt'"),
+    "wrong_type": ("""\
+        stages:
+          a:
+            kind: t_expert
+            config:
+              steps: many
+        """, 5, "stages.a.config.steps: Input should be a valid integer"),
+    "typo_field": ("""\
+        stages:
+          a:
+            kind: t_expert
+            config: {stpes: 3}
+        """, 4, "stages.a.config.stpes: Extra inputs are not permitted"),
+    "missing_reference": ("""\
+        stages:
+          a: {kind: t_expert}
+          b:
+            kind: t_distill
+            inputs:
+              experts:
+                - ${a}
+                - ${nope}
+        """, 8, "stages.b.inputs.experts[1]: unknown stage 'nope'"),
+    "yaml_syntax": ("""\
+        stages:
+          a: {kind: t_expert
+          b: [1, 2
+        """, 3, "YAML syntax error"),
+    "bad_input_name": ("""\
+        stages:
+          a: {kind: t_expert}
+          b:
+            kind: t_finetune
+            inputs: {begin: "${a}"}
+        """, 5, "stages.b.inputs.begin: stage kind 't_finetune' takes no input 'begin' (accepts: start)"),
+    "missing_required_input": ("""\
+        stages:
+          b:
+            kind: t_finetune
+        """, 2, "stages.b.inputs.start: missing input 'start'"),
+    "bad_ref": ("""\
+        stages:
+          b:
+            kind: t_finetune
+            inputs: {start: distill}
+        """, 4, "bad input 'distill': expected ${stage_id}, name@alias or name@v3"),
+    "bad_default": ("""\
+        defaults:
+          t_expert:
+            steps: -1
+        stages:
+          a: {kind: t_expert}
+        """, 3, "defaults.t_expert.steps: Input should be greater than or equal to 1"),
+    "duplicate_stage": ("""\
+        stages:
+          a: {kind: t_expert}
+          a: {kind: t_expert}
+        """, 3, "duplicate key 'a'"),
+    "no_stages": ("""\
+        name: x
+        """, 1, "stages: Field required"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_bad_pipeline_is_one_line_with_file_line_and_field(tmp_path, case):
+    text, line, expected = BAD[case]
+    path = write(tmp_path, text)
+    with pytest.raises(PipelineError) as err:
+        load_pipeline(path)
+    msg = str(err.value)
+    assert "\n" not in msg
+    assert msg.startswith(f"{path}:{line}: "), msg
+    assert expected in msg, msg
+
+
+def test_cli_rejects_bad_file_in_one_line_and_writes_nothing(tmp_path, parkour_home):
+    path = write(tmp_path, BAD["wrong_type"][0])
+    runner = CliRunner()
+    for cmd in (["pipeline", "run", str(path)], ["pipeline", "plan", str(path)], ["pipeline", "status", str(path)]):
+        result = runner.invoke(app, cmd)
+        assert result.exit_code == 2, result.output
+        lines = result.stderr.strip().splitlines()
+        assert len(lines) == 1 and f"{path}:5: stages.a.config.steps" in lines[0]
+    assert not parkour_home.exists()
+
+
+def test_plugin_kinds_come_from_parkour_plugins(tmp_path, monkeypatch):
+    monkeypatch.setenv("PARKOUR_PLUGINS", "no_such_plugin_module")
+    with pytest.raises(PipelineError, match="PARKOUR_PLUGINS: cannot import plugin 'no_such_plugin_module'"):
+        load_pipeline(write(tmp_path, GOOD))
+
+
+class AnyConfig(StageConfig):
+    """Stand-in for a real stage config that does not exist yet: accepts any fields."""
+
+    model_config = ConfigDict(frozen=True, extra="allow")
+
+
+def real_or_stand_in_configs(monkeypatch) -> None:
+    for kind in ("expert", "distill", "finetune", "evaluate"):
+        try:
+            config_class(kind)
+        except ImportError:
+            monkeypatch.setitem(STAGE_KINDS, kind, (STAGE_KINDS[kind][0], f"{__name__}:AnyConfig"))
+
+
+@pytest.mark.parametrize("name", ["full", "quickstart", "smoke", "down_stones"])
+def test_shipped_pipelines_form_valid_dags(name, monkeypatch):
+    """Shipped pipelines use the real kinds, validated by their real configs where those exist (a permissive
+    stand-in otherwise, so references, inputs and the DAG are still checked)."""
+    real_or_stand_in_configs(monkeypatch)
+    p = load_pipeline(PIPELINES / f"{name}.yaml")
+    experts = {next(iter(p.stages[s].raw_config["terrains"])): p.stages[s] for s in p.order
+               if p.stages[s].kind == "expert"}
+    assert len(experts) == (3 if name == "smoke" else 9)
+    assert experts["low_wall"].upstream() == [experts["climb"].id]  # low wall starts from climb
+    distill = next(s for s in p.stages.values() if s.kind == "distill")
+    assert {r.stage for r in distill.inputs["experts"]} == {e.id for e in experts.values()}
+    finetunes = [p.stages[s] for s in p.order if p.stages[s].kind == "finetune"]
+    assert finetunes[0].upstream() == [distill.id]
+    assert "parkour_line" in finetunes[0].raw_config["terrains"]
+    assert any(p.stages[s].kind == "evaluate" for s in p.order)
+    if name == "down_stones":
+        assert len(finetunes) == 2 and finetunes[1].upstream() == [finetunes[0].id]
+        assert finetunes[1].raw_config["terrains"]["climb_down_stones"] == pytest.approx(0.03)
+
+
+def test_down_stones_is_full_plus_the_add_terrain_entries(monkeypatch):
+    from orchestrator.extend import new_entries
+
+    real_or_stand_in_configs(monkeypatch)
+    full, ds = load_pipeline(PIPELINES / "full.yaml"), load_pipeline(PIPELINES / "down_stones.yaml")
+    assert ds.order[:len(full.order)] == full.order
+    for sid in full.order:
+        assert ds.stages[sid].config == full.stages[sid].config and ds.stages[sid].inputs == full.stages[sid].inputs
+    extra = {s: ds.stages[s] for s in ds.order[len(full.order):]}
+    expected = new_entries(full, "climb_down_stones", 0.03)
+    assert list(extra) == list(expected)
+    for sid, entry in expected.items():
+        assert extra[sid].raw_config == entry["config"]

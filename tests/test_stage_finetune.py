@@ -1,0 +1,106 @@
+"""The finetune stage end to end on the real env, from a foundation made by the real distill stage."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import torch
+
+from orchestrator.context import WorkerContext
+from stages.base import InputArtifact, StageOutput
+from stages.finetune.config import FinetuneConfig
+from stages.finetune.stage import POLICY_FILE, FinetuneStage
+from stages.models_io import load_checkpoint, read_policy_infos
+from test_stage_distill import SMOKE_ENV, distill, make_expert
+
+INIT_STD = 0.3
+
+
+@pytest.fixture(autouse=True)
+def _one_torch_thread():
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+@pytest.fixture(scope="module")
+def foundation(tmp_path_factory) -> InputArtifact:
+    root = tmp_path_factory.mktemp("foundation")
+    experts = [make_expert(root, "walk"), make_expert(root, "climb")]
+    out = distill(root / "distill", experts)
+    return InputArtifact("foundation", 1, "foundation", out.path, out.terrains)
+
+
+def config(**overrides) -> FinetuneConfig:
+    cfg = {"terrains": {"walk": 0.5, "climb": 0.3, "parkour_line": 0.2}, "num_envs": 4, "critic_warmup_iterations": 1,
+           "iterations": 2, "init_std": INIT_STD, "env": SMOKE_ENV,
+           "ppo": {"num_steps_per_env": 8, "num_mini_batches": 1, "critic_hidden_dims": [16]}, **overrides}
+    return FinetuneConfig(**cfg)
+
+
+def finetune(workdir: Path, start: InputArtifact, **overrides) -> StageOutput:
+    return FinetuneStage(config(**overrides)).run(WorkerContext(workdir, {"start": start}, 1))
+
+
+def _student(artifact: InputArtifact) -> dict[str, torch.Tensor]:
+    ckpt = load_checkpoint(Path(artifact.path) / POLICY_FILE)
+    return ckpt.get("student_state_dict") or ckpt["actor_state_dict"]
+
+
+def _assert_same_actor(actor: dict, student: dict) -> None:
+    assert set(actor) == set(student)
+    for k in student:
+        if k == "distribution.std_param":  # dropped: fine-tuning starts from its own small std
+            assert torch.equal(actor[k], torch.full_like(actor[k], INIT_STD))
+        else:
+            assert torch.equal(actor[k], student[k]), k
+
+
+def test_finetune_produces_a_loadable_artifact_that_can_be_finetuned_again(tmp_path, foundation):
+    out = finetune(tmp_path / "a", foundation)
+    assert out.kind == "finetuned" and out.metadata["parents"] == ["foundation@v1"]
+    assert out.terrains == ("walk", "climb", "parkour_line")
+    ckpt = load_checkpoint(out.path / POLICY_FILE)
+    info = read_policy_infos(ckpt, out.path / POLICY_FILE, "student")
+    assert out.env_spec["layout_hash"] == info["layout_hash"]
+    assert [r["phase"] for r in ckpt["infos"]["curves"]] == ["critic_warmup", "ppo", "ppo"]
+    assert any(not torch.equal(v, _student(foundation)[k]) for k, v in ckpt["actor_state_dict"].items()
+               if not k.startswith("distribution."))  # PPO did move the actor
+
+    again = finetune(tmp_path / "b", InputArtifact("ft", 1, "finetuned", out.path, out.terrains),
+                     critic_warmup_iterations=0, iterations=1)
+    assert again.metadata["parents"] == ["ft@v1"]
+
+
+def test_ppo_loads_the_foundation_weights_bit_exactly(tmp_path, foundation):
+    setup = FinetuneStage(config()).prepare(WorkerContext(tmp_path, {"start": foundation}, 1))
+    _assert_same_actor(setup.runner.alg.actor.state_dict(), _student(foundation))
+
+
+def test_critic_warmup_leaves_every_actor_parameter_unchanged(tmp_path, foundation):
+    out = finetune(tmp_path, foundation, critic_warmup_iterations=2, iterations=0)
+    ckpt = load_checkpoint(out.path / POLICY_FILE)
+    _assert_same_actor(ckpt["actor_state_dict"], _student(foundation))  # weights and normalizer statistics
+    curves = ckpt["infos"]["curves"]
+    assert [r["phase"] for r in curves] == ["critic_warmup"] * 2 and curves[-1]["loss_value"] > 0
+
+
+def test_resume_continues_in_the_right_phase(tmp_path, foundation):
+    finetune(tmp_path, foundation, critic_warmup_iterations=2, iterations=0)  # "crashes" after the warm-up
+    assert load_checkpoint(tmp_path / "checkpoint.pt")["infos"]["phase"] == "critic_warmup"
+    out = finetune(tmp_path, foundation, critic_warmup_iterations=2, iterations=1)
+    ckpt = load_checkpoint(out.path / POLICY_FILE)
+    assert [r["phase"] for r in ckpt["infos"]["curves"]] == ["critic_warmup", "critic_warmup", "ppo"]
+    assert ckpt["iter"] == 3 and load_checkpoint(tmp_path / "checkpoint.pt")["infos"]["phase"] == "ppo"
+
+
+def test_finetuning_from_an_expert_is_refused(tmp_path, foundation):
+    expert = make_expert(tmp_path, "walk")
+    with pytest.raises(ValueError, match=r"inputs.start expert_walk@v1 is an artifact of kind 'expert', not a student"):
+        finetune(tmp_path / "a", expert)
+    unlabelled = InputArtifact("mystery", 2, "", expert.path, ("walk",))  # kind unknown: the file tells
+    with pytest.raises(ValueError, match=r"inputs.start mystery@v2 is not a student: .*policy.pt: checkpoint holds "
+                                         r"a policy of kind 'expert', expected 'student'"):
+        finetune(tmp_path / "b", unlabelled)
