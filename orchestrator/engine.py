@@ -97,12 +97,14 @@ class Engine:
             m.end_run(run_id, status)
 
     # -- one finished task -----------------------------------------------------------------------------------------
-    def _finish(self, r: _Running, result: TaskResult) -> StageOutcome:
+    def _finish(self, r: _Running, result: TaskResult) -> tuple[StageOutcome, ArtifactRecord | None]:
         st, wd = r.stage, workdir(self.registry, r.key)
         out = StageOutcome(st.id, st.kind, "failed", key=r.key, seconds=time.time() - r.started)
+        rec = None
         try:
             if result.ok:
-                out.artifact, out.status = self._register(r, result).ref, "done"
+                rec = self._register(r, result)
+                out.artifact, out.status = rec.ref, "done"
             else:
                 out.error = result.error
         except Exception as e:  # noqa: BLE001 — a registry failure fails this stage, not the run
@@ -118,7 +120,7 @@ class Engine:
             if out.status == "done":
                 shutil.rmtree(wd, ignore_errors=True)  # registered: a forced rerun must start fresh
             r.claim.release()
-        return out
+        return out, rec
 
     def _register(self, r: _Running, result: TaskResult) -> ArtifactRecord:
         st, output = r.stage, result.output
@@ -191,9 +193,10 @@ class Engine:
                     continue
                 for result in pool.poll(POLL_S):
                     r = running.pop(result.stage_id)
-                    outcomes[r.stage.id] = o = self._finish(r, result)
-                    if o.status == "done":
-                        records[r.stage.id] = self.registry.index.get(*_split(o.artifact))
+                    o, rec = self._finish(r, result)
+                    outcomes[r.stage.id] = o
+                    if rec is not None:
+                        records[r.stage.id] = rec
                     self.display.event(r.stage.id, o.status, o.artifact or o.error)
                 for sid in running:
                     prog = read_progress(workdir(self.registry, running[sid].key))
@@ -220,7 +223,7 @@ class Engine:
             if not lock.acquire(blocking=False):
                 self.display.event(st.id, "waiting", "another pipeline run is building it")
                 continue
-            rec = None if st.id in force else self.registry.find(key)  # it may have finished meanwhile
+            rec = None if st.id in force else self.registry.find(key, search_mirror=True)  # finished meanwhile?
             if rec is not None:
                 lock.release()
                 records[st.id] = rec
@@ -267,6 +270,8 @@ class Engine:
             outcomes[sid] = StageOutcome(sid, r.stage.kind, "interrupted", key=r.key)
             try:
                 self._mirror_logs(r.run_id, wd, "KILLED")
+            except Exception:  # noqa: BLE001 — best effort on the way out; the checkpoint is what matters
+                pass
             finally:
                 r.claim.release()
 
@@ -280,7 +285,3 @@ class Engine:
             m.end_run(self._pipeline_run, "FINISHED" if ok else "FAILED")
         self._pipeline_run = None
 
-
-def _split(ref: str) -> tuple[str, int]:
-    name, _, v = ref.rpartition("@v")
-    return name, int(v)

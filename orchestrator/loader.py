@@ -11,7 +11,8 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from orchestrator.errors import PipelineError
+from orchestrator.errors import PipelineError, dotted
+from orchestrator.keys import terrain_fingerprint, terrain_names
 from orchestrator.schema import STAGE_ID_PATTERN, InputRef, Pipeline, PipelineSpec, Stage, StageRef
 from orchestrator.yamlsrc import YamlDoc, load_yaml, parse_yaml
 from registry.refs import parse_ref
@@ -58,8 +59,6 @@ def _validation_error(doc: YamlDoc, err: ValidationError, prefix: tuple, data: A
     more = len(err.errors()) - 1
     if more:
         msg += f" (+{more} more error{'s' * (more > 1)})"
-    from orchestrator.errors import dotted
-
     return PipelineError(msg, doc.file, doc.line(full), dotted(full_field))
 
 
@@ -128,9 +127,23 @@ def _stage(doc: YamlDoc, spec: PipelineSpec, sid: str) -> Stage:
         if first and first[0] not in s.config and first[0] in defaults:
             raise _validation_error(doc, err, ("defaults", s.kind), defaults) from None
         raise _validation_error(doc, err, ("stages", sid, "config"), s.config) from None
+    except (TypeError, KeyError) as e:  # a validator that raised something other than ValueError
+        raise doc.error(("stages", sid, "config"), f"{type(e).__name__}: {e}") from None
+    _check_terrains(doc, sid, s.kind, config, s.config, defaults)
     inputs = _inputs(doc, sid, s.kind, s.inputs, getattr(cls, "INPUTS", None))
     return Stage(id=sid, kind=s.kind, config=config, inputs=inputs, artifact_name=s.name or spec.name_prefix + sid,
                  threads=s.threads, raw_config=dict(s.config))
+
+
+def _check_terrains(doc: YamlDoc, sid: str, kind: str, config, raw: dict, defaults: dict) -> None:
+    """Unknown terrain names fail here, at load time, not when the content key asks for their fingerprints."""
+    for name in terrain_names(config):
+        try:
+            terrain_fingerprint(name)
+        except ValueError as e:  # the catalogue's UnknownTerrainError / TerrainSpecError
+            where = ("stages", sid, "config", "terrains") if "terrains" in raw or "terrains" not in defaults \
+                else ("defaults", kind, "terrains")
+            raise doc.error(where, str(e)) from None
 
 
 def _find_cycle(stages: dict[str, Stage], remaining: set[str]) -> list[str]:

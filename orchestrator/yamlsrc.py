@@ -9,7 +9,7 @@ from typing import Any
 
 import yaml
 
-from orchestrator.errors import PipelineError
+from orchestrator.errors import PipelineError, dotted
 
 
 @dataclass
@@ -30,8 +30,6 @@ class YamlDoc:
         return self.lines.get((), 1)
 
     def error(self, path: tuple, message: str, field_name: str | None = None) -> PipelineError:
-        from orchestrator.errors import dotted
-
         return PipelineError(message, self.file, self.line(path), dotted(path) if field_name is None else field_name)
 
 

@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import json
 import logging
-import time
+import os
+from contextlib import nullcontext
 from pathlib import Path
 from typing import Any
 from urllib.parse import unquote, urlparse
@@ -42,11 +43,31 @@ def local_path(uri: str) -> Path | None:
 
 
 class MlflowMirror:
-    def __init__(self, tracking_uri: str, artifact_root: Path | None):
+    def __init__(self, tracking_uri: str, artifact_root: Path | None, lock=None):
         self.tracking_uri = tracking_uri
         self.artifact_root = artifact_root  # None: let the (shared) server choose
+        self.lock = lock if lock is not None else nullcontext()
         self._client = None
         self._experiments: dict[str, str] = {}
+
+    def _create_sqlite_store(self) -> None:
+        """MLflow's schema migrations are not atomic: a run interrupted while creating the store would leave a
+        half-migrated database that every later run trips over. Create it aside and move it into place."""
+        if not self.tracking_uri.startswith("sqlite:///"):
+            return
+        db = Path(self.tracking_uri.removeprefix("sqlite:///"))
+        with self.lock:
+            if db.exists():
+                return
+            db.parent.mkdir(parents=True, exist_ok=True)
+            for stale in db.parent.glob(f".{db.name}.*.init"):  # left by a killed creator
+                stale.unlink(missing_ok=True)
+            tmp = db.with_name(f".{db.name}.{os.getpid()}.init")
+            from mlflow.store.tracking.sqlalchemy_store import SqlAlchemyStore
+
+            root = (self.artifact_root or db.parent / "artifacts").as_uri()
+            SqlAlchemyStore(f"sqlite:///{tmp}", root).engine.dispose()
+            os.replace(tmp, db)
 
     @property
     def client(self):
@@ -59,6 +80,7 @@ class MlflowMirror:
         if self._client is None:
             logging.getLogger("mlflow").setLevel(logging.WARNING)
             logging.getLogger("alembic").setLevel(logging.WARNING)
+            self._create_sqlite_store()
             self._client = MlflowClient(tracking_uri=self.tracking_uri, registry_uri=self.tracking_uri)
         return self._client
 
@@ -156,7 +178,3 @@ class MlflowMirror:
 
         dst.mkdir(parents=True, exist_ok=True)
         return Path(mlflow.artifacts.download_artifacts(artifact_uri=f"models:/{model_id}", dst_path=str(dst)))
-
-
-def millis() -> int:
-    return int(time.time() * 1000)

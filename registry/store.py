@@ -40,7 +40,8 @@ class Registry:
     @property
     def mirror(self) -> MlflowMirror:
         if self._mirror is None:
-            self._mirror = MlflowMirror(self.tracking_uri, artifact_root(self.home) if is_embedded() else None)
+            self._mirror = MlflowMirror(self.tracking_uri, artifact_root(self.home) if is_embedded() else None,
+                                        self.lock)
         return self._mirror
 
     @contextmanager
@@ -55,10 +56,12 @@ class Registry:
             rec.aliases = (*rec.aliases, LATEST)
         return rec
 
-    def find(self, content_key: str) -> ArtifactRecord | None:
-        """The newest READY artifact made with this content key, or None."""
+    def find(self, content_key: str, search_mirror: bool = False) -> ArtifactRecord | None:
+        """The newest READY artifact made with this content key, or None. The index answers; MLflow is asked too
+        on a shared server, or with `search_mirror` (the driver does before training: a version registered just
+        before a crash, ahead of its index row, is adopted instead of trained again)."""
         rec = self.index.find_key(content_key)
-        if rec is None and not is_embedded():
+        if rec is None and (search_mirror or not is_embedded()):
             rec = self._adopt(f"tags.content_key = '{content_key}'")
         return self._with_latest(rec) if rec else None
 
@@ -73,7 +76,8 @@ class Registry:
             rec = self._adopt_ref(r)
         if rec is None:
             known = sorted({x.name for x in self.index.list()})
-            hint = f"; known names: {', '.join(known)}" if known else "; the registry is empty"
+            more = f" (+{len(known) - 12} more)" if len(known) > 12 else ""
+            hint = f"; known names: {', '.join(known[:12])}{more}" if known else "; the registry is empty"
             raise RegistryError(f"no artifact {r}{hint}")
         return self._with_latest(rec)
 

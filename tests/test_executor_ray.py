@@ -33,8 +33,8 @@ def test_ray_runs_independent_stages_concurrently(ray_cluster, tmp_path, store_h
     path.write_text(textwrap.dedent("""\
         executor: ray
         stages:
-          a: {kind: t_expert, config: {steps: 6, sleep: 0.25, value: 1}}
-          b: {kind: t_expert, config: {steps: 6, sleep: 0.25, value: 2}}
+          a: {kind: t_expert, config: {steps: 16, sleep: 0.25, value: 1}}
+          b: {kind: t_expert, config: {steps: 16, sleep: 0.25, value: 2}}
           c: {kind: t_distill, inputs: {experts: ["${a}", "${b}"]}}
         """))
     report = Engine(load_pipeline(path), Registry()).run()

@@ -94,6 +94,21 @@ def test_force_reruns_a_stage_and_only_descendants_whose_inputs_changed(tmp_path
         run(path, force={"nope"})
 
 
+def test_versions_mlflow_has_but_the_index_lacks_are_adopted_not_retrained(tmp_path, store_home):
+    """A crash between MLflow's new version and our index row (or a lost index) costs no training."""
+    path = write(tmp_path, """\
+        stages:
+          expert_a: {kind: t_expert, config: {value: 1}}
+          distill: {kind: t_distill, inputs: {experts: ["${expert_a}"]}}
+        """)
+    first = run(path)
+    (store_home / "index.db").unlink()
+    again = run(path)
+    assert statuses(again) == {"expert_a": "cached", "distill": "cached"}
+    assert [o.artifact for o in again.stages] == [o.artifact for o in first.stages]
+    assert Registry().resolve("distill@v1").parents == ("expert_a@v1",)
+
+
 def test_stage_run_standalone_registers_and_caches(tmp_path, store_home):
     from typer.testing import CliRunner
 

@@ -215,3 +215,18 @@ def test_down_stones_is_full_plus_the_add_terrain_entries(monkeypatch):
     assert list(extra) == list(expected)
     for sid, entry in expected.items():
         assert extra[sid].raw_config == entry["config"]
+
+
+def test_unknown_terrain_is_a_load_error(tmp_path, monkeypatch):
+    pytest.importorskip("terrains.catalogue")
+    real_or_stand_in_configs(monkeypatch)
+    path = write(tmp_path, """\
+        stages:
+          expert_walk:
+            kind: expert
+            config:
+              terrains: {wlak: 1.0}
+        """)
+    with pytest.raises(PipelineError) as err:
+        load_pipeline(path)
+    assert str(err.value).startswith(f"{path}:5: stages.expert_walk.config.terrains: unknown terrain 'wlak'")
