@@ -31,3 +31,16 @@ def load_or_fail(file):
         return load_pipeline(file)
     except PipelineError as e:
         fail(str(e))
+
+
+def sigterm_as_interrupt() -> None:
+    """`kill` (SIGTERM) takes the same way out as Ctrl-C: workers stopped, runs marked, claims released."""
+    import signal
+
+    def handler(signum, frame):
+        raise KeyboardInterrupt
+
+    try:
+        signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread (an embedding application): leave its handlers alone
+        pass

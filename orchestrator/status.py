@@ -1,5 +1,5 @@
 """`pipeline status`: for each stage, done (with its artifact), running (someone holds its claim), failed (with the
-error), resumable (a checkpoint is waiting), pending or blocked."""
+error), resumable (a checkpoint is waiting), interrupted (stopped before any checkpoint), pending or blocked."""
 
 from __future__ import annotations
 
@@ -34,7 +34,9 @@ def pipeline_status(pipeline: Pipeline, registry: Registry) -> list[dict[str, An
                 row["status"] = "running"
             elif state.get("state") == "failed":
                 row["status"], row["error"] = "failed", state.get("error", "")
-            elif (wd / CHECKPOINT_FILE).exists() or state.get("state") in ("interrupted", "running"):
+            elif (wd / CHECKPOINT_FILE).exists():
                 row["status"] = "resumable"
+            elif state.get("state") in ("interrupted", "running"):  # stopped before its first checkpoint
+                row["status"] = "interrupted"
         rows.append(row)
     return rows

@@ -7,7 +7,7 @@ from typing import Optional
 
 import typer
 
-from orchestrator.clitools import fail, load_or_fail, print_json, split_ids
+from orchestrator.clitools import fail, load_or_fail, print_json, sigterm_as_interrupt, split_ids
 
 app = typer.Typer(no_args_is_help=True)
 
@@ -61,6 +61,7 @@ def run_cmd(file: Path = _FILE,
     from orchestrator.engine import Engine
     from registry import Registry
 
+    sigterm_as_interrupt()
     display = NullDisplay() if as_json else RichDisplay()
     try:
         report = Engine(pipeline, Registry(), display).run(executor=executor, force=split_ids(force))

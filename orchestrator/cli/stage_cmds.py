@@ -1,4 +1,4 @@
-"""`parkour stage run KIND --config FILE.yaml`; the top-level `evaluate` and `report` are registered below."""
+"""`parkour stage run KIND --config FILE.yaml`: one stage outside a pipeline, cached and registered the same way."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from typing import Optional
 
 import typer
 
-from orchestrator.clitools import fail, print_json
+from orchestrator.clitools import fail, print_json, sigterm_as_interrupt
 
 app = typer.Typer(no_args_is_help=True)
 
@@ -31,6 +31,7 @@ def run_cmd(kind: str = typer.Argument(..., help="Stage kind: expert, distill, f
         pipeline = standalone_pipeline(kind, config, inputs or [], name)
     except PipelineError as e:
         fail(str(e))
+    sigterm_as_interrupt()
     display = NullDisplay() if as_json else RichDisplay()
     sid = pipeline.order[0]
     try:
@@ -50,9 +51,4 @@ def run_cmd(kind: str = typer.Argument(..., help="Stage kind: expert, distill, f
 
 
 def register_top_level(root: typer.Typer) -> None:
-    """Top-level commands of the stages' side.
-
-    LEAD: register `parkour evaluate REF… --terrain T… --difficulty D --episodes N [--json]` and
-    `parkour report PIPELINE --out DIR` here (e.g. `root.command("evaluate")(evaluate_cmd)`), importing only typer at
-    module level.
-    """
+    """No top-level commands here: `parkour evaluate` and `parkour report` live in eval_cmds."""
