@@ -7,7 +7,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 from sim.layout import CRITIC_OBS, EXPERT_OBS, GROUPS
 
 
-class _Frozen(BaseModel):
+class FrozenModel(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
 
@@ -32,7 +32,7 @@ PAPER_REWARDS: dict[str, float] = {
 }
 
 
-class RewardConfig(_Frozen):
+class RewardConfig(FrozenModel):
     weights: dict[str, float] = Field(default_factory=lambda: dict(PAPER_REWARDS))
     scale_by_dt: bool = True  # legged_gym convention: a weight is per second of simulated time
     tracking_window_s: float = 1.0  # the 1{t* < 1} of Table 2
@@ -48,7 +48,7 @@ class RewardConfig(_Frozen):
         return {**{k: 0.0 for k in PAPER_REWARDS}, **v}
 
 
-class DomainRandomization(_Frozen):
+class DomainRandomization(FrozenModel):
     friction_range: tuple[float, float] = (0.5, 1.25)
     added_mass_range: tuple[float, float] = (-3.0, 5.0)  # kg on the base
     motor_strength_range: tuple[float, float] = (0.9, 1.1)  # scales PD gains, i.e. the torque
@@ -59,7 +59,7 @@ class DomainRandomization(_Frozen):
     enabled: bool = True
 
 
-class ObsNoise(_Frozen):
+class ObsNoise(FrozenModel):
     """Uniform noise half-widths per proprio segment (legged_gym's scales), and elevation-map noise."""
 
     base_lin_vel: float = 0.1
@@ -71,7 +71,7 @@ class ObsNoise(_Frozen):
     enabled: bool = True
 
 
-class EnvConfig(_Frozen):
+class EnvConfig(FrozenModel):
     num_envs: int = Field(64, ge=1)
     terrains: dict[str, float] = Field(default_factory=lambda: {"walk": 1.0})
     num_rows: int = Field(5, ge=1, description="difficulty levels of the curriculum")

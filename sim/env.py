@@ -168,7 +168,8 @@ class ParkourEnv(VecEnv):
         base[:, 2] += self.robot.nominal_base_height + 0.05
         noise = self.cfg.randomization.joint_pos_reset_noise if self.cfg.randomization.enabled else 0.0
         joints = self.default_pose + self.rng.uniform(-noise, noise, size=(ids.size, self.num_actions))
-        self.backend.reset(ids, base, yaw_quat(task.spawn_yaw), joints)
+        quat = yaw_quat(task.spawn_yaw)
+        self.backend.reset(ids, base, quat, joints)
         self.target_pos[ids] = task.goal_pos
         self.target_heading[ids] = task.goal_heading
         self.time_limit[ids] = np.ceil((task.goal_time + self.cfg.episode_margin_s) / self.dt).astype(np.int64)
@@ -176,9 +177,8 @@ class ParkourEnv(VecEnv):
         self.targets[ids] = joints
         self.prev_targets[ids] = joints
         self.last_action[ids] = 0.0
-        if self.depth is not None:
-            st = self.backend.state()
-            self.depth.reset(ids, st.base_pos[ids], st.base_quat[ids])
+        if self.depth is not None:  # the reset poses are known: no need for a full state read of every env
+            self.depth.reset(ids, base, quat)
 
     def _observe(self, state: State) -> TensorDict:
         task = TaskView(target_pos=self.target_pos, target_heading=self.target_heading, heading=mat_yaw(state.rot),

@@ -8,8 +8,11 @@
 from __future__ import annotations
 
 import csv
+import json
 from pathlib import Path
 from typing import Any
+
+POLICY_FILE = "policy.pt"
 
 
 def write_curves(curves: list[dict], path: Path) -> None:
@@ -25,3 +28,12 @@ def policy_env_spec(infos: dict[str, Any]) -> dict[str, Any]:
     p = infos["policy"]
     return {"obs_groups": p["obs_groups"], "obs_layout": p["obs_layout"], "layout_hash": p["layout_hash"],
             "num_actions": 12}
+
+
+def write_policy_artifact(out: Path, runner, infos: dict[str, Any], curves: list[dict], config: dict[str, Any]) -> None:
+    """The finished artifact: the final checkpoint (same format as the resumable one), its curves and its config."""
+    from stages.training import save_checkpoint
+
+    save_checkpoint(runner, out / POLICY_FILE, curves, infos)
+    write_curves(curves, out / "curves.csv")
+    (out / "config.json").write_text(json.dumps(config, indent=2, default=str))

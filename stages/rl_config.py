@@ -13,8 +13,9 @@ from __future__ import annotations
 from contextlib import contextmanager
 from typing import Any, Iterator, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
+from sim.config import FrozenModel
 from sim.layout import CRITIC_OBS, EXPERT_OBS, STUDENT_OBS
 from stages.settings import PPOSettings  # the shared PPO hyper-parameters (the expert config's `ppo:` block)
 
@@ -29,11 +30,7 @@ TERRAIN_GROUP = "terrain_id"
 ACTIVATION = "elu"  # actor and critic MLPs (legged_gym); inputs are normalized empirically (rsl_rl)
 
 
-class _Settings(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-
-class StudentSettings(_Settings):
+class StudentSettings(FrozenModel):
     """The student architecture (kwargs of `stages.models.StudentModel`)."""
 
     pool: Literal["max", "stride"] = "stride"  # "max": the paper's conv + max-pool, ~8x slower on CPU
@@ -51,7 +48,7 @@ class StudentSettings(_Settings):
     reuse_features: bool = True  # encode only depth frames that changed
 
 
-class DistillSettings(_Settings):
+class DistillSettings(FrozenModel):
     """DAgger with rsl_rl's `Distillation`: the student acts with Gaussian noise, truncated BPTT over the rollout."""
 
     num_steps_per_env: int = Field(24, gt=0)
@@ -74,7 +71,7 @@ class DistillSettings(_Settings):
 _FINETUNE_PPO = PPOSettings(learning_rate=1e-4, schedule="fixed", init_std=0.2, entropy_coef=0.001, symmetry=False)
 
 
-class FinetuneSettings(_Settings):
+class FinetuneSettings(FrozenModel):
     """RL fine-tuning of a student: PPO with a fixed learning rate 10x below expert training and a small initial std,
     after a critic warm-up with the actor frozen (its own learning rate and epochs)."""
 

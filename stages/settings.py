@@ -4,19 +4,15 @@ from __future__ import annotations
 
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
-from sim.config import EnvConfig
+from sim.config import EnvConfig, FrozenModel
 
 # Set by the stage, not by the user's `env:` block.
 _STAGE_OWNED = ("terrains", "num_envs", "obs_groups", "seed")
 
 
-class _Frozen(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-
-class PPOSettings(_Frozen):
+class PPOSettings(FrozenModel):
     """rsl_rl PPO hyper-parameters (legged_gym's defaults)."""
 
     num_steps_per_env: int = Field(24, ge=1)

@@ -14,15 +14,13 @@ from pathlib import Path
 import torch
 
 from sim.layout import STUDENT_OBS
-from stages.artifacts import policy_env_spec, write_curves
+from stages.artifacts import POLICY_FILE, policy_env_spec, write_policy_artifact
 from stages.base import InputArtifact, Stage, StageContext, StageOutput
 from stages.distill.config import DistillConfig
 from stages.models_io import check_layout, policy_infos
 from stages.rl_config import distill_cfg
 from stages.teacher import ExpertCheckpoint, load_teacher, read_expert
-from stages.training import recent_means, resume, run_iterations, save_atomic
-
-POLICY_FILE = "policy.pt"
+from stages.training import recent_means, resume, run_iterations
 
 
 def expert_inputs(ctx: StageContext) -> list[InputArtifact]:
@@ -89,12 +87,8 @@ class DistillStage(Stage):
                                 checkpoint_every=cfg.checkpoint_every, extra_infos=infos)
 
         out = Path(ctx.output_dir)
-        saved = runner.alg.save()
-        saved.update(iter=runner.current_learning_iteration, infos={**infos, "curves": curves})
-        save_atomic(saved, out / POLICY_FILE)
-        write_curves(curves, out / "curves.csv")
-        (out / "config.json").write_text(json.dumps({"stage": cfg.model_dump(mode="json"), "runner": train_cfg,
-                                                     "terrains": terrains}, indent=2, default=str))
+        write_policy_artifact(out, runner, infos, curves,
+                              {"stage": cfg.model_dump(mode="json"), "runner": train_cfg, "terrains": terrains})
         return StageOutput(kind="foundation", path=out, terrains=tuple(terrains), env_spec=policy_env_spec(infos),
                            metrics=self._metrics(curves, cfg.success_window),
                            metadata={"parents": [a.ref for a in inputs]})

@@ -16,9 +16,9 @@ import torch.nn as nn
 from tensordict import TensorDict
 
 from sim.layout import CRITIC_OBS
+from stages.artifacts import POLICY_FILE
 from stages.models_io import check_layout, load_checkpoint, read_policy_infos
 
-POLICY_FILE = "policy.pt"
 ACTOR_SET = "actor"
 
 

@@ -2,22 +2,19 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 import torch
 
 from sim.layout import EXPERT_OBS
-from stages.artifacts import policy_env_spec, write_curves
+from stages.artifacts import POLICY_FILE, policy_env_spec, write_policy_artifact
 from stages.base import InputArtifact, Stage, StageContext, StageOutput
 from stages.evaluate.rollout import success_rate
 from stages.expert.config import ExpertConfig
 from stages.models_io import check_layout, load_checkpoint, policy_infos, read_policy_infos
 from stages.rl_config import expert_ppo_cfg
-from stages.training import resume, run_iterations, save_atomic
-
-POLICY_FILE = "policy.pt"
+from stages.training import resume, run_iterations
 
 
 class ExpertStage(Stage):
@@ -47,13 +44,8 @@ class ExpertStage(Stage):
                                 checkpoint_every=cfg.checkpoint_every, extra_infos=infos)
 
         out = Path(ctx.output_dir)
-        saved = runner.alg.save()
-        saved.update(iter=runner.current_learning_iteration, infos={**infos, "curves": curves})
-        save_atomic(saved, out / POLICY_FILE)
-        write_curves(curves, out / "curves.csv")
+        write_policy_artifact(out, runner, infos, curves, {"stage": cfg.model_dump(mode="json"), "runner": train_cfg})
         metrics = self._final_success(runner, env, cfg)
-        (out / "config.json").write_text(json.dumps({"stage": cfg.model_dump(mode="json"), "runner": train_cfg},
-                                                    indent=2, default=str))
         return StageOutput(kind="expert", path=out, terrains=tuple(cfg.terrains),
                            env_spec=policy_env_spec(infos), metrics=metrics)
 

@@ -16,14 +16,12 @@ from typing import Any
 import torch
 
 from sim.layout import STUDENT_OBS
-from stages.artifacts import policy_env_spec, write_curves
+from stages.artifacts import POLICY_FILE, policy_env_spec, write_policy_artifact
 from stages.base import InputArtifact, Stage, StageContext, StageOutput
 from stages.finetune.config import FinetuneConfig
 from stages.models_io import check_layout, load_checkpoint, load_student_weights, policy_infos, read_policy_infos
 from stages.rl_config import critic_warmup, finetune_cfg
-from stages.training import recent_means, resume, run_iterations, save_atomic
-
-POLICY_FILE = "policy.pt"
+from stages.training import recent_means, resume, run_iterations
 STUDENT_KINDS = ("foundation", "finetuned")
 WARMUP, PPO = "critic_warmup", "ppo"
 
@@ -119,13 +117,8 @@ class FinetuneStage(Stage):
                                 extra_infos={**infos, "phase": PPO}, **common)
 
         out = Path(ctx.output_dir)
-        saved = alg.save()
-        saved.update(iter=runner.current_learning_iteration, infos={**infos, "phase": PPO if cfg.iterations else WARMUP,
-                                                                      "curves": curves})
-        save_atomic(saved, out / POLICY_FILE)
-        write_curves(curves, out / "curves.csv")
-        (out / "config.json").write_text(json.dumps({"stage": cfg.model_dump(mode="json"), "runner": s.train_cfg},
-                                                    indent=2, default=str))
+        write_policy_artifact(out, runner, {**infos, "phase": PPO if cfg.iterations else WARMUP}, curves,
+                              {"stage": cfg.model_dump(mode="json"), "runner": s.train_cfg})
         return StageOutput(kind="finetuned", path=out, terrains=tuple(cfg.terrains), env_spec=policy_env_spec(infos),
                            metrics=self._metrics(curves, cfg.success_window), metadata={"parents": [s.start.ref]})
 
