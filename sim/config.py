@@ -38,6 +38,13 @@ class RewardConfig(FrozenModel):
     tracking_window_s: float = 1.0  # the 1{t* < 1} of Table 2
     feet_force_threshold: float = 700.0
     dont_wait_speed: float = 0.2
+    # Rudin et al. 2022 drop the exploration term once the task is half solved: its weight fades linearly to 0 as
+    # the running success rate rises to this value, and never comes back (a falling rate on harder rows must not
+    # re-bias the policy). None keeps the weight constant.
+    exploration_fade_success: float | None = Field(0.5, gt=0, le=1)
+    # legged_gym's `only_positive_rewards`: clip each step's total at 0 before adding the termination term, so an
+    # untrained policy that flails (and flips) is not taught that ending the episode early is the best it can do.
+    only_positive: bool = False
 
     @field_validator("weights")
     @classmethod
@@ -45,7 +52,7 @@ class RewardConfig(FrozenModel):
         unknown = set(v) - set(PAPER_REWARDS)
         if unknown:
             raise ValueError(f"unknown reward terms {sorted(unknown)}; known: {sorted(PAPER_REWARDS)}")
-        return {**{k: 0.0 for k in PAPER_REWARDS}, **v}
+        return {**PAPER_REWARDS, **v}  # override a term, keep the others; 0 switches a term off
 
 
 class DomainRandomization(FrozenModel):
@@ -81,6 +88,10 @@ class EnvConfig(FrozenModel):
     curriculum: bool = True
     obs_groups: tuple[str, ...] = tuple(dict.fromkeys(EXPERT_OBS + CRITIC_OBS + ("terrain_id",)))
     decimation: int = 4
+    # ANYmal-D's joint PD (legged_gym's 80 / 2 by default). Stiffer gains keep an untrained, flailing policy on its
+    # feet far more often (measured in docs/results.md), which matters at laptop-scale sample budgets.
+    pd_stiffness: float = Field(80.0, gt=0)
+    pd_damping: float = Field(2.0, ge=0)
     episode_margin_s: float = 1.0  # episode = goal time t* + margin, so the final-second reward can be earned
     termination_tilt_deg: float = 135.0
     joint_velocity_termination: bool = True

@@ -26,7 +26,7 @@ class ParkourEnv(VecEnv):
         from sim.world import World, WorldConfig
 
         self.cfg, self.device = cfg, device
-        self.robot = robot or anymal_d()
+        self.robot = robot or anymal_d(cfg.pd_stiffness, cfg.pd_damping)
         self.rng = np.random.default_rng(cfg.seed)
         self.world = World.build(WorldConfig(terrains=cfg.terrains, num_rows=cfg.num_rows, num_cols=cfg.num_cols,
                                              difficulty_range=cfg.difficulty_range, seed=cfg.seed), self.rng)
@@ -54,6 +54,8 @@ class ParkourEnv(VecEnv):
         self.push_steps = max(1, int(round(cfg.randomization.push_interval_s / self.dt)))
         self.common_step = 0
         self.nan_reset_count = 0
+        self.success_mean = 0.0  # running S_L over recent episodes (horizon: a few hundred episodes)
+        self.exploration_scale = 1.0
         self._reset_envs(np.arange(n))
         self._state = self.backend.state()
         self.max_episode_length = int(self.time_limit.max())
@@ -95,7 +97,8 @@ class ParkourEnv(VecEnv):
             state=state, prev=prev, targets=self.targets, prev_targets=self.prev_targets, target_pos=self.target_pos,
             target_heading=self.target_heading, heading=heading, time_left=time_left, at_target=at_target,
             terminated=terminated, dt=self.dt, default_pose=self.default_pose,
-            velocity_limit=self.robot.velocity_limit, effort_limit=self.robot.effort_limit, cfg=cfg.rewards)
+            velocity_limit=self.robot.velocity_limit, effort_limit=self.robot.effort_limit, cfg=cfg.rewards,
+            exploration_scale=self.exploration_scale)
         reward, terms = reward_terms.compute(inputs)
         reward[nan] = 0.0
         self.last_action = a.astype(np.float32)
@@ -111,10 +114,13 @@ class ParkourEnv(VecEnv):
                 if mine.any():
                     log[f"/success/{name}"] = torch.from_numpy(won[mine].astype(np.float32))
             self.curriculum.update(ended, won)
+            self._track_success(won)
             log["/curriculum/mean_row"] = float(self.curriculum.rows.mean())
         self.nan_reset_count += int(nan.sum())
         log["/sim/nan_resets"] = float(self.nan_reset_count)
         log["/episode/termination_rate"] = float(terminated.mean())
+        log["/episode/success_mean"] = self.success_mean
+        log["/curriculum/exploration_scale"] = self.exploration_scale
 
         if ended.size:
             self._reset_envs(ended)
@@ -127,6 +133,13 @@ class ParkourEnv(VecEnv):
         return self._obs, torch.from_numpy(reward.astype(np.float32)), torch.from_numpy(done), extras
 
     # --- internals ---
+    def _track_success(self, won: np.ndarray) -> None:
+        keep = (1.0 - 1.0 / max(self.num_envs, 200)) ** won.size  # per-episode EMA, whatever the batch size
+        self.success_mean = keep * self.success_mean + (1.0 - keep) * float(won.mean())
+        fade = self.cfg.rewards.exploration_fade_success
+        if fade is not None:
+            self.exploration_scale = min(self.exploration_scale, max(0.0, 1.0 - self.success_mean / fade))
+
     def _randomize(self) -> None:
         dr, n = self.cfg.randomization, self.num_envs
         if not dr.enabled:
@@ -195,6 +208,19 @@ class ParkourEnv(VecEnv):
     def set_rows(self, rows: np.ndarray | int) -> None:
         """Place every env on given curriculum rows (evaluation at a fixed difficulty) and reset them all."""
         self.curriculum.set_rows(np.broadcast_to(rows, (self.num_envs,)))
+        self.reset()
+
+    def training_state(self) -> dict:
+        """What a resumed training run needs besides the policy: curriculum rows and the exploration fade."""
+        return {"rows": self.curriculum.rows.tolist(), "success_mean": self.success_mean,
+                "exploration_scale": self.exploration_scale}
+
+    def load_training_state(self, state: dict) -> None:
+        rows = np.asarray(state["rows"], dtype=np.int64)
+        if rows.shape == (self.num_envs,):  # a different env count keeps the fresh curriculum
+            self.curriculum.set_rows(np.clip(rows, 0, self.world.num_rows - 1))
+        self.success_mean = float(state["success_mean"])
+        self.exploration_scale = float(state["exploration_scale"])
         self.reset()
 
     def reset(self) -> TensorDict:

@@ -32,6 +32,7 @@ class RewardInputs:
     velocity_limit: float
     effort_limit: float
     cfg: RewardConfig
+    exploration_scale: float = 1.0  # fades the exploration term (RewardConfig.exploration_fade_success)
 
 
 def _distance(x: RewardInputs) -> np.ndarray:
@@ -115,6 +116,10 @@ TERMS: dict[str, Callable[[RewardInputs], np.ndarray]] = {f.__name__: f for f in
     feet_acceleration, action_rate, feet_force, dont_wait, stand_at_target, collision, termination, move_to_target)}
 
 
+EXPLORATION = ("move_to_target",)
+AFTER_CLIP = ("termination",)  # added after the `only_positive` clip (legged_gym's order)
+
+
 def compute(x: RewardInputs) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Total reward and each weighted term (for logging)."""
     scale = x.dt if x.cfg.scale_by_dt else 1.0
@@ -124,6 +129,13 @@ def compute(x: RewardInputs) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         if weight == 0.0:
             continue
         value = weight * scale * TERMS[name](x)
+        if name in EXPLORATION:
+            value = value * x.exploration_scale
         terms[name] = value
-        total += value
+        if name not in AFTER_CLIP:
+            total += value
+    if x.cfg.only_positive:
+        total = np.maximum(total, 0.0)
+    for name in AFTER_CLIP:
+        total += terms.get(name, 0.0)
     return total, terms

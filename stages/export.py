@@ -2,13 +2,16 @@
 
 The exported expert takes the policy's observation groups concatenated in `export.json`'s `obs_groups` order (each
 group laid out as in sim/layout.py) and returns the deterministic joint actions; its observation normalizer is inside
-the exported graph. Students also carry the depth-preprocessing parameters (sim.sensors.noise.DepthNoiseConfig
-`real_params()`) a robot needs to turn its camera images into what the student saw in training.
+the exported graph. A student (foundation or fine-tuned) takes `(proprio, command, depth, h, c)` and returns
+`(actions, h, c)`: its LSTM state is explicit (stages.export_student), zeros at an episode's start. Students also carry
+the depth-preprocessing parameters (sim.sensors.noise.DepthNoiseConfig `real_params()`) a robot needs to turn its
+camera images into what the student saw in training.
 """
 
 from __future__ import annotations
 
 import json
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -38,14 +41,20 @@ def _targets(out: Path, fmt: str) -> tuple[Path, Path]:
 
 
 def export_policy(artifact_dir: str | Path, fmt: str, out: str | Path) -> Path:
-    """Write the deployable policy; return its path. Students are refused (see `_refuse_student`)."""
+    """Write the deployable policy (expert or student) and its export.json; return the policy file's path."""
     if fmt not in FORMATS:
         raise ValueError(f"export format must be one of {sorted(FORMATS)}, got {fmt!r}")
     artifact = read_policy(artifact_dir)
-    if artifact.kind != "expert":
-        _refuse_student(artifact)
     model = artifact.build(layout_obs(artifact), f"export of {artifact_dir}").model
     policy_file, meta_file = _targets(Path(out), fmt)
+    if artifact.kind == "student":
+        policy = student_policy(artifact, model)
+        _write_student(policy, fmt, policy_file)
+        meta = {**export_info(artifact, fmt, policy_file), **policy.describe(),
+                "input": "proprio, command, depth (cameras, H, W) and the LSTM state h, c",
+                "output": "joint position actions (deterministic mean) and the next h, c"}
+        meta_file.write_text(json.dumps(meta, indent=2))
+        return policy_file
     if fmt == "torchscript":
         torch.jit.script(model.as_jit().cpu().eval()).save(str(policy_file))
     else:
@@ -70,6 +79,24 @@ def export_info(artifact: PolicyArtifact, fmt: str, policy_file: Path) -> dict[s
     return meta
 
 
-def _refuse_student(artifact: PolicyArtifact) -> None:
-    raise ValueError(f"{artifact.path}: export of student policies (depth CNN + LSTM) is not implemented yet; "
-                     "only experts can be exported to torchscript/onnx")
+def student_policy(artifact: PolicyArtifact, model: torch.nn.Module) -> torch.nn.Module:
+    from stages.export_student import IMAGE_INPUT, StudentPolicy
+
+    image = artifact.info["obs_layout"].get(IMAGE_INPUT, {}).get("shape", [])
+    return StudentPolicy(model, image, f"export of {artifact.path}").eval()
+
+
+def _write_student(policy: torch.nn.Module, fmt: str, policy_file: Path) -> None:
+    from stages.export_student import INPUT_NAMES, OUTPUT_NAMES, dynamic_axes
+
+    if fmt == "torchscript":
+        torch.jit.script(policy).save(str(policy_file))
+        return
+    with torch.no_grad(), warnings.catch_warnings():
+        # The tracer flags nn.LSTM's own input-size checks, and the exporter warns about a fixed-batch state, which
+        # is exactly what passing h and c as inputs avoids (the test runs the graph at another batch size).
+        warnings.filterwarnings("ignore", category=torch.jit.TracerWarning)
+        warnings.filterwarnings("ignore", message="Exporting a model to ONNX with a batch_size other than 1")
+        torch.onnx.export(policy, policy.dummy_inputs(), str(policy_file), export_params=True,
+                          opset_version=ONNX_OPSET, input_names=INPUT_NAMES, output_names=OUTPUT_NAMES,
+                          dynamic_axes=dynamic_axes(), dynamo=False)

@@ -11,7 +11,7 @@ autograd receives the summed gradient of its uses, as if each use had been encod
 - PPO's recurrent mini-batches (padded trajectories): `encode_trajectories` encodes each run of identical consecutive
   frames once and gathers.
 
-Detecting changes by comparing frames bitwise (~1 ms per 1000 frames) needs no contract with the env and stays right
+Detecting changes by comparing frames bitwise (~0.2 ms per 1000 frames) needs no contract with the env and stays right
 across resets; it only pays off if the env holds a frame (noise included) until the camera renders the next one.
 """
 
@@ -70,10 +70,16 @@ class DepthEncoder(nn.Module):
 def _differs(a: torch.Tensor, b: torch.Tensor, frame_dims: int = 2) -> torch.Tensor:
     """True where two stacks of frames are not bit-identical (reduces the last `frame_dims` axes).
 
-    Comparing float32 pixel pairs as int64 halves the work (~1 ms for 1024 frames of 32x48 on one thread); bit
-    equality is exactly the condition under which cached features are valid."""
+    Comparing float32 pixel pairs as int64 halves the work; bit equality is exactly the condition under which cached
+    features are valid. On CPU, NumPy's `!=` + `any` is ~3x faster than torch's (0.2 vs 0.65 ms for 1024 frames of
+    32x48 on one thread)."""
     if a.dtype == torch.float32 and a.shape[-1] % 2 == 0 and a.is_contiguous() and b.is_contiguous():
         a, b = a.view(torch.int64), b.view(torch.int64)
+    batch, frame = a.shape[:-frame_dims], a.shape[-frame_dims:].numel()
+    if a.device.type == b.device.type == "cpu" and a.shape == b.shape and a.dtype == b.dtype \
+            and a.dtype != torch.bfloat16 and a.is_contiguous() and b.is_contiguous() and frame > 0:
+        an, bn = a.detach().numpy().reshape(-1, frame), b.detach().numpy().reshape(-1, frame)
+        return torch.from_numpy((an != bn).any(axis=1)).view(batch)
     return (a != b).flatten(-frame_dims).amax(-1)
 
 

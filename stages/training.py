@@ -42,17 +42,27 @@ class EpisodeTracker:
         return {n: self.won[n] / self.count[n] for n in self.names if self.count[n]}
 
 
+# env log entries kept in the curves (per-step means over the iteration): each reward term, terminations, the
+# exploration fade — what one reads to see *why* a skill does or does not learn.
+_CURVE_LOGS = ("/reward/", "/episode/", "/curriculum/exploration")
+
+
 def save_atomic(obj: Any, path: Path) -> None:
     tmp = path.with_suffix(".tmp")
     torch.save(obj, tmp)
     os.replace(tmp, path)  # a crash mid-write never leaves a truncated checkpoint
 
 
-def resume(runner, path: Path) -> list[dict]:
-    """Load a checkpoint if one exists; return the curve rows recorded so far."""
+def resume(runner, path: Path, env=None) -> list[dict]:
+    """Load a checkpoint if one exists; return the curve rows recorded so far. With `env`, its training state
+    (curriculum rows, exploration fade) comes back too, so a resumed run does not restart on the easiest row."""
     if not path.exists():
         return []
     infos = runner.load(str(path))
+    if env is not None:
+        state = torch.load(path, map_location="cpu", weights_only=False).get("env_state")
+        if state:
+            env.load_training_state(state)
     return list((infos or {}).get("curves", []))
 
 
@@ -70,6 +80,7 @@ def run_iterations(runner, env, total: int, ctx, checkpoint: Path, curves: list[
     for it in range(start_it, total):
         t0 = time.perf_counter()
         rewards_sum = 0.0
+        env_logs: dict[str, float] = defaultdict(float)
         torch.set_num_threads(1)
         with torch.inference_mode():
             for _ in range(cfg["num_steps_per_env"]):
@@ -78,6 +89,9 @@ def run_iterations(runner, env, total: int, ctx, checkpoint: Path, curves: list[
                 alg.process_env_step(obs, rewards, dones, extras)
                 tracker.add(extras)
                 rewards_sum += float(rewards.mean())
+                for k, v in extras.get("log", {}).items():
+                    if isinstance(v, float) and k.startswith(_CURVE_LOGS):
+                        env_logs[k] += v
             alg.compute_returns(obs)
         t1 = time.perf_counter()
         torch.set_num_threads(threads)
@@ -87,8 +101,10 @@ def run_iterations(runner, env, total: int, ctx, checkpoint: Path, curves: list[
         row = {"phase": phase, "iteration": it, "steps_per_s": steps / (t2 - t0),
                "collect_steps_per_s": steps / (t1 - t0), "mean_step_reward": rewards_sum / cfg["num_steps_per_env"],
                "mean_row": float(env.curriculum.rows.mean()),
+               "learning_rate": float(getattr(alg, "learning_rate", 0.0)),
                "action_std": float(alg.get_policy().output_std.detach().mean()) if hasattr(alg.get_policy(), "output_std")
                else 0.0}
+        row.update({k.strip("/").replace("/", "_"): v / cfg["num_steps_per_env"] for k, v in env_logs.items()})
         row.update({f"loss_{k}": float(v) for k, v in losses.items()})
         rates = tracker.rates()
         row.update({f"success_{k}": v for k, v in rates.items()})
@@ -100,14 +116,16 @@ def run_iterations(runner, env, total: int, ctx, checkpoint: Path, curves: list[
         ctx.progress(it + 1, total, steps_per_s=row["steps_per_s"], success=row.get("success", float("nan")))
         runner.current_learning_iteration = it + 1
         if (it + 1) % checkpoint_every == 0 or it + 1 == total:
-            save_checkpoint(runner, checkpoint, curves, extra_infos)
+            save_checkpoint(runner, checkpoint, curves, extra_infos, env)
     return curves
 
 
-def save_checkpoint(runner, path: Path, curves: list[dict], extra_infos: dict | None = None) -> None:
+def save_checkpoint(runner, path: Path, curves: list[dict], extra_infos: dict | None = None, env=None) -> None:
     saved = runner.alg.save()
     saved["iter"] = runner.current_learning_iteration
     saved["infos"] = {"curves": curves, **(extra_infos or {})}
+    if env is not None and hasattr(env, "training_state"):
+        saved["env_state"] = env.training_state()
     save_atomic(saved, path)
 
 

@@ -54,6 +54,26 @@ def test_raycaster_threads_give_identical_results_far_from_origin():
     np.testing.assert_allclose(one[hit], (1.0 / -d[hit, 2]), rtol=1e-5)
 
 
+def test_cast_bundles_threads_and_far_plane_per_pixel():
+    caster1, caster2 = RayCaster(ground(), num_threads=1), RayCaster(ground(), num_threads=2)
+    rng = np.random.default_rng(2)
+    k, p = 12, 1536  # > 2 chunks of rays: the threaded path runs
+    origins = np.c_[rng.uniform(-5, 5, (k, 2)), np.full((k, 1), 1.0)]
+    dirs = rng.normal(0, 0.5, (k, p, 3))
+    dirs[..., 2] = -np.abs(dirs[..., 2]) - 0.2
+    dirs /= np.linalg.norm(dirs, axis=-1, keepdims=True)
+    far = rng.uniform(1.0, 3.0, p).astype(np.float32)  # one bound per ray of a bundle
+    one, two = caster1.cast_bundles(origins, dirs, far), caster2.cast_bundles(origins, dirs, far)
+    np.testing.assert_array_equal(one, two)
+    flat = caster1.cast(np.repeat(origins, p, axis=0), dirs.reshape(-1, 3), np.tile(far, k)).reshape(k, p)
+    np.testing.assert_array_equal(one, flat)
+    free = caster2.cast_bundles(origins, dirs)
+    near = free < far
+    assert near.any() and (~near).any()
+    np.testing.assert_array_equal(one[near], free[near])
+    assert np.isinf(one[~near]).all()
+
+
 def test_raycaster_rejects_bad_mesh():
     with pytest.raises(ValueError, match="face"):
         RayCaster(trimesh.Trimesh(vertices=np.zeros((3, 3)), faces=np.zeros((0, 3), dtype=int)))
@@ -125,6 +145,16 @@ def test_max_depth_reports_far_pixels_as_inf():
     near = b <= 2.0
     np.testing.assert_array_equal(a[near], b[near])
     assert np.isinf(a[~near]).all()
+
+
+def test_render_far_plane_argument_is_the_nearer_of_two():
+    base, quat = np.array([[0, 0, 0.55]]), yaw_quat(np.array([0.0]))
+    free = DepthCameras(RayCaster(ground())).render(base, quat)
+    for cam_far, call_far in ((None, 1.5), (1.5, None), (1.5, 3.0), (3.0, 1.5)):
+        img = DepthCameras(RayCaster(ground()), max_depth=cam_far).render(base, quat, max_depth=call_far)
+        near = free <= 1.5
+        np.testing.assert_array_equal(img[near], free[near])
+        assert np.isinf(img[~near]).all()
 
 
 # ---- noise model -----------------------------------------------------------------------------------------------------
@@ -218,6 +248,75 @@ def test_batched_filters_equal_a_per_image_loop():
                (lambda s: cv2.dilate(s, np.ones((5, 5), np.uint8), borderType=cv2.BORDER_REPLICATE), 2)]
     for fn, radius in filters:
         np.testing.assert_array_equal(_per_image(fn, x, radius), np.stack([fn(im) for im in x]))
+
+
+def _perlin_reference(field, ids):
+    """Perlin noise of the fields straight from the definition: per pixel, the 8 lattice corners around
+    (row, column, time), fade-weighted gradient dot products, divided by the exact per-pixel standard deviation."""
+    from sim.sensors.perlin import _fade
+
+    ly, lx = field.lattice
+    out = np.zeros((len(ids), field.height, field.width))
+    for n, f in enumerate(ids):
+        g = field.grad[f].astype(np.float64).reshape(2, ly, lx, 3)
+        t = field.t[f]
+        for y in range(field.height):
+            fy = (y + 0.5) / field.cell_px
+            iy, oy = int(np.floor(fy)), fy - np.floor(fy)
+            for x in range(field.width):
+                fx = (x + 0.5) / field.cell_px
+                ix, ox = int(np.floor(fx)), fx - np.floor(fx)
+                val = var = 0.0
+                for dt in (0, 1):
+                    for dy in (0, 1):
+                        for dx in (0, 1):
+                            w = ((_fade(t) if dt else 1 - _fade(t)) * (_fade(oy) if dy else 1 - _fade(oy))
+                                 * (_fade(ox) if dx else 1 - _fade(ox)))
+                            offset = np.array([ox - dx, oy - dy, t - dt])
+                            val += w * g[dt, iy + dy, ix + dx] @ offset
+                            var += w * w * (offset @ offset) / 3.0
+                out[n, y, x] = val / np.sqrt(var)
+    return out
+
+
+@pytest.mark.parametrize("hw_cell", [((32, 48), 8.0), ((7, 9), 2.5)])
+def test_perlin_matches_the_definition(hw_cell):
+    from sim.sensors.perlin import PerlinField
+
+    (h, w), cell = hw_cell
+    field = PerlinField(6, h, w, cell, np.random.default_rng(4))
+    ids = np.array([5, 0, 3])
+    for _ in range(3):  # also across a slice boundary: 3 x 0.45 lattice units of time
+        np.testing.assert_allclose(field.sample(ids), _perlin_reference(field, ids), atol=2e-5)
+        field.advance(ids, 0.45)
+
+
+def _edge_noise_reference(depth, cfg, rng):
+    """The edge step written per pixel list with np.nonzero: the same draws in the same order."""
+    from sim.sensors.noise import edge_mask
+
+    b, h, w = np.nonzero(edge_mask(depth, cfg))
+    out = depth.copy()
+    u = rng.random(len(b))
+    empty = u < cfg.edge_empty_prob
+    shuffle = (u >= cfg.edge_empty_prob) & (u < cfg.edge_empty_prob + cfg.edge_shuffle_prob)
+    r = cfg.edge_shuffle_radius_px
+    bs, hs, ws = b[shuffle], h[shuffle], w[shuffle]
+    hn = np.clip(hs + rng.integers(-r, r + 1, len(hs)), 0, depth.shape[1] - 1)
+    wn = np.clip(ws + rng.integers(-r, r + 1, len(ws)), 0, depth.shape[2] - 1)
+    out[bs, hs, ws] = depth[bs, hn, wn]
+    out[b[empty], h[empty], w[empty]] = cfg.max_depth
+    return out
+
+
+@pytest.mark.parametrize("radius", [1, 2])
+def test_edge_noise_equals_per_pixel_reference(radius):
+    from sim.sensors.noise import clip_depth, edge_noise
+
+    cfg = DepthNoiseConfig(edge_shuffle_radius_px=radius)
+    img = clip_depth(scene_images().reshape(-1, 32, 48), cfg)
+    np.testing.assert_array_equal(edge_noise(img, cfg, np.random.default_rng(9)),
+                                  _edge_noise_reference(img, cfg, np.random.default_rng(9)))
 
 
 def test_same_seed_same_noise():

@@ -96,3 +96,24 @@ def test_bad_input():
         EnvConfig(obs_groups=("proprio", "lidar"))
     with pytest.raises(Exception, match="walk"):  # the error lists the available names
         ParkourEnv(EnvConfig(num_envs=1, terrains={"lava": 1.0}, num_rows=1))
+
+
+def test_exploration_fades_with_success_and_never_returns():
+    from sim.config import RewardConfig
+
+    env = ParkourEnv(EnvConfig(num_envs=4, rewards=RewardConfig(exploration_fade_success=0.5), nthread=1))
+    env._track_success(np.ones(300, dtype=bool))  # a long run of successes
+    assert 0.5 < env.success_mean <= 1.0 and env.exploration_scale == 0.0
+    env._track_success(np.zeros(300, dtype=bool))
+    assert env.success_mean < 0.5 and env.exploration_scale == 0.0
+
+
+def test_training_state_round_trip_restores_the_curriculum():
+    cfg = EnvConfig(num_envs=6, num_rows=4, nthread=1)
+    env = ParkourEnv(cfg)
+    env.curriculum.set_rows(np.array([0, 1, 2, 3, 3, 2]))
+    env.success_mean, env.exploration_scale = 0.3, 0.4
+    fresh = ParkourEnv(cfg)
+    fresh.load_training_state(env.training_state())
+    assert fresh.curriculum.rows.tolist() == [0, 1, 2, 3, 3, 2]
+    assert (fresh.success_mean, fresh.exploration_scale) == (0.3, 0.4)

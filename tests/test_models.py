@@ -218,3 +218,24 @@ def test_max_pool_variant_runs_and_is_not_confused_with_stride():
     assert model.encoder.fc[0].weight.shape == stride.encoder.fc[0].weight.shape
     with pytest.raises(ValueError, match="not a student of this architecture"):
         load_student_weights(model, {"student_state_dict": stride.state_dict()}, source="stride.pt")
+
+
+def test_frame_change_detection_is_bitwise_on_every_path():
+    from stages.models_encoder import _differs
+
+    gen = torch.Generator().manual_seed(0)
+    a = torch.rand(5, 3, 4, 6, 8, generator=gen)  # (T, B, C, H, W) trajectories
+    b = a.clone()
+    b[1, 2, 3, 5, 7] = torch.nextafter(b[1, 2, 3, 5, 7], torch.tensor(2.0))  # one pixel, one ulp
+    b[3, 1, 0, 0, 0] = float("nan")
+    expect = torch.zeros(5, 3, 4, dtype=torch.bool)
+    expect[1, 2, 3] = expect[3, 1, 0] = True
+    assert torch.equal(_differs(a, b), expect)  # NumPy path (CPU, contiguous)
+    odd = torch.rand(2, 3, 5, 7, generator=gen)  # odd width: compared as float32, not int64
+    odd2 = odd.clone()
+    odd2[1, 2, 4, 6] += 1e-3
+    assert torch.equal(_differs(odd, odd2), torch.tensor([[False] * 3, [False, False, True]]))
+    sliced = a.transpose(3, 4)  # not contiguous: torch's path
+    assert torch.equal(_differs(sliced, b.transpose(3, 4)), expect)
+    nan_frames = torch.full((1, 1, 2, 2), float("nan"))
+    assert not _differs(nan_frames, nan_frames.clone()).any()  # identical bits, even for NaN

@@ -89,3 +89,28 @@ def test_total_is_weighted_and_scaled_by_dt():
     assert total == pytest.approx(sum(terms.values()))
     with pytest.raises(ValueError, match="unknown reward terms"):
         RewardConfig(weights={"tracking": 1.0})
+
+
+def test_overriding_one_weight_keeps_the_paper_values_of_the_others():
+    cfg = RewardConfig(weights={"move_to_target": 3.0, "dont_wait": 0.0})
+    assert cfg.weights["move_to_target"] == 3.0 and cfg.weights["dont_wait"] == 0.0
+    assert cfg.weights["termination"] == PAPER_REWARDS["termination"]
+
+
+def test_exploration_term_scaled_by_the_fade():
+    cfg = RewardConfig(weights={"move_to_target": 2.0})
+    moving = _state()
+    moving.lin_vel_w[:] = [0.0, 1.0, 0.0]  # from (1, 2) straight at the target (1, 3)
+    full = rewards.compute(_inputs(cfg=cfg, state=moving))[1]["move_to_target"]
+    half = rewards.compute(_inputs(cfg=cfg, state=moving, exploration_scale=0.5))[1]["move_to_target"]
+    assert full[0] > 0 and half == pytest.approx(full / 2)
+
+
+def test_only_positive_clips_the_total_but_not_the_termination():
+    cfg = RewardConfig(only_positive=True)
+    x = _inputs(cfg=cfg, state=_state(joint_vel=np.full((1, 12), 10.0)))  # only penalties: total clipped to 0
+    assert rewards.compute(x)[0] == pytest.approx([0.0])
+    assert rewards.compute(_inputs(state=_state(joint_vel=np.full((1, 12), 10.0))))[0][0] < 0  # paper: no clip
+    total, terms = rewards.compute(_inputs(cfg=cfg, terminated=np.array([True])))
+    others = sum(v for k, v in terms.items() if k != "termination")
+    assert others[0] > 0 and total == pytest.approx(terms["termination"] + others)

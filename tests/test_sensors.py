@@ -80,6 +80,26 @@ def test_stream_delay_holds_frames_back():
         assert seen == lags, (delay, seen)
 
 
+def test_far_plane_leaves_the_noisy_images_unchanged():
+    # rays stop at the noise model's max_depth when it clips: beyond it a pixel reads max_depth either way
+    n = 4
+    pos, quat = poses(n, x=-1.5)
+    cams, bounded = make_stream(n, seed=3)
+    _, free = make_stream(n, seed=3)
+    free.far_plane = None
+    assert bounded.far_plane == 2.0
+    raw = cams.render(pos, quat)
+    assert (np.isfinite(raw) & (raw > 2.0)).any()  # the far plane does cut rays here
+    np.testing.assert_array_equal(bounded.reset(np.arange(n), pos, quat), free.reset(np.arange(n), pos, quat))
+    for k in range(20):
+        p = poses(n, x=-1.5 + 0.02 * k)[0]
+        (a, ca), (b, cb) = bounded.step(p, quat), free.step(p, quat)
+        np.testing.assert_array_equal(ca, cb)
+        np.testing.assert_array_equal(a, b)
+    _, unclipped = make_stream(n, cfg=DepthNoiseConfig(image_hw=(12, 16), clip=False))
+    assert unclipped.far_plane is None  # without the clip step, far depths are kept: no far plane
+
+
 def test_stream_reset_is_per_env_and_validates():
     n = 3
     _, stream = make_stream(n)

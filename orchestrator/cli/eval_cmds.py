@@ -78,6 +78,9 @@ def report_cmd(pipeline: str = typer.Argument(..., help="Pipeline YAML, pipeline
     if not artifacts:
         fail(f"{pipeline}: no registered artifacts found (run the pipeline first)")
     written = write_report(artifacts, out, title)
+    for name, _, d in artifacts:  # the success table on the terminal too (what `make demo` shows)
+        if (d / "matrix.md").is_file():
+            typer.echo(f"Success rate (%) — {name}\n{(d / 'matrix.md').read_text()}")
     typer.echo(f"report: {written}")
 
 

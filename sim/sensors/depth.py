@@ -106,16 +106,20 @@ class DepthCameras:
     def shape(self) -> tuple[int, int, int]:
         return (self.num_cams, self.height, self.width)
 
-    def render(self, base_pos: np.ndarray, base_quat: np.ndarray) -> np.ndarray:
+    def render(self, base_pos: np.ndarray, base_quat: np.ndarray, max_depth: float | None = None) -> np.ndarray:
         """(N, 3) positions and (N, 4) w x y z orientations -> (N, C, H, W) float32 z-depth, inf where no hit."""
         n = len(base_pos)
         env_ids = np.repeat(np.arange(n), self.num_cams)
         cam_ids = np.tile(np.arange(self.num_cams), n)
-        return self.render_subset(base_pos, base_quat, env_ids, cam_ids).reshape(n, *self.shape)
+        return self.render_subset(base_pos, base_quat, env_ids, cam_ids, max_depth).reshape(n, *self.shape)
 
     def render_subset(self, base_pos: np.ndarray, base_quat: np.ndarray, env_ids: np.ndarray,
-                      cam_ids: np.ndarray) -> np.ndarray:
-        """Render only the pairs (env_ids[k], cam_ids[k]) -> (K, H, W); base_pos/base_quat are indexed by env id."""
+                      cam_ids: np.ndarray, max_depth: float | None = None) -> np.ndarray:
+        """Render only the pairs (env_ids[k], cam_ids[k]) -> (K, H, W); base_pos/base_quat are indexed by env id.
+
+        `max_depth` is a far plane for this call (the nearer of it and the cameras' own applies): z-depth beyond it
+        reads inf. A consumer that clips at a range anyway (the noise model) loses nothing and saves Embree work.
+        """
         env_ids = np.asarray(env_ids, dtype=np.int64).ravel()
         cam_ids = np.asarray(cam_ids, dtype=np.int64).ravel()
         if env_ids.shape != cam_ids.shape:
@@ -128,8 +132,8 @@ class DepthCameras:
         origins = pos + np.einsum("kij,kj->ki", rot, self._mount_pos[cam_ids])  # (K, 3)
         # Batched matmul in float32: ~20x faster than a float64 einsum over K * P rays.
         dirs = np.matmul(self._dirs_base[cam_ids], rot.astype(np.float32).transpose(0, 2, 1))  # (K, P, 3)
-        tfar = None
-        if self.max_depth is not None:
-            tfar = np.tile(self.max_depth / self.z_per_t, k)
-        depth = self.caster.cast_bundles(origins, dirs, max_dist=tfar) * self._z_per_t32
+        far = [d for d in (self.max_depth, max_depth) if d is not None]
+        tfar = (min(far) / self.z_per_t).astype(np.float32) if far else None  # (P,): ray length at the far plane
+        depth = self.caster.cast_bundles(origins, dirs, max_dist=tfar)
+        depth *= self._z_per_t32
         return depth.reshape(k, self.height, self.width)

@@ -94,8 +94,9 @@ def _per_image(fn, images: np.ndarray, radius: int) -> np.ndarray:
 def clip_depth(depth: np.ndarray, cfg: DepthNoiseConfig) -> np.ndarray:
     """Step 1: > max -> max; < min, NaN or inf -> max (empty). Returns a new float32 array."""
     d = np.array(depth, dtype=np.float32, copy=True)
-    d[~np.isfinite(d) | (d < cfg.min_depth)] = cfg.max_depth
-    np.minimum(d, cfg.max_depth, out=d)
+    # `not >= min` is true for NaN and -inf too; +inf passes it and meets the `minimum` below
+    np.putmask(d, ~(d >= cfg.min_depth), np.float32(cfg.max_depth))
+    np.minimum(d, np.float32(cfg.max_depth), out=d)
     return d
 
 
@@ -104,9 +105,12 @@ def edge_mask(depth: np.ndarray, cfg: DepthNoiseConfig) -> np.ndarray:
     def grad(stack: np.ndarray) -> np.ndarray:
         gx = cv2.Sobel(stack, cv2.CV_32F, 1, 0, ksize=3, borderType=cv2.BORDER_REPLICATE)
         gy = cv2.Sobel(stack, cv2.CV_32F, 0, 1, ksize=3, borderType=cv2.BORDER_REPLICATE)
-        return np.sqrt(gx * gx + gy * gy)
+        np.multiply(gx, gx, out=gx)
+        gx += gy * gy
+        return np.sqrt(gx, out=gx)
 
-    edges = (_per_image(grad, depth, 1) / 8.0 > cfg.edge_threshold).astype(np.uint8)  # Sobel of a unit ramp is 8
+    # Sobel of a unit ramp is 8; `> 8 t` equals `/ 8 > t` bit for bit (a power of two scales exactly)
+    edges = (_per_image(grad, depth, 1) > np.float32(8.0 * cfg.edge_threshold)).view(np.uint8)
     if cfg.edge_width_px > 0:
         kernel = np.ones((2 * cfg.edge_width_px + 1,) * 2, np.uint8)
         edges = _per_image(lambda s: cv2.dilate(s, kernel, borderType=cv2.BORDER_REPLICATE), edges, cfg.edge_width_px)
@@ -115,25 +119,31 @@ def edge_mask(depth: np.ndarray, cfg: DepthNoiseConfig) -> np.ndarray:
 
 def edge_noise(depth: np.ndarray, cfg: DepthNoiseConfig, rng: np.random.Generator) -> np.ndarray:
     """Step 2: each edge pixel is emptied, replaced by a random neighbour within the radius, or kept."""
-    b, h, w = np.nonzero(edge_mask(depth, cfg))
-    out = depth.copy()
-    u = rng.random(len(b))
+    _, h, w = depth.shape
+    idx = np.flatnonzero(edge_mask(depth, cfg))  # flat indices, in the order np.nonzero lists them
+    src = np.ascontiguousarray(depth).reshape(-1)
+    out = src.copy()
+    u = rng.random(len(idx))
     empty = u < cfg.edge_empty_prob
     shuffle = (u >= cfg.edge_empty_prob) & (u < cfg.edge_empty_prob + cfg.edge_shuffle_prob)
     r = cfg.edge_shuffle_radius_px
-    bs, hs, ws = b[shuffle], h[shuffle], w[shuffle]
-    hn = np.clip(hs + rng.integers(-r, r + 1, len(hs)), 0, depth.shape[1] - 1)
-    wn = np.clip(ws + rng.integers(-r, r + 1, len(ws)), 0, depth.shape[2] - 1)
-    out[bs, hs, ws] = depth[bs, hn, wn]  # neighbours read from the image before this step
-    out[b[empty], h[empty], w[empty]] = cfg.max_depth
-    return out
+    s = idx[shuffle]
+    hs, ws = (s // w) % h, s % w
+    hn = np.clip(hs + rng.integers(-r, r + 1, len(s)), 0, h - 1)
+    wn = np.clip(ws + rng.integers(-r, r + 1, len(s)), 0, w - 1)
+    out[s] = src[s + (hn - hs) * w + (wn - ws)]  # neighbours read from the image before this step
+    out[idx[empty]] = cfg.max_depth
+    return out.reshape(depth.shape)
 
 
-def blind_spot(depth: np.ndarray, cols: np.ndarray, cfg: DepthNoiseConfig) -> np.ndarray:
+def blind_spot(depth: np.ndarray, cols: np.ndarray, cfg: DepthNoiseConfig, inplace: bool = False) -> np.ndarray:
     """Step 4: the leftmost cols[i] columns of image i are empty."""
-    out = depth.copy()
-    mask = np.arange(depth.shape[2])[None, :] < np.asarray(cols)[:, None]  # (B, W)
-    out[np.broadcast_to(mask[:, None, :], depth.shape)] = cfg.max_depth
+    out = depth if inplace else depth.copy()
+    cols = np.asarray(cols)
+    k = min(int(cols.max(initial=0)), depth.shape[2])
+    if k > 0:  # only the leftmost max(cols) columns can change
+        mask = np.arange(k)[None, :] < cols[:, None]  # (B, k)
+        np.copyto(out[:, :, :k], np.float32(cfg.max_depth), where=mask[:, None, :])
     return out
 
 
@@ -174,6 +184,12 @@ def matched_fov_deg(cfg: DepthNoiseConfig, real_hfov_deg: float = 87.0,
     hf = 2 * math.degrees(math.atan(math.tan(math.radians(real_hfov_deg) / 2) * w / (w + left + right)))
     vf = 2 * math.degrees(math.atan(math.tan(math.radians(real_vfov_deg) / 2) * h / (h + top + bottom)))
     return hf, vf
+
+
+def _below_f32(x: np.ndarray) -> np.ndarray:
+    """The largest float32 <= x: for float32 noise n, `n > _below_f32(t)` is exactly `n > t` in float64."""
+    y = x.astype(np.float32)
+    return np.where(y > x, np.nextafter(y, np.float32(-np.inf)), y)
 
 
 # ---- the stateful sim model -----------------------------------------------------------------------------------------
@@ -247,12 +263,13 @@ class DepthNoiseModel:
                 steps["edge_noise"] = x
         if cfg.holes:
             x = x.copy() if record else x
-            x[self.perlin.sample(slots) > self.hole_threshold[slots, None, None]] = cfg.max_depth
+            np.putmask(x, self.perlin.sample(slots) > _below_f32(self.hole_threshold[slots])[:, None, None],
+                       np.float32(cfg.max_depth))
             self.perlin.advance(slots, cfg.hole_speed)
             if record:
                 steps["holes"] = x
         if cfg.blind_spot:
-            x = blind_spot(x, self.blind_cols[slots], cfg)
+            x = blind_spot(x, self.blind_cols[slots], cfg, inplace=not record)
             if record:
                 steps["blind_spot"] = x
         if cfg.blur:

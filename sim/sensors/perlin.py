@@ -4,8 +4,10 @@ Every field (one per env and camera) has its own random gradient lattice. Time i
 two time slices that bracket the current time are stored, and a fresh slice is drawn when time crosses an integer,
 so the noise evolves forever yet is continuous in time (consecutive frames have nearly the same holes).
 
-All fields sample the same pixel grid, so the interpolation weights of the x-y lattice are one fixed linear map
-`basis` (lattice values -> pixels); sampling F fields is a (F, 3K) @ (3K, P) matmul instead of per-pixel gathers.
+The fade-weighted interpolation is separable: with per-axis weight matrices Wy (H, Ly), Wx (W, Lx) and their
+offset-weighted twins, a field whose (time-interpolated) lattice gradients are Gx, Gy, Gt (Ly, Lx) is
+`Wy Gx WxO^T + WyO Gy Wx^T + Wy Gt Wx^T`, so F fields cost two small matmuls (~10x fewer flops than one dense
+lattice-to-pixel map, and the two time slices are summed before any pixel is touched).
 The noise is divided by its exact per-pixel standard deviation (gradients are random unit vectors, E[g g^T] = I/3),
 so thresholds are in sigmas and holes are equally likely everywhere in the image, including on lattice points.
 """
@@ -24,6 +26,21 @@ def _unit_vectors(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarra
     return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-12)
 
 
+def _axis_weights(n: int, cell_px: float) -> tuple[np.ndarray, np.ndarray]:
+    """For n pixel centres on one axis: fade weights (n, L) of the lattice points and the same times the offset
+    from each point (the gradient's lever arm); L = lattice points on the axis, two non-zeros per row."""
+    f = (np.arange(n) + 0.5) / cell_px
+    i = np.floor(f).astype(int)
+    o = f - i  # offset inside the cell
+    w1 = _fade(o)
+    lat = int(i[-1]) + 2
+    w, wo = np.zeros((n, lat)), np.zeros((n, lat))
+    rows = np.arange(n)
+    w[rows, i], w[rows, i + 1] = 1 - w1, w1
+    wo[rows, i], wo[rows, i + 1] = (1 - w1) * o, w1 * (o - 1)
+    return w, wo
+
+
 class PerlinField:
     """`num_fields` independent noise images of `height` x `width` pixels; lattice cells are `cell_px` pixels wide."""
 
@@ -31,32 +48,18 @@ class PerlinField:
         if cell_px <= 0:
             raise ValueError(f"PerlinField: cell_px must be > 0, got {cell_px}")
         self.num_fields, self.height, self.width = int(num_fields), int(height), int(width)
+        self.cell_px = float(cell_px)
         self.rng = rng
-        fy = (np.arange(height) + 0.5) / cell_px
-        fx = (np.arange(width) + 0.5) / cell_px
-        self.lattice = (int(np.floor(fy[-1])) + 2, int(np.floor(fx[-1])) + 2)  # lattice points along rows, columns
-        ly, lx = self.lattice
-        k = ly * lx
-        iy, ix = np.floor(fy).astype(int), np.floor(fx).astype(int)
-        oy, ox = fy - iy, fx - ix  # offsets inside the cell
-        wy1, wx1 = _fade(oy), _fade(ox)
-        p = height * width
-        bx, by, b1 = np.zeros((k, p)), np.zeros((k, p)), np.zeros((k, p))
-        rows, cols = np.meshgrid(np.arange(height), np.arange(width), indexing="ij")
-        pix = (rows * width + cols).ravel()
-        for dy in (0, 1):
-            for dx in (0, 1):
-                w = (wy1 if dy else 1 - wy1)[:, None] * (wx1 if dx else 1 - wx1)[None, :]
-                corner = ((iy + dy)[:, None] * lx + (ix + dx)[None, :]).ravel()
-                # the x-y part of the gradient dot product; the time part is added per field in `sample`
-                np.add.at(bx, (corner, pix), (w * (ox - dx)[None, :]).ravel())
-                np.add.at(by, (corner, pix), (w * (oy - dy)[:, None]).ravel())
-                np.add.at(b1, (corner, pix), w.ravel())
-        self._basis = np.concatenate([bx, by, b1]).astype(np.float32)  # (3K, P)
-        # per-pixel sums for the exact variance: sum_k (Bx^2 + By^2) and sum_k B1^2
-        self._var_xy = (bx ** 2 + by ** 2).sum(0).astype(np.float32)
-        self._var_t = (b1 ** 2).sum(0).astype(np.float32)
-        self._basis2 = np.concatenate([self._basis, self._basis])  # both time slices stacked
+        wy, wyo = _axis_weights(self.height, cell_px)
+        wx, wxo = _axis_weights(self.width, cell_px)
+        self.lattice = (wy.shape[1], wx.shape[1])  # lattice points along rows, columns
+        k = wy.shape[1] * wx.shape[1]
+        self._left = np.concatenate([wy, wyo], axis=1).astype(np.float32)  # (H, 2 Ly): [Wy | WyO]
+        self._right = np.stack([wxo.T, wx.T]).astype(np.float32)  # (2, Lx, W): [WxO^T, Wx^T]
+        # exact per-pixel variance parts: sum_k (Bx^2 + By^2) and sum_k B1^2 (each B is a product of axis weights)
+        sy, syo, sx, sxo = ((a ** 2).sum(1) for a in (wy, wyo, wx, wxo))
+        self._var_xy = (np.outer(sy, sxo) + np.outer(syo, sx)).ravel().astype(np.float32)
+        self._var_t = np.outer(sy, sx).ravel().astype(np.float32)
         self.grad = np.zeros((self.num_fields, 2, k, 3), dtype=np.float32)  # two time slices of unit gradients
         self.t = np.zeros(self.num_fields)  # time inside the current slice, [0, 1)
         self.reset(np.arange(self.num_fields))
@@ -84,16 +87,25 @@ class PerlinField:
     def sample(self, ids: np.ndarray) -> np.ndarray:
         """Unit-variance noise of the given fields at their current time -> (len(ids), height, width) float32."""
         ids = np.asarray(ids, dtype=np.int64).ravel()
+        f, (ly, lx), h, w = len(ids), self.lattice, self.height, self.width
         t = self.t[ids]
         wt1 = _fade(t)
-        coefs, var_a, var_b = [], 0.0, 0.0
-        for dt, wt in ((0, 1 - wt1), (1, wt1)):
-            g = self.grad[ids, dt]  # (F, K, 3)
-            # time interpolation folded into the coefficients, so both slices share one matmul
-            coefs.append(wt[:, None] * np.concatenate([g[..., 0], g[..., 1], g[..., 2] * (t - dt)[:, None]], axis=1))
-            var_a = var_a + wt ** 2 / 3.0
-            var_b = var_b + wt ** 2 * (t - dt) ** 2 / 3.0
-        out = np.concatenate(coefs, axis=1).astype(np.float32) @ self._basis2
-        var = var_a.astype(np.float32)[:, None] * self._var_xy + var_b.astype(np.float32)[:, None] * self._var_t
-        out /= np.sqrt(np.maximum(var, 1e-12, out=var), out=var)
-        return out.reshape(len(ids), self.height, self.width)
+        wt = np.stack([1 - wt1, wt1], 1)  # (F, 2) time weights of the two slices
+        # time interpolation folded into the lattice gradients: the t part is weighted by the offset (t - slice)
+        scale = np.repeat(wt[:, :, None], 3, axis=2)  # (F, 2, 3)
+        scale[:, :, 2] *= np.stack([t, t - 1], 1)
+        g = np.einsum("fsc,fskc->cfk", scale.astype(np.float32), self.grad[ids]).reshape(3, f, ly, lx)
+        # Stacked per-field matmuls: each is tiny, so BLAS runs it on the calling thread. One big product is split over
+        # OpenBLAS threads, which measured 10-20x slower whenever the other core is busy (the simulation's threads).
+        x_part = g[0] @ self._right[0]  # (F, Ly, W): Gx WxO^T
+        yt_part = g[1:] @ self._right[1]  # (2, F, Ly, W): Gy Wx^T, Gt Wx^T
+        # [Wy | WyO] against [Gx WxO^T + Gt Wx^T ; Gy Wx^T]
+        out = self._left @ np.concatenate([x_part + yt_part[1], yt_part[0]], axis=1)  # (F, H, W)
+        var_a = ((wt ** 2).sum(1) / 3.0).astype(np.float32)
+        var_b = ((wt[:, 0] ** 2 * t ** 2 + wt[:, 1] ** 2 * (t - 1) ** 2) / 3.0).astype(np.float32)
+        std = var_a[:, None] * self._var_xy
+        std += var_b[:, None] * self._var_t
+        np.sqrt(np.maximum(std, 1e-12, out=std), out=std)
+        out = out.reshape(f, h * w)
+        out /= std
+        return out.reshape(f, h, w)

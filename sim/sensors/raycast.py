@@ -1,11 +1,13 @@
 """One static Embree scene of the world mesh, shared by every ray sensor (depth cameras, scan).
 
 embreex's `EmbreeScene.run` loops `rtcIntersect1` over the rays with the GIL released, so splitting a batch into
-one chunk per core and running the chunks on a thread pool scales with cores (measured ~1.8x on 2 cores).
+one chunk per thread and running the chunks on a thread pool scales with cores (measured ~1.8x on 2 cores; 2-16
+chunks per thread measured the same on a loaded machine).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -60,7 +62,8 @@ class RayCaster:
                      ) -> np.ndarray:
         """Bundles of rays sharing an origin (a camera): origins (K, 3), dirs (K, P, 3) -> distances (K, P).
 
-        Same as `cast` on the repeated origins, without building them in float64 first.
+        Same as `cast` on the repeated origins; each worker repeats the origins of its own chunk of bundles.
+        `max_dist` is a scalar, (P,) (the same bound in every bundle, e.g. a far plane per pixel) or (K, P).
         """
         origins = np.asarray(origins)
         dirs = np.asarray(dirs)
@@ -68,8 +71,39 @@ class RayCaster:
             raise ValueError(f"RayCaster.cast_bundles: need origins (K, 3) and dirs (K, P, 3), got {origins.shape} / "
                              f"{dirs.shape}")
         k, p = dirs.shape[:2]
-        org = np.repeat((origins - self.offset).astype(np.float32), p, axis=0)
-        return self._run(org, dirs.reshape(k * p, 3), max_dist).reshape(k, p)
+        if max_dist is None:
+            tfar = None
+            out = np.full((k, p), np.inf, dtype=np.float32)
+        else:
+            tfar = np.asarray(max_dist, dtype=np.float32)
+            tfar = tfar.reshape(k, p) if tfar.ndim == 1 and tfar.size == k * p else tfar
+            out = np.array(np.broadcast_to(tfar, (k, p)), dtype=np.float32)  # Embree's tfar in, distances out
+        if k == 0 or p == 0:
+            return out
+        org = (origins - self.offset).astype(np.float32)
+        dr = np.ascontiguousarray(dirs, dtype=np.float32)
+
+        def run(lo: int, hi: int) -> None:
+            # `dists` is updated in place (a miss keeps its tfar); assigning the result back keeps that an
+            # implementation detail of embreex
+            out[lo:hi] = self._scene.run(np.repeat(org[lo:hi], p, axis=0), dr[lo:hi].reshape(-1, 3),
+                                         dists=out[lo:hi].reshape(-1), query="DISTANCE").reshape(hi - lo, p)
+
+        self._map(run, k, k * p)
+        miss = out >= 1e36
+        if tfar is not None:
+            miss |= out >= tfar
+        out[miss] = np.inf
+        return out
+
+    def _map(self, run: Callable[[int, int], None], n: int, num_rays: int) -> None:
+        """run(lo, hi) over [0, n), one chunk per thread when there are rays enough (num_rays in all)."""
+        if self._pool is None or num_rays < 2 * _MIN_CHUNK:
+            run(0, n)
+            return
+        chunks = int(min(self.num_threads, n))
+        bounds = np.linspace(0, n, chunks + 1).astype(int)
+        list(self._pool.map(run, bounds[:-1], bounds[1:]))
 
     def _run(self, org: np.ndarray, dirs: np.ndarray, max_dist) -> np.ndarray:
         m = len(org)
@@ -77,21 +111,20 @@ class RayCaster:
             return np.zeros(0, dtype=np.float32)
         dr = np.ascontiguousarray(dirs, dtype=np.float32)
         if max_dist is None:
-            tfar = np.full(m, np.inf, dtype=np.float32)
+            tfar = None
+            out = np.full(m, np.inf, dtype=np.float32)
         else:
-            tfar = np.ascontiguousarray(np.broadcast_to(np.asarray(max_dist, dtype=np.float32), (m,)))
-        out = np.empty(m, dtype=np.float32)
+            tfar = np.broadcast_to(np.asarray(max_dist, dtype=np.float32), (m,))
+            out = np.array(tfar, dtype=np.float32)  # a fresh copy: Embree's tfar on input, the distance on output
 
         def run(lo: int, hi: int) -> None:
-            # `dists` is Embree's tfar on input; a miss comes back unchanged (or 1e37 when unbounded).
-            out[lo:hi] = self._scene.run(org[lo:hi], dr[lo:hi], dists=tfar[lo:hi].copy(), query="DISTANCE")
+            out[lo:hi] = self._scene.run(org[lo:hi], dr[lo:hi], dists=out[lo:hi], query="DISTANCE")
 
-        if self._pool is None or m < 2 * _MIN_CHUNK:
-            run(0, m)
-        else:
-            bounds = np.linspace(0, m, self.num_threads + 1).astype(int)
-            list(self._pool.map(run, bounds[:-1], bounds[1:]))
-        out[(out >= tfar) | (out >= 1e36)] = np.inf
+        self._map(run, m, m)
+        miss = out >= 1e36
+        if tfar is not None:
+            miss |= out >= tfar
+        out[miss] = np.inf
         return out
 
     def close(self) -> None:

@@ -4,6 +4,8 @@ Camera (env e, cam c) captures at t = phase + k / rate_hz. A capture that falls 
 (from the state at the end of that step, i.e. at most one policy step late) and noised, then held back until
 capture time + delay; only then does it replace the frame the policy sees. Phase and delay are drawn per env and
 camera at reset. Only the cameras due in a step are rendered, which is what makes depth affordable on a CPU.
+When the noise model clips, rays stop at its `max_depth` (far plane): what lies beyond reads `max_depth` either way,
+and the shorter rays save ~20-30 % of the ray casting.
 """
 
 from __future__ import annotations
@@ -49,6 +51,7 @@ class DepthStream:
         self.next_capture = np.zeros((n, c))
         self.delay = np.zeros((n, c))
         self.renders = 0  # frames rendered so far (for benchmarks and tests)
+        self.far_plane = noise.cfg.max_depth if noise.cfg.clip else None
 
     def reset(self, env_ids: np.ndarray, base_pos: np.ndarray, base_quat: np.ndarray) -> np.ndarray:
         """New phase, delay and noise state for these envs, and a fresh frame from every camera, delivered at once.
@@ -68,7 +71,7 @@ class DepthStream:
         self.delay[ids] = self.rng.uniform(*self.delay_range_s, (len(ids), c))
         self._has_pending[ids] = False
         self.noise.reset(ids)
-        frames = self.cameras.render(base_pos, base_quat)
+        frames = self.cameras.render(base_pos, base_quat, self.far_plane)
         self.images[ids] = self.noise.apply(frames, env_ids=ids)
         self.renders += frames.shape[0] * c
         return self.images[ids]
@@ -89,7 +92,7 @@ class DepthStream:
         due = self.next_capture <= tn
         if due.any():
             env_ids, cam_ids = np.nonzero(due)
-            frames = self.cameras.render_subset(base_pos, base_quat, env_ids, cam_ids)
+            frames = self.cameras.render_subset(base_pos, base_quat, env_ids, cam_ids, self.far_plane)
             self._pending[env_ids, cam_ids] = self.noise.apply(frames, env_ids=env_ids, cam_ids=cam_ids)
             self._release[due] = self.next_capture[due] + self.delay[due]
             self._has_pending |= due

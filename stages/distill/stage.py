@@ -81,7 +81,7 @@ class DistillStage(Stage):
                         **{f"distill.{k}": v for k, v in cfg.distill.model_dump().items()}})
 
         checkpoint = ctx.checkpoint_path()
-        curves = resume(runner, checkpoint)
+        curves = resume(runner, checkpoint, env)
         load_teacher(runner.alg, experts)  # the experts' files are the truth, resumed or not
         curves = run_iterations(runner, env, cfg.iterations, ctx, checkpoint, curves, phase="distill",
                                 checkpoint_every=cfg.checkpoint_every, extra_infos=infos)

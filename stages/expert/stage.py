@@ -37,7 +37,7 @@ class ExpertStage(Stage):
                         **{f"ppo.{k}": v for k, v in cfg.ppo.model_dump().items()}})
 
         checkpoint = ctx.checkpoint_path()
-        curves = resume(runner, checkpoint)
+        curves = resume(runner, checkpoint, env)
         if not curves and (start := ctx.inputs.get("init_from")) is not None:
             self._init_from(runner, start, obs)  # the paper starts low wall from climb
         curves = run_iterations(runner, env, cfg.iterations, ctx, checkpoint, curves,

@@ -92,7 +92,7 @@ class FinetuneStage(Stage):
         alg = runner.alg
         checkpoint = ctx.checkpoint_path()
         phase = stored_phase(checkpoint)
-        curves = resume(runner, checkpoint)
+        curves = resume(runner, checkpoint, env)
         if phase is None:  # fresh start: the student's weights exactly, with the fine-tuning init std
             load_student_weights(getattr(alg, "_raw_actor", alg.actor), start_ckpt, source=start_path)
         infos = policy_infos("student", train_cfg["actor"], STUDENT_OBS, obs, tuple(cfg.terrains))

@@ -1,0 +1,66 @@
+"""`parkour bench train`: PPO iteration throughput of the expert training path against collection alone.
+
+Target (issue 5): a whole iteration (collect + update) >= 0.6 x the collection-only rate, i.e. the update costs at
+most ~40 % of the wall time. The runs are the real expert stage's: same env, PPO config and iteration loop.
+"""
+
+from __future__ import annotations
+
+import resource
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from stages.expert.config import ExpertConfig
+
+
+class _QuietContext:
+    def __init__(self, workdir: Path, num_threads: int):
+        self.workdir = self.output_dir = workdir
+        self.inputs: dict = {}
+        self.num_threads = num_threads
+
+    def log_metrics(self, metrics, step) -> None:
+        pass
+
+    def log_params(self, params) -> None:
+        pass
+
+    def progress(self, step, total, **fields) -> None:
+        pass
+
+    def checkpoint_path(self) -> Path:
+        return self.workdir / "checkpoint.pt"
+
+
+def bench_train(cfg: ExpertConfig, iterations: int = 5, num_threads: int = 2) -> dict:
+    from rsl_rl.runners import OnPolicyRunner
+
+    from sim.env import ParkourEnv
+    from stages.rl_config import expert_ppo_cfg
+    from stages.training import run_iterations
+
+    torch.manual_seed(cfg.seed)
+    t0 = time.perf_counter()
+    env = ParkourEnv(cfg.env_config())
+    runner = OnPolicyRunner(env, expert_ppo_cfg(cfg.ppo), log_dir=None)
+    build_s = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory() as tmp:
+        ctx = _QuietContext(Path(tmp), num_threads)
+        curves = run_iterations(runner, env, 1, ctx, ctx.checkpoint_path(), [], checkpoint_every=10 ** 9)  # warm-up
+        curves = run_iterations(runner, env, 1 + iterations, ctx, ctx.checkpoint_path(), curves,
+                                checkpoint_every=10 ** 9)[1:]
+    collect = float(np.median([r["collect_steps_per_s"] for r in curves]))
+    whole = float(np.median([r["steps_per_s"] for r in curves]))
+    steps = cfg.ppo.num_steps_per_env * cfg.num_envs
+    return {
+        "num_envs": cfg.num_envs, "terrains": list(cfg.terrains), "symmetry": cfg.ppo.symmetry,
+        "iterations": iterations, "steps_per_iteration": steps,
+        "collect_steps_per_s": round(collect, 1), "iteration_steps_per_s": round(whole, 1),
+        "ratio": round(whole / collect, 3), "update_s": round(steps / whole - steps / collect, 3),
+        "build_s": round(build_s, 2),
+        "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
+    }
