@@ -1,16 +1,14 @@
 # full.yaml's shape at laptop scale, so a newcomer sees the whole flow (`make demo`): 9 experts (low wall from climb)
 # -> distill -> fine-tune on the 9 + parkour line + scans -> success-rate matrix on all 15 terrains.
-# The policies are far from trained; the point is the flow, the registry, the lineage and the report.
-# Budget (estimate from design section 4 rates, 2 CPU cores, two stages at a time):
-#   experts 9 x 64 envs x 24 x 10 it ~ 15k steps each (~3 min with env setup), distill ~31k steps with depth (~1 min),
-#   finetune ~15k steps (~1 min), evaluate 11 policies x 15 terrains x 8 episodes (~3 min)  => about 8-10 min.
+# The policies are far from trained; the point is the flow, the registry, the lineage and the report
+# (pipelines/laptop.yaml is the learning run). Budget on 2 CPU cores, two stages at a time: see docs/results.md.
 # Registered names get the prefix `qs_` so they do not mix with full-scale versions.
 name: quickstart
 name_prefix: qs_
 executor: local
 
 defaults:
-  expert: {num_envs: 64, iterations: 10, eval_episodes: 8}
+  expert: {num_envs: 64, iterations: 6, eval_episodes: 4, env: {num_rows: 3}}
 
 stages:
   expert_walk: {kind: expert, config: {terrains: {walk: 1.0}}}
@@ -60,4 +58,6 @@ stages:
       terrains: [walk, climb, climb_down, jump, tables, rock_pile, low_wall, beams, stepping_stones, parkour_line, scan,
                  rubble, arranged_rocks, gap_climb, climb_down_stones]
       difficulty: 0.3  # tiny budgets: at the paper's 0.9 every rate would read 0
-      episodes: 8
+      episodes: 8  # the fewest for a readable rate; untrained policies run every episode to its time limit
+      num_envs: 8  # per policy, one episode each: the 9 experts share one 72-env simulation per terrain, students 16
+      workers: 2  # a terrain's expert and student simulations run side by side on the two cores

@@ -11,8 +11,9 @@ class FrozenModel(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
 
-# Table 2 of the paper, name -> weight. `move_to_target` is not in Table 2: it is the exploration term of Rudin et al.
-# 2022 (the position-command paper the experts follow), kept at 0 unless a laptop-scale config switches it on.
+# Table 2 of the paper, name -> weight. Not in Table 2, kept at 0 unless a laptop-scale config switches them on: the
+# exploration terms `move_to_target` (Rudin et al. 2022, the position-command paper the experts follow) and
+# `velocity_to_target` (the same direction in legged_gym's velocity-tracking kernel).
 PAPER_REWARDS: dict[str, float] = {
     "track_position": 10.0,
     "track_heading": 5.0,
@@ -29,6 +30,7 @@ PAPER_REWARDS: dict[str, float] = {
     "collision": -1.0,
     "termination": -2e3,
     "move_to_target": 0.0,
+    "velocity_to_target": 0.0,
 }
 
 
@@ -38,10 +40,15 @@ class RewardConfig(FrozenModel):
     tracking_window_s: float = 1.0  # the 1{t* < 1} of Table 2
     feet_force_threshold: float = 700.0
     dont_wait_speed: float = 0.2
-    # Rudin et al. 2022 drop the exploration term once the task is half solved: its weight fades linearly to 0 as
-    # the running success rate rises to this value, and never comes back (a falling rate on harder rows must not
-    # re-bias the policy). None keeps the weight constant.
+    target_speed: float = Field(0.8, gt=0)  # m/s of `velocity_to_target`: the course speed that sizes t*
+    velocity_sigma: float = Field(0.5, gt=0)  # m/s, its kernel width (legged_gym's sqrt(0.25))
+    # Rudin et al. 2022 drop the exploration terms once the task is half solved: their weight fades linearly to 0
+    # as the running success rate rises to this value, and never comes back (a falling rate on harder rows must not
+    # re-bias the policy). None keeps them constant.
     exploration_fade_success: float | None = Field(0.5, gt=0, le=1)
+    # The regularizers (rewards.REGULARIZERS: motion-quality penalties) start at this fraction of their weight and reach it
+    # along the same fade: an untrained policy's flailing otherwise costs more than any progress earns.
+    penalty_start_scale: float = Field(1.0, ge=0, le=1)
     # legged_gym's `only_positive_rewards`: clip each step's total at 0 before adding the termination term, so an
     # untrained policy that flails (and flips) is not taught that ending the episode early is the best it can do.
     only_positive: bool = False

@@ -35,6 +35,9 @@ class ParkourEnv(VecEnv):
         self.backend = BatchBackend(model, index, self.robot, cfg.num_envs, nthread=cfg.nthread)
         self.dt = cfg.decimation * model.opt.timestep
         self.default_pose = self.robot.default_pose()
+        # what an action means physically: a policy trained on other gains or scale is refused (models_io)
+        self.actuation = {"pd_stiffness": self.robot.stiffness, "pd_damping": self.robot.damping,
+                          "action_scale": self.robot.action_scale}
         self._randomize()
 
         fractions = np.array([cfg.terrains[n] for n in self.world.terrain_names])
@@ -55,7 +58,7 @@ class ParkourEnv(VecEnv):
         self.common_step = 0
         self.nan_reset_count = 0
         self.success_mean = 0.0  # running S_L over recent episodes (horizon: a few hundred episodes)
-        self.exploration_scale = 1.0
+        self.shaping_progress = 0.0  # 0 -> 1 as the task gets solved: see RewardConfig.exploration_fade_success
         self._reset_envs(np.arange(n))
         self._state = self.backend.state()
         self.max_episode_length = int(self.time_limit.max())
@@ -98,7 +101,7 @@ class ParkourEnv(VecEnv):
             target_heading=self.target_heading, heading=heading, time_left=time_left, at_target=at_target,
             terminated=terminated, dt=self.dt, default_pose=self.default_pose,
             velocity_limit=self.robot.velocity_limit, effort_limit=self.robot.effort_limit, cfg=cfg.rewards,
-            exploration_scale=self.exploration_scale)
+            shaping_progress=self.shaping_progress)
         reward, terms = reward_terms.compute(inputs)
         reward[nan] = 0.0
         self.last_action = a.astype(np.float32)
@@ -120,7 +123,7 @@ class ParkourEnv(VecEnv):
         log["/sim/nan_resets"] = float(self.nan_reset_count)
         log["/episode/termination_rate"] = float(terminated.mean())
         log["/episode/success_mean"] = self.success_mean
-        log["/curriculum/exploration_scale"] = self.exploration_scale
+        log["/curriculum/shaping_progress"] = self.shaping_progress
 
         if ended.size:
             self._reset_envs(ended)
@@ -138,7 +141,7 @@ class ParkourEnv(VecEnv):
         self.success_mean = keep * self.success_mean + (1.0 - keep) * float(won.mean())
         fade = self.cfg.rewards.exploration_fade_success
         if fade is not None:
-            self.exploration_scale = min(self.exploration_scale, max(0.0, 1.0 - self.success_mean / fade))
+            self.shaping_progress = max(self.shaping_progress, min(1.0, self.success_mean / fade))
 
     def _randomize(self) -> None:
         dr, n = self.cfg.randomization, self.num_envs
@@ -210,18 +213,27 @@ class ParkourEnv(VecEnv):
         self.curriculum.set_rows(np.broadcast_to(rows, (self.num_envs,)))
         self.reset()
 
+    def desynchronize(self) -> None:
+        """Start every env at a random point of its first episode (rsl_rl's `init_at_random_ep_len`): otherwise all
+        episodes run in lockstep and each PPO batch holds one phase of the episode only (all starts, then all
+        final-second rewards), which the critic and the policy fit in turn instead of learning the task."""
+        start = (self.rng.random(self.num_envs) * self.time_limit).astype(np.int64)
+        self.episode_length_buf[:] = torch.from_numpy(start)
+        self._obs = self._observe(self._state)
+
     def training_state(self) -> dict:
         """What a resumed training run needs besides the policy: curriculum rows and the exploration fade."""
         return {"rows": self.curriculum.rows.tolist(), "success_mean": self.success_mean,
-                "exploration_scale": self.exploration_scale}
+                "shaping_progress": self.shaping_progress}
 
     def load_training_state(self, state: dict) -> None:
         rows = np.asarray(state["rows"], dtype=np.int64)
         if rows.shape == (self.num_envs,):  # a different env count keeps the fresh curriculum
             self.curriculum.set_rows(np.clip(rows, 0, self.world.num_rows - 1))
         self.success_mean = float(state["success_mean"])
-        self.exploration_scale = float(state["exploration_scale"])
+        self.shaping_progress = float(state["shaping_progress"])
         self.reset()
+        self.desynchronize()
 
     def reset(self) -> TensorDict:
         self._reset_envs(np.arange(self.num_envs))

@@ -32,7 +32,7 @@ class RewardInputs:
     velocity_limit: float
     effort_limit: float
     cfg: RewardConfig
-    exploration_scale: float = 1.0  # fades the exploration term (RewardConfig.exploration_fade_success)
+    shaping_progress: float = 0.0  # fades exploration in, penalties up (RewardConfig.exploration_fade_success)
 
 
 def _distance(x: RewardInputs) -> np.ndarray:
@@ -111,18 +111,35 @@ def move_to_target(x: RewardInputs) -> np.ndarray:
     return np.where(far, cos * np.minimum(np.linalg.norm(v, axis=1), 1.0), 0.0)
 
 
+def velocity_to_target(x: RewardInputs) -> np.ndarray:
+    """Exploration term in legged_gym's velocity-tracking form: exp(-|v_xy - v*|^2 / sigma^2), v* pointing at the
+    target at the course speed (zero once there). Unlike `move_to_target` it pays something for standing, so a fall
+    (which ends the episode) costs the reward that would have followed — the signal that teaches not to fall."""
+    to_target = x.target_pos[:, :2] - x.state.base_pos[:, :2]
+    dist = np.linalg.norm(to_target, axis=1, keepdims=True)
+    v_ref = np.where(dist > 0.25, to_target / np.maximum(dist, 1e-6) * x.cfg.target_speed, 0.0)
+    err = np.sum((x.state.lin_vel_w[:, :2] - v_ref) ** 2, axis=1)
+    return np.exp(-err / x.cfg.velocity_sigma ** 2)
+
+
 TERMS: dict[str, Callable[[RewardInputs], np.ndarray]] = {f.__name__: f for f in (
     track_position, track_heading, joint_velocity, torque, joint_velocity_limit, torque_limit, base_acceleration,
-    feet_acceleration, action_rate, feet_force, dont_wait, stand_at_target, collision, termination, move_to_target)}
+    feet_acceleration, action_rate, feet_force, dont_wait, stand_at_target, collision, termination, move_to_target,
+    velocity_to_target)}
 
 
-EXPLORATION = ("move_to_target",)
-AFTER_CLIP = ("termination",)  # added after the `only_positive` clip (legged_gym's order)
+EXPLORATION = ("move_to_target", "velocity_to_target")
+AFTER_CLIP = ("termination",)
+# motion-quality penalties (RewardConfig.penalty_start_scale); the task terms (tracking, don't wait, stand at target,
+# termination) always count in full
+REGULARIZERS = ("joint_velocity", "torque", "joint_velocity_limit", "torque_limit", "base_acceleration",
+                "feet_acceleration", "action_rate", "feet_force", "collision")  # added after the `only_positive` clip (legged_gym's order)
 
 
 def compute(x: RewardInputs) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Total reward and each weighted term (for logging)."""
     scale = x.dt if x.cfg.scale_by_dt else 1.0
+    p, start = x.shaping_progress, x.cfg.penalty_start_scale
     total = np.zeros(x.state.base_pos.shape[0])
     terms = {}
     for name, weight in x.cfg.weights.items():
@@ -130,7 +147,9 @@ def compute(x: RewardInputs) -> tuple[np.ndarray, dict[str, np.ndarray]]:
             continue
         value = weight * scale * TERMS[name](x)
         if name in EXPLORATION:
-            value = value * x.exploration_scale
+            value = value * (1.0 - p)
+        elif name in REGULARIZERS:  # grow to their full weight as shaping fades
+            value = value * (start + (1.0 - start) * p)
         terms[name] = value
         if name not in AFTER_CLIP:
             total += value

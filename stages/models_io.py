@@ -35,7 +35,8 @@ def describe_layout(layout: dict[str, list[int]]) -> dict[str, dict[str, Any]]:
 
 
 def policy_infos(kind: str, model_cfg: dict, obs_groups: list[str] | tuple[str, ...], obs: TensorDict,
-                 terrains: list[str] | tuple[str, ...] = (), name: str = "") -> dict[str, Any]:
+                 terrains: list[str] | tuple[str, ...] = (), name: str = "",
+                 actuation: dict[str, float] | None = None) -> dict[str, Any]:
     """`infos` for `runner.save(path, infos=...)`: what a later stage needs to rebuild and check the policy."""
     if kind not in POLICY_KINDS:
         raise ValueError(f"policy kind must be one of {POLICY_KINDS}, got {kind!r}")
@@ -48,6 +49,7 @@ def policy_infos(kind: str, model_cfg: dict, obs_groups: list[str] | tuple[str, 
         "obs_layout": describe_layout(layout),
         "layout_hash": layout_hash(layout),
         "terrains": list(terrains),
+        "actuation": dict(actuation or {}),  # PD gains and action scale of the env it was trained in
     }}
 
 
@@ -61,8 +63,14 @@ def read_policy_infos(checkpoint: dict, source: str | Path, kind: str) -> dict[s
     return info
 
 
-def check_layout(info: dict[str, Any], obs: TensorDict, what: str) -> None:
-    """Refuse a policy whose observation layout differs from the env's, naming both."""
+def check_layout(info: dict[str, Any], obs: TensorDict, what: str, actuation: dict[str, float] | None = None
+                 ) -> None:
+    """Refuse a policy whose observation layout, or (given `actuation`) whose PD gains / action scale, differ from
+    the env's, naming both."""
+    theirs_act = info.get("actuation") or {}
+    if actuation and theirs_act and any(theirs_act.get(k) != v for k, v in actuation.items()):
+        raise ValueError(f"{what}: trained with actuation {theirs_act}, but the env has {dict(actuation)}; set the "
+                         "same env.pd_stiffness / env.pd_damping in this stage")
     env = obs_layout(obs, info["obs_groups"])
     if layout_hash(env) != info["layout_hash"]:
         theirs, ours = info["obs_layout"], describe_layout(env)

@@ -30,7 +30,12 @@ class PPOSettings(FrozenModel):
     init_std: float = 1.0
     actor_hidden_dims: tuple[int, ...] = (512, 256, 128)
     critic_hidden_dims: tuple[int, ...] = (512, 256, 128)
-    symmetry: bool = True  # data augmentation with the left-right mirror (Mittal et al. 2024)
+    symmetry: bool = True  # the left-right mirror (Mittal et al. 2024), as augmentation and/or a mirror loss
+    # rsl_rl's augmentation reuses each sample's old log-probability for its mirror image, i.e. assumes the policy
+    # is already symmetric; with a small action std an asymmetric (e.g. freshly initialised) policy then gets
+    # ratios far from 1 on half the batch (measured in docs/results.md). The mirror loss has no such assumption.
+    symmetry_augmentation: bool = True
+    mirror_loss_coeff: float = Field(0.0, ge=0)
 
 
 def env_config(env: dict[str, Any], *, terrains: dict[str, float], num_envs: int, obs_groups: tuple[str, ...],

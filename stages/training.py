@@ -44,7 +44,7 @@ class EpisodeTracker:
 
 # env log entries kept in the curves (per-step means over the iteration): each reward term, terminations, the
 # exploration fade — what one reads to see *why* a skill does or does not learn.
-_CURVE_LOGS = ("/reward/", "/episode/", "/curriculum/exploration")
+_CURVE_LOGS = ("/reward/", "/episode/", "/curriculum/shaping")
 
 
 def save_atomic(obj: Any, path: Path) -> None:
@@ -74,9 +74,11 @@ def run_iterations(runner, env, total: int, ctx, checkpoint: Path, curves: list[
     update = update or alg.update
     tracker = EpisodeTracker(list(env.world.terrain_names))
     threads = max(1, getattr(ctx, "num_threads", 1))
+    start_it = runner.current_learning_iteration
+    if start_it == 0 and hasattr(env, "desynchronize"):
+        env.desynchronize()
     obs = env.get_observations()
     alg.train_mode()
-    start_it = runner.current_learning_iteration
     for it in range(start_it, total):
         t0 = time.perf_counter()
         rewards_sum = 0.0

@@ -103,17 +103,26 @@ def test_exploration_fades_with_success_and_never_returns():
 
     env = ParkourEnv(EnvConfig(num_envs=4, rewards=RewardConfig(exploration_fade_success=0.5), nthread=1))
     env._track_success(np.ones(300, dtype=bool))  # a long run of successes
-    assert 0.5 < env.success_mean <= 1.0 and env.exploration_scale == 0.0
+    assert 0.5 < env.success_mean <= 1.0 and env.shaping_progress == 1.0
     env._track_success(np.zeros(300, dtype=bool))
-    assert env.success_mean < 0.5 and env.exploration_scale == 0.0
+    assert env.success_mean < 0.5 and env.shaping_progress == 1.0
 
 
 def test_training_state_round_trip_restores_the_curriculum():
     cfg = EnvConfig(num_envs=6, num_rows=4, nthread=1)
     env = ParkourEnv(cfg)
     env.curriculum.set_rows(np.array([0, 1, 2, 3, 3, 2]))
-    env.success_mean, env.exploration_scale = 0.3, 0.4
+    env.success_mean, env.shaping_progress = 0.3, 0.4
     fresh = ParkourEnv(cfg)
     fresh.load_training_state(env.training_state())
     assert fresh.curriculum.rows.tolist() == [0, 1, 2, 3, 3, 2]
-    assert (fresh.success_mean, fresh.exploration_scale) == (0.3, 0.4)
+    assert (fresh.success_mean, fresh.shaping_progress) == (0.3, 0.4)
+
+
+def test_desynchronize_spreads_the_episode_phases():
+    env = ParkourEnv(EnvConfig(num_envs=32, nthread=1))
+    env.desynchronize()
+    start = env.episode_length_buf.numpy()
+    assert (start < env.time_limit).all() and len(np.unique(start)) > 16
+    assert np.allclose(env.get_observations()["command"][:, -1].numpy(),
+                       np.maximum((env.time_limit - start) * env.dt - env.cfg.episode_margin_s, 0), atol=1e-5)

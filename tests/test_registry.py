@@ -156,3 +156,35 @@ def test_shared_tracking_server_serves_another_machines_artifacts(tmp_path, monk
     assert json.loads((Path(rec.path) / "policy.json").read_text())["value"] == 5
     with pytest.raises(RegistryError, match="no artifact expert@v9"):
         reg_b.resolve("expert@v9")
+
+
+def test_registry_ui_serves_the_embedded_store(store):
+    """`parkour registry ui` starts MLflow's server on the store: its REST API lists our registered models."""
+    import os
+    import socket
+    import subprocess
+    import time
+    import urllib.request
+
+    _, home, _ = store
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    env = {**os.environ, "PARKOUR_HOME": str(home), "PARKOUR_CODE_VERSION": "orchestrator-tests"}
+    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "registry", "ui", "--port", str(port)],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
+    url = f"http://127.0.0.1:{port}/api/2.0/mlflow/registered-models/search?max_results=100"
+    try:
+        deadline, names = time.monotonic() + 90, None
+        while time.monotonic() < deadline and proc.poll() is None:
+            try:
+                with urllib.request.urlopen(url, timeout=2) as r:
+                    names = {m["name"] for m in json.load(r).get("registered_models", [])}
+                break
+            except OSError:
+                time.sleep(0.5)
+        assert names is not None, proc.stdout.read1().decode() if proc.poll() is not None else "no answer in 90 s"
+        assert {"expert_walk", "distill", "finetune"} <= names
+    finally:
+        os.killpg(proc.pid, 15)
+        proc.wait(timeout=30)

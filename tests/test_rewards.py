@@ -102,7 +102,7 @@ def test_exploration_term_scaled_by_the_fade():
     moving = _state()
     moving.lin_vel_w[:] = [0.0, 1.0, 0.0]  # from (1, 2) straight at the target (1, 3)
     full = rewards.compute(_inputs(cfg=cfg, state=moving))[1]["move_to_target"]
-    half = rewards.compute(_inputs(cfg=cfg, state=moving, exploration_scale=0.5))[1]["move_to_target"]
+    half = rewards.compute(_inputs(cfg=cfg, state=moving, shaping_progress=0.5))[1]["move_to_target"]
     assert full[0] > 0 and half == pytest.approx(full / 2)
 
 
@@ -114,3 +114,24 @@ def test_only_positive_clips_the_total_but_not_the_termination():
     total, terms = rewards.compute(_inputs(cfg=cfg, terminated=np.array([True])))
     others = sum(v for k, v in terms.items() if k != "termination")
     assert others[0] > 0 and total == pytest.approx(terms["termination"] + others)
+
+
+def test_velocity_to_target_peaks_at_the_course_speed_towards_the_target():
+    def at(v):
+        s = _state()
+        s.lin_vel_w[:] = v
+        return rewards.velocity_to_target(_inputs(state=s))[0]  # target straight ahead along +y
+
+    assert at([0.0, 0.8, 0.0]) == pytest.approx(1.0)
+    assert at([0.0, 0.0, 0.0]) == pytest.approx(np.exp(-0.64 / 0.25))
+    assert at([0.0, 0.4, 0.0]) > at([0.0, 0.0, 0.0]) > at([0.0, -0.4, 0.0])
+
+
+def test_penalties_start_scaled_and_reach_their_weight_as_shaping_fades():
+    cfg = RewardConfig(penalty_start_scale=0.1)
+    x = dict(cfg=cfg, state=_state(joint_vel=np.full((1, 12), 2.0)), terminated=np.array([True]))
+    early = rewards.compute(_inputs(**x))[1]
+    late = rewards.compute(_inputs(**x, shaping_progress=1.0))[1]
+    assert early["joint_velocity"] == pytest.approx(0.1 * late["joint_velocity"])
+    assert early["termination"] == late["termination"]  # not a regularizer
+    assert early["track_position"] == late["track_position"]

@@ -1,4 +1,6 @@
-"""Evaluate stage, Table-3 matrix, `parkour evaluate --json` and `parkour report` on an untrained tiny expert."""
+"""Evaluate stage, Table-3 matrix, `parkour evaluate --json` and `parkour report` on an untrained tiny expert;
+policies side by side in one env (constant-action policies on a terrain where standing still succeeds), reseeding
+in place, and resuming from the cells file."""
 
 from __future__ import annotations
 
@@ -6,10 +8,12 @@ import json
 from pathlib import Path
 
 import pytest
+import torch
 from typer.testing import CliRunner
 
 from orchestrator.context import WorkerContext
 from stages.base import InputArtifact
+from stages.evaluate.cells import CELLS_FILE, CellRecord, CellStore
 from stages.evaluate.config import EvaluateConfig
 from stages.evaluate.table import Cell, SuccessMatrix
 
@@ -26,9 +30,61 @@ def tiny_expert(root: Path) -> Path:
     return Path(out.path)
 
 
+def tiny_student(root: Path, expert: Path) -> Path:
+    """Two distillation iterations of a tiny depth student (~5 s): a real recurrent student artifact."""
+    from stages.distill.config import DistillConfig
+    from stages.distill.stage import DistillStage
+
+    cfg = DistillConfig(num_envs=4, iterations=2, env={"num_rows": 1},
+                        distill={"num_steps_per_env": 4, "gradient_length": 4},
+                        student={"cnn_channels": [4, 8, 8], "cnn_fc_dims": [32, 16], "memory_hidden_dim": 16,
+                                 "hidden_dims": [16]})
+    experts = [InputArtifact("expert_walk", 1, "expert", expert, ("walk",))]
+    return Path(DistillStage(cfg).run(WorkerContext(root / "distill", {"experts": experts}, 1)).path)
+
+
 @pytest.fixture(scope="module")
 def expert_dir(tmp_path_factory) -> Path:
     return tiny_expert(tmp_path_factory.mktemp("eval"))
+
+
+class Constant:
+    """A policy with one constant action that records the batches it acts on and the reset masks it gets."""
+
+    def __init__(self, value: float):
+        self.value, self.batches, self.resets = value, [], []
+
+    def __call__(self, obs) -> torch.Tensor:
+        self.batches.append(obs.batch_size[0])
+        return torch.full((obs.batch_size[0], 12), self.value)
+
+    def reset(self, dones: torch.Tensor) -> None:
+        self.resets.append(dones.clone())
+
+
+@pytest.fixture
+def stand_here(parkour_home, tmp_path) -> str:
+    """A flat user terrain whose goal is the spawn pose: standing still (zero action) succeeds, flailing does not."""
+    import yaml
+
+    from terrains.catalogue import register_user_terrain
+
+    spec = tmp_path / "stand_here.yaml"
+    spec.write_text(yaml.safe_dump({"generator": "walk", "params": {
+        "goal_x": -2.75, "spawn_yaw_bounds": [0, 0], "goal_heading_bounds": [0, 0], "time_margin": 0.0,
+        "roughness_range": [0, 0]}}))
+    register_user_terrain("stand_here", spec=spec)
+    return "stand_here"
+
+
+def _run_slices(cfg: EvaluateConfig, terrain: str, policies: list) -> list:
+    from stages.evaluate.rollout import success_rates
+    from stages.evaluate.runner import make_env, reseed, same_tiles_per_slice
+
+    env = make_env(cfg.env_config(terrain, ("proprio", "command"), cfg.envs_per_policy * len(policies), 1))
+    same_tiles_per_slice(env, len(policies))
+    reseed(env, cfg.seed)
+    return success_rates(policies, env, cfg.episodes)
 
 
 def test_table3_layout_groups_and_bold():
@@ -55,10 +111,17 @@ def test_config_refuses_bad_input():
         EvaluateConfig(terrains=["walk", "walk"])
     with pytest.raises(ValueError, match="fixed by the evaluate stage"):
         EvaluateConfig(terrains=["walk"], env={"num_rows": 3})
+    with pytest.raises(ValueError, match="fixed by the evaluate stage"):
+        EvaluateConfig(terrains=["walk"], env={"rewards": {"weights": {"torque": -1.0}}})
     with pytest.raises(ValueError):
         EvaluateConfig(terrains=["walk"], difficulty=1.5)
     cfg = EvaluateConfig(terrains=["walk"], difficulty=0.7).env_config("walk", ("proprio",))
     assert cfg.num_rows == 1 and cfg.difficulty_range == (0.7, 0.7) and not cfg.curriculum
+    assert set(cfg.rewards.weights.values()) == {0.0}  # S_L only: no reward term is computed
+    # envs per policy never exceed the roll-outs; policies that do not fit in max_envs take turns
+    small = EvaluateConfig(terrains=["walk"], episodes=8, num_envs=64, max_envs=20)
+    assert small.envs_per_policy == 8 and small.policies_per_env == 2
+    assert small.env_config("walk", ("proprio",), num_envs=16, nthread=1).num_envs == 16
 
 
 def test_evaluate_stage_writes_matrix(expert_dir, tmp_path):
@@ -107,3 +170,126 @@ def test_cli_evaluate_bad_ref(tmp_path):
 
     res = CliRunner().invoke(app, ["evaluate", str(tmp_path), "--terrain", "walk"])
     assert res.exit_code == 2 and "no policy.pt" in res.output
+
+
+def test_policies_side_by_side_act_on_their_own_slices(stand_here):
+    cfg = EvaluateConfig(terrains=[stand_here], difficulty=0.0, episodes=8, num_envs=4)
+    alone = {v: _run_slices(cfg, stand_here, [Constant(v)])[0] for v in (0.0, 3.0)}
+    assert alone[0.0].success_rate == 1.0 and alone[3.0].success_rate == 0.0  # the test can tell them apart
+    stand, flail = Constant(0.0), Constant(3.0)
+    together = _run_slices(cfg, stand_here, [stand, flail])
+    assert together == [alone[0.0], alone[3.0]]  # rates, episodes counted, steps to quota
+    assert [r.success_rate for r in _run_slices(cfg, stand_here, [Constant(3.0), Constant(0.0)])] == [0.0, 1.0]
+    # each policy sees its own 4 envs; the flailer's slice ends within steps and stops being asked for actions
+    assert set(stand.batches) == {4} and set(flail.batches) == {4}
+    assert len(flail.batches) == alone[3.0].steps < 10 < len(stand.batches)
+    # recurrent resets: each policy gets the done mask of its own slice only
+    assert all(d.shape == (4,) for d in stand.resets + flail.resets)
+    assert flail.resets[len(flail.batches)].all() and not torch.stack(stand.resets[1:len(flail.batches) + 1]).any()
+
+
+def test_reseed_in_place_repeats_every_draw(stand_here):
+    """The sensors hold the env's Generator: reseeding it in place gives the next turn the same noise and resets."""
+    from stages.evaluate.rollout import success_rates
+    from stages.evaluate.runner import make_env, reseed
+
+    cfg = EvaluateConfig(terrains=[stand_here], episodes=4, num_envs=4)
+    env = make_env(cfg.env_config(stand_here, ("proprio", "command", "elevation_fine"), 4, 1))
+    reseed(env, 0)
+    first = env.get_observations().clone()
+    success_rates([Constant(0.2)], env, 4, max_steps=30)
+    reseed(env, 0)
+    again = env.get_observations()
+    assert all(torch.equal(first[g], again[g]) for g in ("proprio", "command", "elevation_fine"))
+    reseed(env, 1)
+    assert not torch.equal(first["proprio"], env.get_observations()["proprio"])  # noise is drawn, not constant
+
+
+def test_cell_store_keeps_whole_lines_and_drops_a_torn_tail(tmp_path):
+    store = CellStore(tmp_path / CELLS_FILE)
+    a = CellRecord("pi@v1", "walk", 0.3, 8, 0.25, 8)
+    store.add(a)
+    with open(tmp_path / CELLS_FILE, "a") as f:
+        f.write('{"policy": "pi@v1", "terrain": "cli')  # killed mid-write
+    again = CellStore(tmp_path / CELLS_FILE)
+    assert again.get("pi@v1", "walk", 0.3, 8) == a and len(again.cells) == 1
+    assert again.get("pi@v1", "walk", 0.3, 16) is None and again.get("pi@v2", "walk", 0.3, 8) is None
+    b = CellRecord("pi@v1", "climb", 0.3, 8, 0.5, 8)
+    again.add(b)
+    assert CellStore(tmp_path / CELLS_FILE).cells == {a.key: a, b.key: b}
+
+
+def test_resume_skips_finished_cells_and_students_share_an_env(expert_dir, tmp_path, monkeypatch):
+    import shutil
+
+    from stages.evaluate import runner
+    from stages.evaluate.stage import EvaluateStage
+
+    student_dir = tiny_student(tmp_path, expert_dir)
+    builds: list[tuple[str, tuple[str, ...], int]] = []
+    real = runner.make_env
+
+    def counting(env_cfg):
+        builds.append((next(iter(env_cfg.terrains)), env_cfg.obs_groups, env_cfg.num_envs))
+        return real(env_cfg)
+
+    monkeypatch.setattr(runner, "make_env", counting)
+    policies = [InputArtifact("pi_a", 1, "expert", expert_dir), InputArtifact("pi_s", 1, "foundation", student_dir),
+                InputArtifact("pi_b", 2, "expert", expert_dir)]
+    cfg = EvaluateConfig(terrains=["walk", "climb"], episodes=2, num_envs=2)
+    wd = tmp_path / "wd"
+    out = EvaluateStage(cfg).run(WorkerContext(wd, {"policies": policies}, 1))
+    expert_obs, student_obs = ("proprio", "command", "elevation_fine"), ("proprio", "command", "depth")
+    assert sorted(builds) == sorted([(t, g, n) for t in ("climb", "walk")
+                                     for g, n in ((expert_obs, 4), (student_obs, 2))])  # one env per terrain and set
+    rows = json.loads((out.path / "matrix.json").read_text())
+    assert [(r["policy"], r["terrain"]) for r in rows] == [(p, t) for p in ("pi_a", "pi_s", "pi_b")
+                                                            for t in ("walk", "climb")]
+    assert (out.path / "matrix.md").read_text().splitlines()[0] == "| Terrain | pi_a | pi_s | pi_b |"
+    assert len((wd / CELLS_FILE).read_text().splitlines()) == 6
+
+    # rerun after the output is lost: every cell comes from the cells file, no env is built or stepped
+    builds.clear()
+    shutil.rmtree(out.path)
+    again = EvaluateStage(cfg).run(WorkerContext(wd, {"policies": policies}, 1))
+    assert builds == [] and again.metrics == out.metrics and again.metadata == out.metadata
+
+    # a crash after some cells: only the missing ones run, in an env sized for them
+    lines = [ln for ln in (wd / CELLS_FILE).read_text().splitlines()
+             if json.loads(ln)["terrain"] == "walk" or json.loads(ln)["policy"] == "pi_a@v1"]
+    (wd / CELLS_FILE).write_text("\n".join(lines) + "\n" + lines[0][:20])  # plus a line torn by the kill
+    builds.clear()
+    resumed = EvaluateStage(cfg).run(WorkerContext(wd, {"policies": policies}, 1))
+    assert sorted(builds) == sorted([("climb", expert_obs, 2), ("climb", student_obs, 2)])
+    assert resumed.metrics == out.metrics
+
+
+class ConstantArtifact:
+    """What the runner needs of a policy artifact, for a constant-action policy."""
+
+    obs_groups = ["proprio", "command"]
+
+    def __init__(self, value: float):
+        self.value = value
+
+    def build(self, obs, what: str = "", actuation=None) -> Constant:
+        return Constant(self.value)
+
+
+def test_policies_beyond_max_envs_take_turns_on_one_env(stand_here, tmp_path, monkeypatch):
+    from stages.evaluate import runner
+
+    sizes: list[int] = []
+    real = runner.make_env
+    monkeypatch.setattr(runner, "make_env", lambda c: sizes.append(c.num_envs) or real(c))
+    policies = [runner.EvalPolicy(f"p{i}@v1", f"p{i}", ConstantArtifact(v)) for i, v in enumerate((0.0, 3.0, 3.0, 0.0))]
+    seen = []
+    for max_envs, turn_sizes in ((8, [8]), (4, [4]), (64, [16])):
+        cfg = EvaluateConfig(terrains=[stand_here], difficulty=0.0, episodes=4, num_envs=4, max_envs=max_envs,
+                             workers=1)
+        sizes.clear()
+        cells = runner.evaluate_matrix(cfg, policies, CellStore(tmp_path / f"cells_{max_envs}.jsonl"),
+                                       progress=lambda done, total, fields: seen.append((done, total)))
+        assert sizes == turn_sizes  # turns of 2, of 1, all at once: one env each time, reseeded between turns
+        assert [cells[(p.ref, stand_here)].success_rate for p in policies] == [1.0, 0.0, 0.0, 1.0]
+    assert seen == [(4, 4)] * 3

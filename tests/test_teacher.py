@@ -184,3 +184,13 @@ def test_distillation_update_with_feature_reuse_equals_plain_update(tmp_path):
     for k in reference:
         torch.testing.assert_close(reused[k], reference[k], rtol=1e-4, atol=1e-6)
     assert any(not torch.equal(before[k], v) for k, v in reference.items())
+
+
+def test_a_policy_trained_on_other_pd_gains_is_refused_naming_both():
+    from tensordict import TensorDict
+
+    obs = TensorDict({"proprio": torch.zeros(2, 45)}, batch_size=[2])
+    info = policy_infos("expert", {}, ["proprio"], obs, actuation={"pd_stiffness": 80.0, "pd_damping": 2.0})
+    check_layout(info["policy"], obs, "expert x", {"pd_stiffness": 80.0, "pd_damping": 2.0})  # same: accepted
+    with pytest.raises(ValueError, match=r"expert x: trained with actuation .*80.0.* env has .*150.0"):
+        check_layout(info["policy"], obs, "expert x", {"pd_stiffness": 150.0, "pd_damping": 2.0})

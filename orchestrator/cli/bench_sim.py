@@ -25,29 +25,49 @@ def register(app: typer.Typer) -> None:
 
     @app.command("train")
     def bench_train_cmd(
-        config: str = typer.Option(None, "--config", help="an expert stage config YAML (default: walk, 256 envs)"),
+        config: str = typer.Option(None, "--config", help="an expert stage config YAML, or a pipeline YAML with --stage"),
+        stage: str = typer.Option(None, "--stage", help="the expert stage of the --config pipeline to time"),
         num_envs: int = typer.Option(None, "--num-envs", help="override the config's num_envs"),
         iterations: int = typer.Option(5, "--iterations", help="PPO iterations to time (after one warm-up)"),
         threads: int = typer.Option(2, "--threads", help="torch threads for the update"),
         as_json: bool = typer.Option(False, "--json", help="print one JSON line"),
     ) -> None:
-        """Steps/s of collection and of the whole PPO iteration; target: iteration >= 0.6 x collection."""
-        from pathlib import Path
+        """Steps/s of collection and of the whole PPO iteration (default: walk, 256 envs); target: iteration >= 0.6 x
+        collection."""
+        import contextlib
+        import sys
 
+        from orchestrator.clitools import fail
         from orchestrator.errors import PipelineError
-        from orchestrator.yamlsrc import load_yaml
         from stages.bench_train import bench_train
-        from stages.expert.config import ExpertConfig
 
-        data = {}
-        if config:
-            doc = load_yaml(Path(config))
-            data = doc.data.get("config", doc.data) if isinstance(doc.data, dict) else {}
-        if num_envs:
-            data = {**data, "num_envs": num_envs}
         try:
-            cfg = ExpertConfig(**data)
-        except ValueError as e:
-            raise PipelineError(f"not an expert config: {str(e).splitlines()[0]}", config or "<defaults>") from None
-        result = bench_train(cfg, iterations=iterations, num_threads=threads)
+            cfg = _expert_config(config, stage)
+        except (PipelineError, ValueError) as e:
+            fail(str(e))
+        if num_envs:
+            cfg = cfg.model_copy(update={"num_envs": num_envs})
+        with contextlib.redirect_stdout(sys.stderr):  # rsl_rl prints its models: keep stdout to the result
+            result = bench_train(cfg, iterations=iterations, num_threads=threads)
         typer.echo(json.dumps(result) if as_json else "\n".join(f"{k}: {v}" for k, v in result.items()))
+
+
+def _expert_config(config: str | None, stage: str | None):
+    from pathlib import Path
+
+    from orchestrator.errors import PipelineError
+    from stages.expert.config import ExpertConfig
+
+    if config is None:
+        return ExpertConfig()
+    if stage is not None:
+        from orchestrator.loader import load_pipeline
+
+        pipeline = load_pipeline(config)
+        if stage not in pipeline.stages or pipeline.stages[stage].kind != "expert":
+            experts = [s for s, st in pipeline.stages.items() if st.kind == "expert"]
+            raise PipelineError(f"--stage {stage!r} is not an expert stage here; expert stages: {experts}", config)
+        return pipeline.stages[stage].config
+    from orchestrator.standalone import standalone_pipeline
+
+    return next(iter(standalone_pipeline("expert", Path(config)).stages.values())).config

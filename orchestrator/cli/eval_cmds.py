@@ -32,7 +32,7 @@ def evaluate_cmd(refs: list[str] = typer.Argument(..., help="Policies: name@v3, 
                  terrain: list[str] = typer.Option(..., "--terrain", help="Terrain to evaluate on (repeat)."),
                  difficulty: float = typer.Option(0.9, "--difficulty", help="Fixed difficulty in [0, 1]."),
                  episodes: int = typer.Option(1000, "--episodes", help="Roll-outs per policy and terrain."),
-                 num_envs: int = typer.Option(64, "--num-envs", help="Parallel envs."),
+                 num_envs: int = typer.Option(64, "--num-envs", help="Envs per policy (policies reading the same observations share one simulation)."),
                  seed: int = typer.Option(0, "--seed"),
                  as_json: bool = typer.Option(False, "--json", help="One object per policy and terrain.")) -> None:
     """Success rate of each policy on each terrain (not registered; use a pipeline's evaluate stage for that)."""

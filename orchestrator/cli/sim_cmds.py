@@ -109,12 +109,14 @@ def depth_bench(terrain: str = typer.Option("walk", "--terrain"),
         xy = rng.uniform(-half, half, (n, 2))
         pos = np.c_[xy, surface_at(tile.heights, tile.boxes, xy, tile.size, tile.resolution) + BASE_HEIGHT]
         quat = yaw_quat(rng.uniform(-np.pi, np.pi, n))
-        noise = DepthNoiseModel(DepthNoiseConfig(), n, cams.num_cams, rng)
-        cams.render(pos, quat)  # warm-up
+        noise_cfg = DepthNoiseConfig()
+        noise = DepthNoiseModel(noise_cfg, n, cams.num_cams, rng)
+        far = noise_cfg.max_depth  # the env's stream stops rays at the noise model's clip, as here
+        cams.render(pos, quat, max_depth=far)  # warm-up
         render, apply = [], []
         for _ in range(repeats):
             t0 = time.perf_counter()
-            img = cams.render(pos, quat)
+            img = cams.render(pos, quat, max_depth=far)
             t1 = time.perf_counter()
             noise.apply(img)
             render.append(t1 - t0)

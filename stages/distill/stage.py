@@ -69,12 +69,13 @@ class DistillStage(Stage):
         env = ParkourEnv(cfg.env_config(terrains))
         obs = env.get_observations()
         for a, e in zip(inputs, experts):  # before building the teacher: name the artifact and its file
-            check_layout(e.spec, obs, f"distill: expert {a.ref} ({Path(a.path) / POLICY_FILE})")
+            check_layout(e.spec, obs, f"distill: expert {a.ref} ({Path(a.path) / POLICY_FILE})", env.actuation)
 
         names = list(env.world.terrain_names)
         train_cfg = distill_cfg(cfg.settings(), cfg.student, [e.spec for e in experts], names)
         runner = DistillationRunner(env, train_cfg, log_dir=None)
-        infos = policy_infos("student", train_cfg["student"], STUDENT_OBS, obs, tuple(terrains))
+        infos = policy_infos("student", train_cfg["student"], STUDENT_OBS, obs, tuple(terrains),
+                             actuation=env.actuation)
         ctx.log_params({"terrains": ",".join(terrains), "experts": ",".join(e.name for e in experts),
                         "num_envs": cfg.num_envs, "iterations": cfg.iterations,
                         "action_noise_std": cfg.action_noise_std,

@@ -6,7 +6,7 @@ from typing import Any, ClassVar
 
 from pydantic import Field, field_validator, model_validator
 
-from sim.config import EnvConfig
+from sim.config import PAPER_REWARDS, EnvConfig
 from stages.base import StageConfig
 from stages.settings import env_config
 
@@ -19,7 +19,10 @@ class EvaluateConfig(StageConfig):
     terrains: list[str] = Field(min_length=1)
     difficulty: float = Field(0.9, ge=0.0, le=1.0)
     episodes: int = Field(1000, ge=1, description="roll-outs per (policy, terrain)")
-    num_envs: int = Field(64, ge=1)
+    num_envs: int = Field(64, ge=1, description="envs per policy (capped at `episodes`): its slice of a shared env")
+    max_envs: int = Field(1024, ge=1, description="most envs in one simulation; policies that read the same "
+                          "observations share one, in turns when their slices do not fit together")
+    workers: int = Field(2, ge=1, description="simulations stepped at once (threads sharing the stage's cores)")
     env: dict[str, Any] = Field(default_factory=dict, description="EnvConfig overrides (num_cols, noise, ...)")
 
     @field_validator("terrains")
@@ -31,17 +34,31 @@ class EvaluateConfig(StageConfig):
 
     @model_validator(mode="after")
     def _valid_env(self) -> "EvaluateConfig":
-        owned = sorted({"num_rows", "difficulty_range", "curriculum", "initial_max_row"} & set(self.env))
+        owned = sorted({"num_rows", "difficulty_range", "curriculum", "initial_max_row", "rewards"} & set(self.env))
         if owned:
-            raise ValueError(f"env.{owned[0]} is fixed by the evaluate stage (one row at `difficulty`, no curriculum)")
+            raise ValueError(f"env.{owned[0]} is fixed by the evaluate stage (one row at `difficulty`, no curriculum, "
+                             "no rewards)")
         self.env_config(self.terrains[0], ())
         return self
 
-    def env_config(self, terrain: str, obs_groups: tuple[str, ...]) -> EnvConfig:
-        """One terrain, one row at the evaluation difficulty, curriculum off (several columns for tile variety)."""
-        d = self.difficulty
-        overrides = {**self.env, "num_rows": 1, "difficulty_range": (d, d), "curriculum": False,
-                     "initial_max_row": 0}
+    @property
+    def envs_per_policy(self) -> int:
         # no more envs than roll-outs: every env finishes at least one episode, so extra envs only add work
-        return env_config(overrides, terrains={terrain: 1.0}, num_envs=min(self.num_envs, self.episodes),
+        return min(self.num_envs, self.episodes)
+
+    @property
+    def policies_per_env(self) -> int:
+        return max(1, self.max_envs // self.envs_per_policy)
+
+    def env_config(self, terrain: str, obs_groups: tuple[str, ...], num_envs: int | None = None,
+                   nthread: int | None = None) -> EnvConfig:
+        """One terrain, one row at the evaluation difficulty, curriculum off (several columns for tile variety);
+        `num_envs` defaults to one policy's slice, `nthread` (unless `env.nthread` is set) to MuJoCo's default."""
+        d = self.difficulty
+        # S_L is all an evaluation reads: no reward term is computed (zero weights are skipped)
+        overrides = {**self.env, "num_rows": 1, "difficulty_range": (d, d), "curriculum": False,
+                     "initial_max_row": 0, "rewards": {"weights": dict.fromkeys(PAPER_REWARDS, 0.0)}}
+        if nthread is not None and "nthread" not in self.env:
+            overrides["nthread"] = nthread
+        return env_config(overrides, terrains={terrain: 1.0}, num_envs=num_envs or self.envs_per_policy,
                           obs_groups=obs_groups or EnvConfig().obs_groups, seed=self.seed)

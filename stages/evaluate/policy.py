@@ -44,11 +44,11 @@ class PolicyArtifact:
         """Groups an evaluation env must produce: the policy's plus the critic's (cheap; keeps env layouts uniform)."""
         return tuple(dict.fromkeys(self.obs_groups + list(CRITIC_OBS)))
 
-    def build(self, obs: TensorDict, what: str = "") -> "LoadedPolicy":
+    def build(self, obs: TensorDict, what: str = "", actuation: dict | None = None) -> "LoadedPolicy":
         from rsl_rl.utils import resolve_class
 
         what = what or str(self.path)
-        check_layout(self.info, obs, what)
+        check_layout(self.info, obs, what, actuation)
         cls, cfg = resolve_class(dict(self.info["model_cfg"]))
         model = cls(obs, {ACTOR_SET: self.obs_groups}, ACTOR_SET, 12, **cfg)
         model.load_state_dict(self.state_dict, strict=True)

@@ -2,19 +2,19 @@
 
 Output (kind "evaluation"): matrix.json / matrix.csv / matrix.md, metrics `success/<policy>/<terrain>`, and
 metadata["per_policy"] = {policy ref: {terrain: rate}} so the driver can attach each policy's rates to its artifact.
+Policies reading the same observations run side by side in one env per terrain (`runner`); finished cells are kept
+in the work directory's `cells.jsonl`, so a restarted stage evaluates only the cells it had not finished.
 """
 
 from __future__ import annotations
 
 import json
-import time
 from pathlib import Path
 
-import torch
-
 from stages.base import InputArtifact, Stage, StageContext, StageOutput
+from stages.evaluate.cells import CELLS_FILE, CellRecord, CellStore
 from stages.evaluate.config import EvaluateConfig
-from stages.evaluate.rollout import success_rate
+from stages.evaluate.runner import EvalPolicy, evaluate_matrix
 from stages.evaluate.table import Cell, SuccessMatrix
 
 MATRIX_FILES = ("matrix.json", "matrix.csv", "matrix.md")
@@ -39,7 +39,6 @@ class EvaluateStage(Stage):
     Config = EvaluateConfig
 
     def run(self, ctx: StageContext) -> StageOutput:
-        from sim.env import ParkourEnv
         from stages.evaluate.policy import read_policy
 
         cfg: EvaluateConfig = self.config
@@ -49,25 +48,29 @@ class EvaluateStage(Stage):
             raise ValueError("evaluate: inputs.policies is empty; give one or more policy artifacts")
         labels = policy_labels(policies)
         ctx.log_params({"terrains": ",".join(cfg.terrains), "difficulty": cfg.difficulty, "episodes": cfg.episodes,
-                        "num_envs": cfg.num_envs, "policies": ",".join(p.ref for p in policies)})
+                        "num_envs": cfg.num_envs, "max_envs": cfg.max_envs, "workers": cfg.workers,
+                        "policies": ",".join(p.ref for p in policies)})
+        columns = [EvalPolicy(inp.ref, label, read_policy(inp.path, label)) for inp, label in zip(policies, labels)]
+        index = {(p.ref, t): i * len(cfg.terrains) + j  # a cell's metric step: its place in the matrix
+                 for i, p in enumerate(columns) for j, t in enumerate(cfg.terrains)}
 
+        def on_cell(p: EvalPolicy, terrain: str, rec: CellRecord) -> None:
+            ctx.log_metrics({f"success/{p.label}/{terrain}": rec.success_rate}, index[(p.ref, terrain)])
+
+        def progress(done: int, total: int, fields: dict[str, float]) -> None:
+            ctx.progress(done, total, **fields)
+
+        store = CellStore(Path(ctx.workdir) / CELLS_FILE)
+        found = evaluate_matrix(cfg, columns, store, threads=max(1, int(getattr(ctx, "num_threads", 1) or 1)),
+                                on_cell=on_cell, progress=progress)
         cells, metrics, per_policy = [], {}, {}
-        total, step, t0 = len(policies) * len(cfg.terrains), 0, time.monotonic()
-        for inp, label in zip(policies, labels):
-            artifact = read_policy(inp.path, label)
-            per_policy[inp.ref] = {}
+        for p in columns:  # policy-major, terrains in config order: the matrix files' order
+            per_policy[p.ref] = {}
             for terrain in cfg.terrains:
-                torch.manual_seed(cfg.seed)  # every (policy, terrain) sees the same tiles and noise
-                env = ParkourEnv(cfg.env_config(terrain, artifact.env_obs_groups()))
-                policy = artifact.build(env.get_observations(), f"policy {inp.ref}")
-                rate, n = success_rate(policy, env, cfg.episodes)
-                cells.append(Cell(label, terrain, rate, n))
-                metrics[f"success/{label}/{terrain}"] = rate
-                per_policy[inp.ref][terrain] = rate
-                step += 1
-                ctx.log_metrics({f"success/{label}/{terrain}": rate}, step)
-                ctx.progress(step, total, success=sum(metrics.values()) / len(metrics),
-                             episodes_per_s=sum(c.episodes for c in cells) / max(time.monotonic() - t0, 1e-9))
+                rec = found[(p.ref, terrain)]
+                cells.append(Cell(p.label, terrain, rec.success_rate, rec.counted))
+                metrics[f"success/{p.label}/{terrain}"] = rec.success_rate
+                per_policy[p.ref][terrain] = rec.success_rate
 
         matrix = SuccessMatrix(cells, policies=labels, terrains=list(cfg.terrains))
         out = Path(ctx.output_dir)

@@ -48,7 +48,8 @@ class SuccessMatrix:
     def bold(self, policy: str, terrain: str) -> bool:
         rates = [r for p in self.policies if (r := self.rate(p, terrain)) is not None]
         r = self.rate(policy, terrain)
-        return r is not None and bool(rates) and r >= max(rates) - BOLD_WITHIN
+        # a row where nothing succeeds has no best policy to mark
+        return r is not None and bool(rates) and max(rates) > 0 and r >= max(rates) - BOLD_WITHIN
 
     def to_json(self) -> str:
         return json.dumps([{"policy": c.policy, "terrain": c.terrain, "success_rate": c.success_rate,

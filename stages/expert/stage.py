@@ -32,14 +32,15 @@ class ExpertStage(Stage):
         train_cfg = expert_ppo_cfg(cfg.ppo)
         runner = OnPolicyRunner(env, train_cfg, log_dir=None)
         obs = env.get_observations()
-        infos = policy_infos("expert", train_cfg["actor"], EXPERT_OBS, obs, tuple(cfg.terrains))
+        infos = policy_infos("expert", train_cfg["actor"], EXPERT_OBS, obs, tuple(cfg.terrains),
+                             actuation=env.actuation)
         ctx.log_params({"terrains": ",".join(cfg.terrains), "num_envs": cfg.num_envs, "iterations": cfg.iterations,
                         **{f"ppo.{k}": v for k, v in cfg.ppo.model_dump().items()}})
 
         checkpoint = ctx.checkpoint_path()
         curves = resume(runner, checkpoint, env)
         if not curves and (start := ctx.inputs.get("init_from")) is not None:
-            self._init_from(runner, start, obs)  # the paper starts low wall from climb
+            self._init_from(runner, start, obs, env.actuation)  # the paper starts low wall from climb
         curves = run_iterations(runner, env, cfg.iterations, ctx, checkpoint, curves,
                                 checkpoint_every=cfg.checkpoint_every, extra_infos=infos)
 
@@ -50,10 +51,10 @@ class ExpertStage(Stage):
                            env_spec=policy_env_spec(infos), metrics=metrics)
 
     @staticmethod
-    def _init_from(runner, start: InputArtifact, obs) -> None:
+    def _init_from(runner, start: InputArtifact, obs, actuation: dict) -> None:
         path = Path(start.path) / POLICY_FILE
         ckpt = load_checkpoint(path)
-        check_layout(read_policy_infos(ckpt, path, "expert"), obs, f"init_from {start.ref}")
+        check_layout(read_policy_infos(ckpt, path, "expert"), obs, f"init_from {start.ref}", actuation)
         runner.alg.load(ckpt, {"actor": True, "critic": True}, strict=True)
 
     @staticmethod

@@ -84,7 +84,7 @@ class FinetuneStage(Stage):
         torch.manual_seed(cfg.seed)
         env = ParkourEnv(cfg.env_config())
         obs = env.get_observations()
-        check_layout(start_info, obs, f"finetune: inputs.start {start.ref} ({start_path})")
+        check_layout(start_info, obs, f"finetune: inputs.start {start.ref} ({start_path})", env.actuation)
 
         settings = cfg.settings()
         train_cfg = finetune_cfg(settings, start_model_cfg=start_info["model_cfg"])
@@ -95,7 +95,8 @@ class FinetuneStage(Stage):
         curves = resume(runner, checkpoint, env)
         if phase is None:  # fresh start: the student's weights exactly, with the fine-tuning init std
             load_student_weights(getattr(alg, "_raw_actor", alg.actor), start_ckpt, source=start_path)
-        infos = policy_infos("student", train_cfg["actor"], STUDENT_OBS, obs, tuple(cfg.terrains))
+        infos = policy_infos("student", train_cfg["actor"], STUDENT_OBS, obs, tuple(cfg.terrains),
+                             actuation=env.actuation)
         return Setup(start, env, runner, train_cfg, settings, infos, checkpoint, phase, curves)
 
     def run(self, ctx: StageContext) -> StageOutput:

@@ -1,0 +1,13 @@
+terrains: {walk: 1.0}
+num_envs: 256
+iterations: 100000
+env:
+  num_rows: 10
+  nthread: 1
+  joint_velocity_termination: false
+  rewards:
+    weights: {move_to_target: 5.0}
+ppo:
+  init_std: 0.6
+  actor_hidden_dims: [256, 128, 64]
+  critic_hidden_dims: [256, 128, 64]

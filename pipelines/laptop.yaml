@@ -1,0 +1,116 @@
+# full.yaml's experiment at laptop scale (2 CPU cores, no GPU): the runs behind docs/results.md (issue 5).
+#   walk expert -> climb, jump, tables experts (initialised from walk, as the paper starts low wall from climb)
+#   -> distill -> fine-tune on those + parkour line + a scan -> repeated fine-tune on climb down on stones
+#   (with the old-terrain mix, and alone) -> success-rate matrix at difficulty 0.9.
+# Expert reward tuning (the paper: "each of the expert skills requires a specialized curriculum, reward-tuning"),
+# measured in docs/results.md: the untrained robot falls within seconds, and with Table 2's -2000 termination and
+# negative per-step totals, standing still is what PPO finds first. So the experts here use legged_gym's
+# only-positive clip, an exploration term (legged_gym's velocity-tracking kernel towards the target, faded out as
+# success reaches 50 %, as Rudin et al. 2022 do) with the regularizers at 10 % until then, no termination penalty
+# (a fall ends the episode and the reward that would have followed), a 70 deg fall limit, stiffer joint PD (150/4:
+# 5x fewer falls under random actions than 80/2) and an initial action std of 0.5.
+# Fine-tuning keeps Table 2 as the paper does. Registered names get the prefix `lt_`.
+name: laptop
+name_prefix: lt_
+executor: local
+
+defaults:
+  expert:
+    num_envs: 256
+    iterations: 600  # ~20 min on 2 idle cores (docs/results.md)
+    checkpoint_every: 25
+    eval_episodes: 0  # success at difficulty 0.9 comes from the evaluate stages
+    env:
+      num_rows: 10
+      pd_stiffness: 150.0
+      pd_damping: 4.0
+      joint_velocity_termination: false
+      termination_tilt_deg: 70.0
+      rewards:
+        only_positive: true
+        penalty_start_scale: 0.1
+        weights: {velocity_to_target: 3.0, termination: 0.0}
+    ppo:
+      init_std: 0.5
+      desired_kl: 0.04  # rsl_rl's 0.01 suits std ~1; KL grows as 1/std^2
+      entropy_coef: 0.001  # at 0.005 the std doubled (0.46 -> 0.92) over iterations 300-500 and the reward fell
+      num_learning_epochs: 4
+      actor_hidden_dims: [256, 128, 64]
+      critic_hidden_dims: [256, 128, 64]
+  # every stage simulates the same robot: a policy trained on other PD gains is refused
+  distill: {env: {pd_stiffness: 150.0, pd_damping: 4.0}}
+  finetune: {env: {pd_stiffness: 150.0, pd_damping: 4.0}}
+  evaluate: {env: {pd_stiffness: 150.0, pd_damping: 4.0}}
+
+stages:
+  expert_walk: {kind: expert, config: {terrains: {walk: 1.0}}}
+
+  evaluate_walk:  # issue 5 item 1: >= 90 % on walk at difficulty 0.9 over 1000 roll-outs
+    kind: evaluate
+    inputs: {policies: ["${expert_walk}"]}
+    config: {terrains: [walk], difficulty: 0.9, episodes: 1000, num_envs: 256}
+
+  expert_climb:
+    kind: expert
+    config: {terrains: {climb: 1.0}, iterations: 300}
+    inputs: {init_from: "${expert_walk}"}
+  expert_jump:
+    kind: expert
+    config: {terrains: {jump: 1.0}, iterations: 300}
+    inputs: {init_from: "${expert_walk}"}
+  expert_tables:
+    kind: expert
+    config: {terrains: {tables: 1.0}, iterations: 300}
+    inputs: {init_from: "${expert_walk}"}
+
+  distill:
+    kind: distill
+    inputs: {experts: ["${expert_walk}", "${expert_climb}", "${expert_jump}", "${expert_tables}"]}
+    config:
+      terrains: {walk: 1.0, climb: 1.0, jump: 1.0, tables: 1.0}
+      num_envs: 128
+      iterations: 150
+      action_noise_std: 0.2
+
+  finetune:
+    kind: finetune
+    inputs: {start: "${distill}"}
+    config:
+      terrains: {walk: 0.2, climb: 0.2, jump: 0.2, tables: 0.2, parkour_line: 0.1, scan: 0.1}
+      num_envs: 128
+      critic_warmup_iterations: 20
+      iterations: 100
+      learning_rate: 1.0e-4
+      init_std: 0.3
+
+  finetune_down_stones_mix:  # the paper's repeated fine-tuning: the new terrain at 3 % of the old mix... here 20 %
+    kind: finetune
+    inputs: {start: "${finetune}"}
+    config:
+      terrains: {walk: 0.2, climb: 0.15, jump: 0.15, tables: 0.15, parkour_line: 0.15, climb_down_stones: 0.2}
+      num_envs: 128
+      critic_warmup_iterations: 10
+      iterations: 60
+      learning_rate: 1.0e-4
+      init_std: 0.3
+  finetune_down_stones_alone:
+    kind: finetune
+    inputs: {start: "${finetune}"}
+    config:
+      terrains: {climb_down_stones: 1.0}
+      num_envs: 128
+      critic_warmup_iterations: 10
+      iterations: 60
+      learning_rate: 1.0e-4
+      init_std: 0.3
+
+  evaluate:
+    kind: evaluate
+    inputs:
+      policies: ["${expert_walk}", "${expert_climb}", "${expert_jump}", "${expert_tables}", "${distill}",
+                 "${finetune}", "${finetune_down_stones_mix}", "${finetune_down_stones_alone}"]
+    config:
+      terrains: [walk, climb, jump, tables, parkour_line, scan, climb_down_stones, rock_pile, low_wall]
+      difficulty: 0.9
+      episodes: 200
+      num_envs: 128
