@@ -28,12 +28,35 @@ def _input(ref: str):
         fail(str(e))
 
 
+def _overrides(items: list[str]) -> dict:
+    import yaml
+
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            fail(f"--env {item!r}: expected KEY=VALUE (e.g. joint_velocity_termination=false)")
+        out[key] = yaml.safe_load(value)
+    return out
+
+
+def _recorded_gains(inputs) -> dict:
+    """The PD gains the policies were trained with (one robot per run: mixed gains are refused by the stage)."""
+    from stages.evaluate.policy import read_policy
+
+    act = [read_policy(i.path).info.get("actuation") or {} for i in inputs]
+    gains = {k: act[0][k] for k in ("pd_stiffness", "pd_damping") if k in act[0]}
+    return gains if all(a.get(k) == v for a in act for k, v in gains.items()) else {}
+
+
 def evaluate_cmd(refs: list[str] = typer.Argument(..., help="Policies: name@v3, name@alias, a bare name or a dir."),
                  terrain: list[str] = typer.Option(..., "--terrain", help="Terrain to evaluate on (repeat)."),
                  difficulty: float = typer.Option(0.9, "--difficulty", help="Fixed difficulty in [0, 1]."),
                  episodes: int = typer.Option(1000, "--episodes", help="Roll-outs per policy and terrain."),
                  num_envs: int = typer.Option(64, "--num-envs", help="Envs per policy (policies reading the same observations share one simulation)."),
                  seed: int = typer.Option(0, "--seed"),
+                 env: list[str] = typer.Option([], "--env", help="EnvConfig override KEY=VALUE (repeat), e.g. "
+                                               "joint_velocity_termination=false; PD gains default to the policies'."),
                  as_json: bool = typer.Option(False, "--json", help="One object per policy and terrain.")) -> None:
     """Success rate of each policy on each terrain (not registered; use a pipeline's evaluate stage for that)."""
     from pydantic import ValidationError
@@ -43,13 +66,13 @@ def evaluate_cmd(refs: list[str] = typer.Argument(..., help="Policies: name@v3, 
     from stages.evaluate.stage import EvaluateStage
     from stages.evaluate.table import SuccessMatrix
 
+    inputs = [_input(r) for r in refs]
     try:
         cfg = EvaluateConfig(terrains=list(terrain), difficulty=difficulty, episodes=episodes, num_envs=num_envs,
-                             seed=seed)
+                             seed=seed, env={**_recorded_gains(inputs), **_overrides(env)})
     except ValidationError as e:
         err = e.errors()[0]
         fail(f"evaluate: {'.'.join(map(str, err['loc'])) or 'config'}: {err['msg']}")
-    inputs = [_input(r) for r in refs]
     with tempfile.TemporaryDirectory(prefix="parkour-eval-") as wd:
         ctx = WorkerContext(Path(wd), {"policies": inputs}, 1)
         try:
