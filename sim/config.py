@@ -46,8 +46,8 @@ class RewardConfig(FrozenModel):
     # as the running success rate rises to this value, and never comes back (a falling rate on harder rows must not
     # re-bias the policy). None keeps them constant.
     exploration_fade_success: float | None = Field(0.5, gt=0, le=1)
-    # The regularizers (rewards.REGULARIZERS: motion-quality penalties) start at this fraction of their weight and reach it
-    # along the same fade: an untrained policy's flailing otherwise costs more than any progress earns.
+    # The regularizers (rewards.REGULARIZERS: motion-quality penalties) start at this fraction of their weight and
+    # reach it along the same fade: an untrained policy's flailing otherwise costs more than any progress earns.
     penalty_start_scale: float = Field(1.0, ge=0, le=1)
     # legged_gym's `only_positive_rewards`: clip each step's total at 0 before adding the termination term, so an
     # untrained policy that flails (and flips) is not taught that ending the episode early is the best it can do.

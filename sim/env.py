@@ -222,7 +222,7 @@ class ParkourEnv(VecEnv):
         self._obs = self._observe(self._state)
 
     def training_state(self) -> dict:
-        """What a resumed training run needs besides the policy: curriculum rows and the exploration fade."""
+        """What a resumed training run needs besides the policy: curriculum rows and the shaping progress."""
         return {"rows": self.curriculum.rows.tolist(), "success_mean": self.success_mean,
                 "shaping_progress": self.shaping_progress}
 

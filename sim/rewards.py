@@ -32,7 +32,7 @@ class RewardInputs:
     velocity_limit: float
     effort_limit: float
     cfg: RewardConfig
-    shaping_progress: float = 0.0  # fades exploration in, penalties up (RewardConfig.exploration_fade_success)
+    shaping_progress: float = 0.0  # 0 -> 1: exploration fades out, penalties come in (RewardConfig)
 
 
 def _distance(x: RewardInputs) -> np.ndarray:
@@ -129,11 +129,11 @@ TERMS: dict[str, Callable[[RewardInputs], np.ndarray]] = {f.__name__: f for f in
 
 
 EXPLORATION = ("move_to_target", "velocity_to_target")
-AFTER_CLIP = ("termination",)
+AFTER_CLIP = ("termination",)  # added after the `only_positive` clip (legged_gym's order)
 # motion-quality penalties (RewardConfig.penalty_start_scale); the task terms (tracking, don't wait, stand at target,
 # termination) always count in full
 REGULARIZERS = ("joint_velocity", "torque", "joint_velocity_limit", "torque_limit", "base_acceleration",
-                "feet_acceleration", "action_rate", "feet_force", "collision")  # added after the `only_positive` clip (legged_gym's order)
+                "feet_acceleration", "action_rate", "feet_force", "collision")
 
 
 def compute(x: RewardInputs) -> tuple[np.ndarray, dict[str, np.ndarray]]:

@@ -43,7 +43,7 @@ class EpisodeTracker:
 
 
 # env log entries kept in the curves (per-step means over the iteration): each reward term, terminations, the
-# exploration fade — what one reads to see *why* a skill does or does not learn.
+# shaping progress — what one reads to see *why* a skill does or does not learn.
 _CURVE_LOGS = ("/reward/", "/episode/", "/curriculum/shaping")
 
 
@@ -55,7 +55,7 @@ def save_atomic(obj: Any, path: Path) -> None:
 
 def resume(runner, path: Path, env=None) -> list[dict]:
     """Load a checkpoint if one exists; return the curve rows recorded so far. With `env`, its training state
-    (curriculum rows, exploration fade) comes back too, so a resumed run does not restart on the easiest row."""
+    (curriculum rows, shaping progress) comes back too, so a resumed run does not restart on the easiest row."""
     if not path.exists():
         return []
     infos = runner.load(str(path))

@@ -25,7 +25,8 @@ def register(app: typer.Typer) -> None:
 
     @app.command("train")
     def bench_train_cmd(
-        config: str = typer.Option(None, "--config", help="an expert stage config YAML, or a pipeline YAML with --stage"),
+        config: str = typer.Option(None, "--config",
+                                   help="an expert stage config YAML, or a pipeline YAML with --stage"),
         stage: str = typer.Option(None, "--stage", help="the expert stage of the --config pipeline to time"),
         num_envs: int = typer.Option(None, "--num-envs", help="override the config's num_envs"),
         iterations: int = typer.Option(5, "--iterations", help="PPO iterations to time (after one warm-up)"),

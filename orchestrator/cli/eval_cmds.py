@@ -53,7 +53,8 @@ def evaluate_cmd(refs: list[str] = typer.Argument(..., help="Policies: name@v3, 
                  terrain: list[str] = typer.Option(..., "--terrain", help="Terrain to evaluate on (repeat)."),
                  difficulty: float = typer.Option(0.9, "--difficulty", help="Fixed difficulty in [0, 1]."),
                  episodes: int = typer.Option(1000, "--episodes", help="Roll-outs per policy and terrain."),
-                 num_envs: int = typer.Option(64, "--num-envs", help="Envs per policy (policies reading the same observations share one simulation)."),
+                 num_envs: int = typer.Option(64, "--num-envs", help="Envs per policy (policies that read the same "
+                                              "observations share one simulation)."),
                  seed: int = typer.Option(0, "--seed"),
                  env: list[str] = typer.Option([], "--env", help="EnvConfig override KEY=VALUE (repeat), e.g. "
                                                "joint_velocity_termination=false; PD gains default to the policies'."),
