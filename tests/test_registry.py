@@ -140,6 +140,7 @@ def test_refs():
 
 def test_shared_tracking_server_serves_another_machines_artifacts(tmp_path, monkeypatch):
     """Two homes (two machines) on one tracking store: the second finds the first's artifact by content key."""
+    monkeypatch.chdir(tmp_path)  # a bare SQLite tracking URI puts MLflow's artifacts under ./mlruns
     monkeypatch.setenv("PARKOUR_CODE_VERSION", "orchestrator-tests")
     monkeypatch.setenv("PARKOUR_TRACKING_URI", f"sqlite:///{tmp_path / 'shared.db'}")
     path = tmp_path / "p.yaml"
