@@ -6,6 +6,17 @@ import pytest
 
 
 @pytest.fixture
+def one_torch_thread():
+    """Small tensors: one torch thread is faster, and immune to the other core being busy; restored after."""
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+@pytest.fixture
 def parkour_home(tmp_path, monkeypatch):
     """A private `$PARKOUR_HOME` (MLflow store, artifacts, index, work dirs, user terrains) for one test."""
     home = tmp_path / "parkour_home"

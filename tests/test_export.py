@@ -61,12 +61,7 @@ def test_bad_input(expert_dir, tmp_path):
 STEPS, BATCH, RESET_AT, RESET_ENVS = 10, 4, 5, [1, 3]
 
 
-@pytest.fixture(autouse=True)
-def _one_torch_thread():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")  # conftest: as the stages run torch
 
 
 @pytest.fixture(scope="module")

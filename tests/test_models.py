@@ -20,13 +20,7 @@ SMALL_NET = {"actor_hidden_dims": (32, 32), "critic_hidden_dims": (32, 32)}  # P
 SMALL_STUDENT = R.StudentSettings(cnn_fc_dims=(32, 16), memory_hidden_dim=32, hidden_dims=(32, 32))
 
 
-@pytest.fixture(autouse=True)
-def _one_torch_thread():
-    """Small tensors: one thread is faster, and immune to the other core being busy."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")  # conftest: as the stages run torch
 
 
 class FakeVecEnv(VecEnv):

@@ -20,12 +20,7 @@ TINY_STUDENT = {"cnn_channels": [4, 8, 8], "cnn_fc_dims": [32, 16], "memory_hidd
 SMOKE_ENV = {"num_rows": 2}
 
 
-@pytest.fixture(autouse=True)
-def _one_torch_thread():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")  # conftest: as the stages run torch
 
 
 def make_expert(root: Path, terrain: str) -> InputArtifact:

@@ -17,12 +17,7 @@ from test_stage_distill import SMOKE_ENV, distill, make_expert
 INIT_STD = 0.3
 
 
-@pytest.fixture(autouse=True)
-def _one_torch_thread():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")  # conftest: as the stages run torch
 
 
 @pytest.fixture(scope="module")

@@ -15,13 +15,7 @@ from test_models import SMALL_NET, SMALL_STUDENT, FakeVecEnv
 DISTILL = R.DistillSettings(num_steps_per_env=6, gradient_length=3)
 
 
-@pytest.fixture(autouse=True)
-def _one_torch_thread():
-    """Small tensors: one thread is faster, and immune to the other core being busy."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")  # conftest: as the stages run torch
 
 
 def _save_expert(tmp_path, name: str, terrains: list[str], constant: float | None = None,
