@@ -14,34 +14,28 @@ import torch
 import yaml
 from rsl_rl.runners import OnPolicyRunner
 
+from orchestrator.context import WorkerContext
 from sim.env import ParkourEnv
 from stages.expert.config import ExpertConfig
 from stages.rl_config import expert_ppo_cfg
 from stages.training import run_iterations, save_checkpoint
 
 
-class PrintContext:
+class PrintContext(WorkerContext):
+    """A stage context that also prints each iteration's metrics as one JSON line."""
+
     def __init__(self, workdir: Path):
-        self.workdir, self.output_dir, self.inputs = workdir, workdir, {}
-        self.num_threads = int(sys.argv[4]) if len(sys.argv) > 4 else 2
+        super().__init__(workdir, {}, int(sys.argv[4]) if len(sys.argv) > 4 else 2)
         self.t0 = time.monotonic()
 
     def log_metrics(self, metrics, step):
+        super().log_metrics(metrics, step)
         top = {k: round(v, 3) for k, v in metrics.items() if k.startswith(("reward_", "episode_", "success"))}
         print(json.dumps({"it": step, "min": round((time.monotonic() - self.t0) / 60, 2),
-                          "sps": round(metrics["steps_per_s"]),
-                          "collect_sps": round(metrics["collect_steps_per_s"]), "row": round(metrics["mean_row"], 2),
-                          "std": round(metrics["action_std"], 3),
-                          "lr": metrics["learning_rate"], "reward": round(metrics["mean_step_reward"], 4), **top}), flush=True)
-
-    def log_params(self, params):
-        pass
-
-    def progress(self, step, total, **fields):
-        pass
-
-    def checkpoint_path(self):
-        return self.workdir / "checkpoint.pt"
+                          "sps": round(metrics["steps_per_s"]), "collect_sps": round(metrics["collect_steps_per_s"]),
+                          "row": round(metrics["mean_row"], 2), "std": round(metrics["action_std"], 3),
+                          "lr": metrics["learning_rate"], "reward": round(metrics["mean_step_reward"], 4), **top}),
+              flush=True)
 
 
 def main() -> None:

@@ -7,9 +7,7 @@ most ~40 % of the wall time. The runs are the real expert stage's: same env, PPO
 from __future__ import annotations
 
 import resource
-import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
 import torch
@@ -17,26 +15,8 @@ import torch
 from stages.expert.config import ExpertConfig
 
 
-class _QuietContext:
-    def __init__(self, workdir: Path, num_threads: int):
-        self.workdir = self.output_dir = workdir
-        self.inputs: dict = {}
-        self.num_threads = num_threads
-
-    def log_metrics(self, metrics, step) -> None:
-        pass
-
-    def log_params(self, params) -> None:
-        pass
-
-    def progress(self, step, total, **fields) -> None:
-        pass
-
-    def checkpoint_path(self) -> Path:
-        return self.workdir / "checkpoint.pt"
-
-
-def bench_train(cfg: ExpertConfig, iterations: int = 5, num_threads: int = 2) -> dict:
+def bench_train(cfg: ExpertConfig, ctx, iterations: int = 5) -> dict:
+    """Time `iterations` PPO iterations after one warm-up; `ctx` is a stage context (its workdir is scratch)."""
     from rsl_rl.runners import OnPolicyRunner
 
     from sim.env import ParkourEnv
@@ -48,11 +28,9 @@ def bench_train(cfg: ExpertConfig, iterations: int = 5, num_threads: int = 2) ->
     env = ParkourEnv(cfg.env_config())
     runner = OnPolicyRunner(env, expert_ppo_cfg(cfg.ppo), log_dir=None)
     build_s = time.perf_counter() - t0
-    with tempfile.TemporaryDirectory() as tmp:
-        ctx = _QuietContext(Path(tmp), num_threads)
-        curves = run_iterations(runner, env, 1, ctx, ctx.checkpoint_path(), [], checkpoint_every=10 ** 9)  # warm-up
-        curves = run_iterations(runner, env, 1 + iterations, ctx, ctx.checkpoint_path(), curves,
-                                checkpoint_every=10 ** 9)[1:]
+    curves = run_iterations(runner, env, 1, ctx, ctx.checkpoint_path(), [], checkpoint_every=10 ** 9)  # warm-up
+    curves = run_iterations(runner, env, 1 + iterations, ctx, ctx.checkpoint_path(), curves,
+                            checkpoint_every=10 ** 9)[1:]
     collect = float(np.median([r["collect_steps_per_s"] for r in curves]))
     whole = float(np.median([r["steps_per_s"] for r in curves]))
     steps = cfg.ppo.num_steps_per_env * cfg.num_envs

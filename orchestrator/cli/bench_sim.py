@@ -37,8 +37,11 @@ def register(app: typer.Typer) -> None:
         collection."""
         import contextlib
         import sys
+        import tempfile
+        from pathlib import Path
 
         from orchestrator.clitools import fail
+        from orchestrator.context import WorkerContext
         from orchestrator.errors import PipelineError
         from stages.bench_train import bench_train
 
@@ -48,8 +51,9 @@ def register(app: typer.Typer) -> None:
             fail(str(e))
         if num_envs:
             cfg = cfg.model_copy(update={"num_envs": num_envs})
-        with contextlib.redirect_stdout(sys.stderr):  # rsl_rl prints its models: keep stdout to the result
-            result = bench_train(cfg, iterations=iterations, num_threads=threads)
+        with tempfile.TemporaryDirectory(prefix="parkour-bench-") as wd, \
+                contextlib.redirect_stdout(sys.stderr):  # rsl_rl prints its models: keep stdout to the result
+            result = bench_train(cfg, WorkerContext(Path(wd), {}, threads), iterations=iterations)
         typer.echo(json.dumps(result) if as_json else "\n".join(f"{k}: {v}" for k, v in result.items()))
 
 
