@@ -17,6 +17,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+from stages.artifacts import dir_digest  # noqa: F401 — the orchestrator's name for it
 from stages.base import StageConfig
 
 LIBRARIES = ("mujoco", "torch", "rsl-rl-lib")
@@ -86,19 +87,6 @@ def terrain_fingerprint(name: str) -> str:
 
 def terrain_fingerprints(config: StageConfig) -> dict[str, str]:
     return {n: terrain_fingerprint(n) for n in terrain_names(config)}
-
-
-def dir_digest(path: Path) -> str:
-    """Hash of a directory's files (relative names and bytes): an artifact's identity as an input."""
-    h = hashlib.sha256()
-    path = Path(path)
-    for f in sorted(p for p in path.rglob("*") if p.is_file()):
-        h.update(f"{f.relative_to(path)}\0".encode())
-        with f.open("rb") as fh:
-            for chunk in iter(lambda: fh.read(1 << 20), b""):
-                h.update(chunk)
-        h.update(b"\0")
-    return h.hexdigest()
 
 
 def content_key(kind: str, config: StageConfig, input_digests: dict[str, str | list[str]]) -> str:

@@ -121,7 +121,9 @@ def _stage(doc: YamlDoc, spec: PipelineSpec, sid: str) -> Stage:
         raise doc.error(("stages", sid, "kind"), f"stage kind {s.kind!r} cannot be loaded: {e}") from None
     defaults = spec.defaults.get(s.kind, {})
     try:
-        config = cls.model_validate(_merge(defaults, s.config))
+        # relative paths in a config (an imported checkpoint) are read from the pipeline file's directory
+        base_dir = Path(doc.file).parent if Path(doc.file).is_file() else Path.cwd()
+        config = cls.model_validate(_merge(defaults, s.config), context={"base_dir": base_dir})
     except ValidationError as err:
         first = err.errors()[0]["loc"]
         if first and first[0] not in s.config and first[0] in defaults:

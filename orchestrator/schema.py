@@ -20,7 +20,7 @@ discriminated by `kind` that stays open to plugin kinds (a static pydantic Union
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
@@ -110,6 +110,20 @@ class Pipeline:
 
     def children(self, stage_id: str) -> list[str]:
         return [s for s in self.order if stage_id in self.stages[s].upstream()]
+
+    def only(self, targets: set[str]) -> "Pipeline":
+        """The sub-pipeline that makes `targets`: them and every stage they (transitively) read from."""
+        unknown = set(targets) - set(self.stages)
+        if unknown:
+            raise KeyError(f"--stage: no stage {', '.join(sorted(unknown))} in {self.file}")
+        keep, todo = set(), list(targets)
+        while todo:
+            sid = todo.pop()
+            if sid not in keep:
+                keep.add(sid)
+                todo.extend(self.stages[sid].upstream())
+        return replace(self, stages={s: self.stages[s] for s in self.order if s in keep},
+                       order=[s for s in self.order if s in keep])
 
     def descendants(self, stage_ids: list[str] | set[str]) -> set[str]:
         out, todo = set(), list(stage_ids)

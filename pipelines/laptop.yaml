@@ -34,15 +34,45 @@ defaults:
       init_std: 0.5
       desired_kl: 0.04  # rsl_rl's 0.01 suits std ~1; KL grows as 1/std^2
       entropy_coef: 0.001  # at 0.005 the std doubled (0.46 -> 0.92) over iterations 300-500 and the reward fell
+      # the task reward comes in the last second of a ~10 s episode: at 0.99 (a 2 s horizon) a robot that arrives
+      # early sees no reason to cover the last metre (it stopped 0.86 m short on row 0, docs/results.md)
+      gamma: 0.995
       num_learning_epochs: 4
       actor_hidden_dims: [256, 128, 64]
       critic_hidden_dims: [256, 128, 64]
   # every stage simulates the same robot (a policy trained on other PD gains is refused) under the same terminations:
   # the experts' gaits swing joints past 8.5 rad/s, which Table 2 terminates (0 % success at difficulty 0 with it,
-  # 34 % without, docs/results.md); at laptop scale the limit stays a penalty (joint_velocity_limit) only.
-  distill: {env: {pd_stiffness: 150.0, pd_damping: 4.0, joint_velocity_termination: false, termination_tilt_deg: 70.0}}
-  finetune: {env: {pd_stiffness: 150.0, pd_damping: 4.0, joint_velocity_termination: false, termination_tilt_deg: 70.0}}
-  evaluate: {env: {pd_stiffness: 150.0, pd_damping: 4.0, joint_velocity_termination: false, termination_tilt_deg: 70.0}}
+  # 34 % without, docs/results.md); at laptop scale the limit stays a penalty (joint_velocity_limit) only. The
+  # obstacle terrains keep their laptop-scale difficulty ranges (set per stage) in every mixed world.
+  distill:
+    env:
+      pd_stiffness: 150.0
+      pd_damping: 4.0
+      joint_velocity_termination: false
+      termination_tilt_deg: 70.0
+      num_rows: 10
+      difficulty_ranges: &laptop_ranges
+        climb: [0.0, 0.3]
+        jump: [0.0, 0.3]
+        tables: [0.0, 0.5]
+        parkour_line: [0.0, 0.3]
+        climb_down_stones: [0.0, 0.3]
+  # fine-tuning: the rewards the experts ended with (exploration faded out, regularizers at full weight)
+  finetune:
+    env:
+      pd_stiffness: 150.0
+      pd_damping: 4.0
+      joint_velocity_termination: false
+      termination_tilt_deg: 70.0
+      num_rows: 10
+      difficulty_ranges: *laptop_ranges
+      rewards: {only_positive: true, weights: {termination: 0.0}}
+    ppo: {gamma: 0.995}
+  evaluate:
+    env: {pd_stiffness: 150.0, pd_damping: 4.0, joint_velocity_termination: false, termination_tilt_deg: 70.0}
+    # each terrain at the top of its laptop-scale range (walk: the issue's 0.9)
+    terrain_difficulty: {climb: 0.3, jump: 0.3, tables: 0.5, parkour_line: 0.3, climb_down_stones: 0.3,
+                         rock_pile: 0.3, low_wall: 0.3, gap_climb: 0.3, arranged_rocks: 0.3}
 
 stages:
   expert_walk: {kind: expert, config: {terrains: {walk: 1.0}}}
@@ -50,19 +80,21 @@ stages:
   evaluate_walk:  # issue 5 item 1: >= 90 % on walk at difficulty 0.9 over 1000 roll-outs
     kind: evaluate
     inputs: {policies: ["${expert_walk}"]}
-    config: {terrains: [walk], difficulty: 0.9, episodes: 1000, num_envs: 256}
+    config: {terrains: [walk], difficulty: 0.9, episodes: 1000, num_envs: 250}
 
+  # obstacle experts start from walk (as the paper starts low wall from climb), on laptop-scale ranges:
+  # climb 0.10-0.37 m boxes, jump 0.10-0.37 m gaps, tables 0.85-0.65 m clearance (ANYmal's back is ~0.7 m up)
   expert_climb:
     kind: expert
-    config: {terrains: {climb: 1.0}, iterations: 300}
+    config: {terrains: {climb: 1.0}, iterations: 300, env: {difficulty_ranges: {climb: [0.0, 0.3]}}}
     inputs: {init_from: "${expert_walk}"}
   expert_jump:
     kind: expert
-    config: {terrains: {jump: 1.0}, iterations: 300}
+    config: {terrains: {jump: 1.0}, iterations: 300, env: {difficulty_ranges: {jump: [0.0, 0.3]}}}
     inputs: {init_from: "${expert_walk}"}
   expert_tables:
     kind: expert
-    config: {terrains: {tables: 1.0}, iterations: 300}
+    config: {terrains: {tables: 1.0}, iterations: 300, env: {difficulty_ranges: {tables: [0.0, 0.5]}}}
     inputs: {init_from: "${expert_walk}"}
 
   distill:
@@ -85,7 +117,9 @@ stages:
       learning_rate: 1.0e-4
       init_std: 0.3
 
-  finetune_down_stones_mix:  # the paper's repeated fine-tuning: the new terrain at 3 % of the old mix... here 20 %
+  # the paper's repeated fine-tuning: the new terrain in the old mix (the paper: 3 % of the samples; here 20 %,
+  # for a 60-iteration budget), and alone
+  finetune_down_stones_mix:
     kind: finetune
     inputs: {start: "${finetune}"}
     config:
@@ -114,5 +148,5 @@ stages:
     config:
       terrains: [walk, climb, jump, tables, parkour_line, scan, climb_down_stones, rock_pile, low_wall]
       difficulty: 0.9
-      episodes: 200
-      num_envs: 128
+      episodes: 100
+      num_envs: 50

@@ -91,6 +91,9 @@ class EnvConfig(FrozenModel):
     num_rows: int = Field(5, ge=1, description="difficulty levels of the curriculum")
     num_cols: int | None = None
     difficulty_range: tuple[float, float] = (0.0, 1.0)
+    difficulty_ranges: dict[str, tuple[float, float]] = Field(
+        default_factory=dict, description="a terrain's own (first row, last row) difficulty; others: difficulty_range. "
+        "Names of terrains not in the world are ignored, so a pipeline's defaults can hold every terrain's")
     initial_max_row: int = Field(0, ge=0, description="robots start on rows [0, initial_max_row]")
     curriculum: bool = True
     obs_groups: tuple[str, ...] = tuple(dict.fromkeys(EXPERT_OBS + CRITIC_OBS + ("terrain_id",)))
@@ -122,4 +125,12 @@ class EnvConfig(FrozenModel):
     def _difficulty(cls, v: tuple[float, float]) -> tuple[float, float]:
         if not 0.0 <= v[0] <= v[1] <= 1.0:
             raise ValueError(f"difficulty_range must satisfy 0 <= lo <= hi <= 1, got {v}")
+        return v
+
+    @field_validator("difficulty_ranges")
+    @classmethod
+    def _ranges(cls, v: dict[str, tuple[float, float]]) -> dict[str, tuple[float, float]]:
+        for name, (lo, hi) in v.items():
+            if not 0.0 <= lo <= hi <= 1.0:
+                raise ValueError(f"difficulty_ranges.{name} must satisfy 0 <= lo <= hi <= 1, got {(lo, hi)}")
         return v

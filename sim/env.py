@@ -29,7 +29,8 @@ class ParkourEnv(VecEnv):
         self.robot = robot or anymal_d(cfg.pd_stiffness, cfg.pd_damping)
         self.rng = np.random.default_rng(cfg.seed)
         self.world = World.build(WorldConfig(terrains=cfg.terrains, num_rows=cfg.num_rows, num_cols=cfg.num_cols,
-                                             difficulty_range=cfg.difficulty_range, seed=cfg.seed), self.rng)
+                                             difficulty_range=cfg.difficulty_range,
+                                             difficulty_ranges=cfg.difficulty_ranges, seed=cfg.seed), self.rng)
         model, index = build_model(self.robot, self.world.add_to)
         self.num_envs, self.num_actions = cfg.num_envs, len(self.robot.joint_names)
         self.backend = BatchBackend(model, index, self.robot, cfg.num_envs, nthread=cfg.nthread)

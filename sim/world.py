@@ -35,6 +35,9 @@ class WorldConfig(BaseModel):
     num_rows: int = Field(10, ge=1)  # difficulty levels
     num_cols: int | None = Field(None, ge=1)  # None: one column per terrain
     difficulty_range: tuple[float, float] = (0.0, 1.0)  # difficulty of the first and last row
+    # a terrain's own (first row, last row) difficulty, e.g. laptop-scale obstacle experts mixed with walk (other
+    # names are ignored)
+    difficulty_ranges: dict[str, tuple[float, float]] = Field(default_factory=dict)
     seed: int = 0  # used when World.build gets no rng
     border: float = Field(10.0, ge=0)  # m of flat ground around the grid
     hfield_base: float = Field(1.0, gt=0)  # m of solid under the lowest hfield point (MuJoCo's size[3])
@@ -58,6 +61,18 @@ class WorldConfig(BaseModel):
         if not all(0.0 <= d <= 1.0 for d in v):
             raise ValueError(f"difficulties must lie in [0, 1], got {v}")
         return v
+
+    @field_validator("difficulty_ranges")
+    @classmethod
+    def _ranges_in_unit(cls, v: dict[str, tuple[float, float]]) -> dict[str, tuple[float, float]]:
+        for name, r in v.items():
+            if not all(0.0 <= d <= 1.0 for d in r):
+                raise ValueError(f"difficulty_ranges.{name}: difficulties must lie in [0, 1], got {r}")
+        return v
+
+    def rows_of(self, terrain: str) -> np.ndarray:
+        """The difficulty of each row on `terrain`'s columns."""
+        return np.linspace(*self.difficulty_ranges.get(terrain, self.difficulty_range), self.num_rows)
 
     @model_validator(mode="after")
     def _enough_cols(self) -> WorldConfig:
@@ -155,9 +170,10 @@ class World:
         alloc = allot_columns([cfg.terrains[n] for n in names], num_cols)
         col_terrain = np.repeat(np.arange(len(names)), alloc)
         row_difficulty = np.linspace(*cfg.difficulty_range, cfg.num_rows)
+        rows = {n: cfg.rows_of(n) for n in names}
         children = iter(rng.spawn(cfg.num_rows * num_cols))
-        tiles = [[generate(names[col_terrain[c]], float(row_difficulty[r]), next(children)) for c in range(num_cols)]
-                 for r in range(cfg.num_rows)]
+        tiles = [[generate(names[col_terrain[c]], float(rows[names[col_terrain[c]]][r]), next(children))
+                  for c in range(num_cols)] for r in range(cfg.num_rows)]
         return cls(cfg, tiles, names, col_terrain, row_difficulty)
 
     # --- lookup ---------------------------------------------------------------------------------------------------

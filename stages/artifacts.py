@@ -8,11 +8,25 @@
 from __future__ import annotations
 
 import csv
+import hashlib
 import json
 from pathlib import Path
 from typing import Any
 
 POLICY_FILE = "policy.pt"
+
+
+def dir_digest(path: Path) -> str:
+    """Hash of a directory's files (relative names and bytes): an artifact's identity as an input."""
+    h = hashlib.sha256()
+    path = Path(path)
+    for f in sorted(p for p in path.rglob("*") if p.is_file()):
+        h.update(f"{f.relative_to(path)}\0".encode())
+        with f.open("rb") as fh:
+            for chunk in iter(lambda: fh.read(1 << 20), b""):
+                h.update(chunk)
+        h.update(b"\0")
+    return h.hexdigest()
 
 
 def write_curves(curves: list[dict], path: Path) -> None:

@@ -17,6 +17,7 @@ from typing import Any, ClassVar, Protocol
 from pydantic import BaseModel, ConfigDict
 
 ARTIFACT_KINDS = ("expert", "foundation", "finetuned", "evaluation")
+POLICY_ARTIFACT_KINDS = ARTIFACT_KINDS[:3]  # the ones holding a policy.pt
 
 
 class StageConfig(BaseModel):
@@ -109,6 +110,7 @@ STAGE_KINDS: dict[str, tuple[str, str]] = {
     "distill": ("stages.distill.stage:DistillStage", "stages.distill.config:DistillConfig"),
     "finetune": ("stages.finetune.stage:FinetuneStage", "stages.finetune.config:FinetuneConfig"),
     "evaluate": ("stages.evaluate.stage:EvaluateStage", "stages.evaluate.config:EvaluateConfig"),
+    "import": ("stages.imported:ImportStage", "stages.imported:ImportConfig"),
 }
 
 

@@ -122,13 +122,21 @@ def test_config_refuses_bad_input():
     small = EvaluateConfig(terrains=["walk"], episodes=8, num_envs=64, max_envs=20)
     assert small.envs_per_policy == 8 and small.policies_per_env == 2
     assert small.env_config("walk", ("proprio",), num_envs=16, nthread=1).num_envs == 16
+    # a terrain judged at the top of its own (laptop-scale) range
+    own = EvaluateConfig(terrains=["walk", "climb"], difficulty=0.9, terrain_difficulty={"climb": 0.3})
+    assert own.env_config("climb", ()).difficulty_range == (0.3, 0.3)
+    assert own.env_config("walk", ()).difficulty_range == (0.9, 0.9)
+    with pytest.raises(ValueError, match="terrain_difficulty"):
+        EvaluateConfig(terrains=["walk"], terrain_difficulty={"walk": 1.3})
+    with pytest.raises(ValueError, match="fixed by the evaluate stage"):
+        EvaluateConfig(terrains=["walk"], env={"difficulty_ranges": {"walk": (0.0, 0.5)}})
 
 
 def test_evaluate_stage_writes_matrix(expert_dir, tmp_path):
     from stages.evaluate.stage import EvaluateStage
 
     inp = InputArtifact("expert_walk", 3, "expert", expert_dir, ("walk",))
-    cfg = EvaluateConfig(terrains=["walk"], episodes=4, num_envs=4)
+    cfg = EvaluateConfig(terrains=["walk"], episodes=4, num_envs=4, terrain_difficulty={"walk": 0.2})
     out = EvaluateStage(cfg).run(WorkerContext(tmp_path / "wd", {"policies": [inp]}, 1))
     assert out.kind == "evaluation"
     assert sorted(p.name for p in out.path.iterdir()) == ["config.json", "matrix.csv", "matrix.json", "matrix.md"]
@@ -139,6 +147,8 @@ def test_evaluate_stage_writes_matrix(expert_dir, tmp_path):
     rows = json.loads((out.path / "matrix.json").read_text())
     assert rows == [{"policy": "expert_walk", "terrain": "walk", "success_rate": rate, "episodes": 4}]
     assert (out.path / "matrix.md").read_text().splitlines()[0] == "| Terrain | expert_walk |"
+    assert "Difficulty 0.9 (`walk` 0.2), 4 roll-outs a cell." in (out.path / "matrix.md").read_text()
+    assert [json.loads(line)["difficulty"] for line in (tmp_path / "wd" / CELLS_FILE).read_text().splitlines()] == [0.2]
 
     # `parkour report` over a directory of artifacts: the matrix and the expert's curves
     from orchestrator.cli import app

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
+from sim.config import EnvConfig
 from sim.world import TaskSample, World, WorldConfig, allot_columns
 from terrains.tile import TILE_SIZE
 
@@ -47,6 +48,16 @@ def test_allot_columns_proportional_with_one_each():
 def test_bad_world_config_is_a_validation_error(kwargs, field):
     with pytest.raises(ValidationError, match=field.replace("[", r"\[").replace("]", r"\]")):
         WorldConfig(**kwargs)
+
+
+def test_a_terrain_with_its_own_difficulty_range():
+    w = World.build(WorldConfig(terrains={"walk": 1.0, "climb": 1.0}, num_rows=3,
+                                difficulty_ranges={"climb": (0.0, 0.3)}))
+    assert [[w.tile(r, c).difficulty for c in range(2)] for r in range(3)] == [[0.0, 0.0], [0.5, 0.15], [1.0, 0.3]]
+    with pytest.raises(ValidationError, match=r"difficulty_ranges.jump: difficulties must lie in \[0, 1\]"):
+        WorldConfig(terrains={"walk": 1.0}, difficulty_ranges={"jump": (0.0, 1.3)})
+    with pytest.raises(ValidationError, match=r"difficulty_ranges.walk must satisfy"):
+        EnvConfig(difficulty_ranges={"walk": (0.5, 0.2)})
 
 
 def test_grid_layout(world):

@@ -14,6 +14,15 @@ app = typer.Typer(no_args_is_help=True)
 _FILE = typer.Argument(..., help="Pipeline YAML file.", show_default=False)
 _FORCE = typer.Option(None, "--force", help="Rerun this stage even if cached (repeatable, or comma-separated).")
 _JSON = typer.Option(False, "--json", help="Machine-readable output.")
+_ONLY = typer.Option(None, "--stage", help="Only this stage and the stages it needs (repeatable, or comma-separated).")
+
+
+def _load(file: Path, only: Optional[list[str]]):
+    pipeline = load_or_fail(file)
+    try:
+        return pipeline.only(split_ids(only)) if only else pipeline
+    except KeyError as e:
+        fail(e.args[0])
 
 
 def _print_plan(rows, as_json: bool) -> None:
@@ -32,12 +41,13 @@ def _print_plan(rows, as_json: bool) -> None:
 
 
 @app.command("plan")
-def plan_cmd(file: Path = _FILE, force: Optional[list[str]] = _FORCE, as_json: bool = _JSON) -> None:
+def plan_cmd(file: Path = _FILE, force: Optional[list[str]] = _FORCE, as_json: bool = _JSON,
+             only: Optional[list[str]] = _ONLY) -> None:
     """Show what a run would do: each stage cached, run or blocked."""
     from orchestrator.plan import plan
     from registry import Registry
 
-    pipeline = load_or_fail(file)
+    pipeline = _load(file, only)
     try:
         rows = plan(pipeline, Registry(), split_ids(force))
     except KeyError as e:
@@ -50,13 +60,13 @@ def run_cmd(file: Path = _FILE,
             executor: Optional[str] = typer.Option(None, "--executor", help="local or ray (default: the file's)."),
             force: Optional[list[str]] = _FORCE,
             dry_run: bool = typer.Option(False, "--dry-run", help="Print the plan; run nothing."),
-            as_json: bool = _JSON) -> None:
+            as_json: bool = _JSON, only: Optional[list[str]] = _ONLY) -> None:
     """Run the pipeline: reuse cached stages, resume interrupted ones, run the rest in parallel."""
-    pipeline = load_or_fail(file)
+    pipeline = _load(file, only)
     if executor not in (None, "local", "ray"):
         fail(f"--executor: expected local or ray, got {executor!r}")
     if dry_run:
-        return plan_cmd(file, force, as_json)
+        return plan_cmd(file, force, as_json, only)
     from orchestrator.display import NullDisplay, RichDisplay
     from orchestrator.engine import Engine
     from registry import Registry

@@ -1,4 +1,4 @@
-"""`parkour registry list|show|lineage|promote|export|ui`."""
+"""`parkour registry list|show|lineage|promote|export|pack|ui`."""
 
 from __future__ import annotations
 
@@ -9,12 +9,12 @@ from typing import Optional
 import typer
 
 from orchestrator.clitools import fail, print_json
+from stages.base import POLICY_ARTIFACT_KINDS as POLICY_KINDS
 
 app = typer.Typer(no_args_is_help=True)
 
 _REF = typer.Argument(..., help="name@v3, name@alias (latest, champion, ...) or a bare name (= latest).")
 _JSON = typer.Option(False, "--json", help="Machine-readable output.")
-POLICY_KINDS = ("expert", "foundation", "finetuned")
 
 
 def _resolve(ref: str):
@@ -67,7 +67,9 @@ def show_cmd(ref: str = _REF, as_json: bool = _JSON) -> None:
     for label, value in (("path", rec.path), ("content key", rec.content_key), ("digest", rec.digest[:16]),
                          ("stage", f"{rec.stage_id} ({rec.stage_kind}) in {rec.pipeline}"),
                          ("terrains", ", ".join(rec.terrains) or "-"), ("parents", ", ".join(rec.parents) or "-"),
-                         ("mlflow", f"model {rec.model_id}, run {rec.run_id}")):
+                         ("mlflow", f"model {rec.model_id}, run {rec.run_id}"),
+                         *((("imported", f"{rec.metadata['imported_from']} (was {rec.metadata.get('origin') or '?'})"),)
+                           if rec.metadata.get("imported_from") else ())):
         c.print(f"  {label:>11}: {value}")
     for label, value in (("metrics", rec.metrics), ("config", rec.config), ("env spec", rec.env_spec)):
         if value:
@@ -133,6 +135,21 @@ def export_cmd(ref: str = _REF,
     except (ValueError, FileNotFoundError, RuntimeError) as e:
         fail(f"export of {rec.ref} failed: {e}", 1)
     typer.echo(f"{rec.ref} -> {written or out}")
+
+
+@app.command("pack")
+def pack_cmd(ref: str = _REF, out: Path = typer.Argument(..., help="Directory to write (new, or an earlier pack).")
+             ) -> None:
+    """Write a policy's files and its lineage.json to a directory, for a pipeline's `import` stage."""
+    from registry import Registry, RegistryError
+    from registry.pack import pack
+
+    try:
+        written = pack(Registry(), ref, out)
+    except (RegistryError, ValueError) as e:
+        fail(str(e))
+    size = sum(f.stat().st_size for f in written.iterdir()) / 2 ** 20
+    typer.echo(f"{ref} -> {written} ({size:.1f} MB)")
 
 
 @app.command("ui")

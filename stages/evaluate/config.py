@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import Annotated, Any, ClassVar
 
 from pydantic import Field, field_validator, model_validator
 
@@ -12,12 +12,15 @@ from stages.settings import env_config
 
 
 class EvaluateConfig(StageConfig):
-    """Success rate S_L of each input policy on each terrain at one fixed difficulty: the paper's Table 3."""
+    """Success rate S_L of each input policy on each terrain at a fixed difficulty: the paper's Table 3."""
 
     INPUTS: ClassVar[dict[str, str] | None] = {"policies": "many"}
 
     terrains: list[str] = Field(min_length=1)
     difficulty: float = Field(0.9, ge=0.0, le=1.0)
+    # terrains trained on a narrower range (laptop-scale experts) are judged at the top of it; it may name terrains
+    # a stage does not evaluate, so a pipeline's defaults can hold every terrain's
+    terrain_difficulty: dict[str, Annotated[float, Field(ge=0.0, le=1.0)]] = Field(default_factory=dict)
     episodes: int = Field(1000, ge=1, description="roll-outs per (policy, terrain)")
     num_envs: int = Field(64, ge=1, description="envs per policy (capped at `episodes`): its slice of a shared env")
     max_envs: int = Field(1024, ge=1, description="most envs in one simulation; policies that read the same "
@@ -32,9 +35,12 @@ class EvaluateConfig(StageConfig):
             raise ValueError(f"terrains lists a terrain twice: {v}")
         return v
 
+    def difficulty_of(self, terrain: str) -> float:
+        return self.terrain_difficulty.get(terrain, self.difficulty)
+
     @model_validator(mode="after")
     def _valid_env(self) -> "EvaluateConfig":
-        owned = sorted({"num_rows", "difficulty_range", "curriculum", "initial_max_row", "rewards"} & set(self.env))
+        owned = sorted({"num_rows", "difficulty_range", "difficulty_ranges", "curriculum", "initial_max_row", "rewards"} & set(self.env))
         if owned:
             raise ValueError(f"env.{owned[0]} is fixed by the evaluate stage (one row at `difficulty`, no curriculum, "
                              "no rewards)")
@@ -54,7 +60,7 @@ class EvaluateConfig(StageConfig):
                    nthread: int | None = None) -> EnvConfig:
         """One terrain, one row at the evaluation difficulty, curriculum off (several columns for tile variety);
         `num_envs` defaults to one policy's slice, `nthread` (unless `env.nthread` is set) to MuJoCo's default."""
-        d = self.difficulty
+        d = self.difficulty_of(terrain)
         # S_L is all an evaluation reads: no reward term is computed (zero weights are skipped)
         overrides = {**self.env, "num_rows": 1, "difficulty_range": (d, d), "curriculum": False,
                      "initial_max_row": 0, "rewards": {"weights": dict.fromkeys(PAPER_REWARDS, 0.0)}}

@@ -114,7 +114,7 @@ class _Matrix:
             found = success_rates(built, env, cfg.episodes, cancel=self.cancelled.is_set)
             with self.lock:
                 for p, r in zip(turn, found):
-                    rec = CellRecord(p.ref, terrain, cfg.difficulty, cfg.episodes, r.success_rate, r.episodes)
+                    rec = CellRecord(p.ref, terrain, cfg.difficulty_of(terrain), cfg.episodes, r.success_rate, r.episodes)
                     self.store.add(rec)
                     self.results[(p.ref, terrain)] = rec
                     self.counted += r.episodes
@@ -135,8 +135,9 @@ def evaluate_matrix(cfg: EvaluateConfig, policies: list[EvalPolicy], store: Cell
 
     Groups run `cfg.workers` at a time (threads: MuJoCo, Embree and torch release the GIL, so an expert and a student
     simulation overlap on two cores), sharing `threads` MuJoCo threads; each turn's cells are stored when it ends."""
-    d, n_eps = cfg.difficulty, cfg.episodes
-    results = {(p.ref, t): rec for p in policies for t in cfg.terrains if (rec := store.get(p.ref, t, d, n_eps))}
+    n_eps = cfg.episodes
+    results = {(p.ref, t): rec for p in policies for t in cfg.terrains
+               if (rec := store.get(p.ref, t, cfg.difficulty_of(t), n_eps))}
     jobs = [(t, groups, todo) for t in cfg.terrains for groups, members in obs_sets(policies).items()
             if (todo := [p for p in members if (p.ref, t) not in results])]
     workers = max(1, min(cfg.workers, len(jobs)))

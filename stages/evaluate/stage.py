@@ -28,9 +28,14 @@ def policy_labels(policies: list[InputArtifact]) -> list[str]:
     return labels
 
 
-def write_matrix(matrix: SuccessMatrix, out: Path) -> None:
+def difficulty_note(cfg: EvaluateConfig) -> str:
+    own = ", ".join(f"`{t}` {d:g}" for t, d in cfg.terrain_difficulty.items())
+    return f"\nDifficulty {cfg.difficulty:g}" + (f" ({own})" if own else "") + f", {cfg.episodes} roll-outs a cell.\n"
+
+
+def write_matrix(matrix: SuccessMatrix, out: Path, note: str = "") -> None:
     out.mkdir(parents=True, exist_ok=True)
-    for name, text in zip(MATRIX_FILES, (matrix.to_json(), matrix.to_csv(), matrix.to_markdown())):
+    for name, text in zip(MATRIX_FILES, (matrix.to_json(), matrix.to_csv(), matrix.to_markdown() + note)):
         (out / name).write_text(text)
 
 
@@ -74,11 +79,12 @@ class EvaluateStage(Stage):
 
         matrix = SuccessMatrix(cells, policies=labels, terrains=list(cfg.terrains))
         out = Path(ctx.output_dir)
-        write_matrix(matrix, out)
+        write_matrix(matrix, out, difficulty_note(cfg))
         (out / "config.json").write_text(json.dumps({"stage": cfg.model_dump(mode="json"),
                                                      "policies": dict(zip(labels, (p.ref for p in policies)))},
                                                     indent=2))
         return StageOutput(kind="evaluation", path=out, terrains=tuple(cfg.terrains), metrics=metrics,
                            metadata={"parents": [p.ref for p in policies], "per_policy": per_policy,
                                      "labels": dict(zip(labels, (p.ref for p in policies))),
-                                     "difficulty": cfg.difficulty, "episodes": cfg.episodes})
+                                     "difficulty": cfg.difficulty, "episodes": cfg.episodes,
+                                     "terrain_difficulty": dict(cfg.terrain_difficulty)})

@@ -1,0 +1,21 @@
+terrains: {walk: 1.0}
+num_envs: 256
+iterations: 100000
+env:
+  num_rows: 10
+  pd_stiffness: 150.0
+  pd_damping: 4.0
+  joint_velocity_termination: false
+  termination_tilt_deg: 70.0
+  rewards:
+    only_positive: true
+    penalty_start_scale: 0.1
+    weights: {velocity_to_target: 3.0, termination: 0.0}
+ppo:
+  init_std: 0.5
+  desired_kl: 0.04
+  entropy_coef: 0.001
+  gamma: 0.995
+  num_learning_epochs: 4
+  actor_hidden_dims: [256, 128, 64]
+  critic_hidden_dims: [256, 128, 64]

@@ -1,0 +1,71 @@
+"""`parkour registry pack REF DIR`: an artifact's files plus `lineage.json`, ready to commit or to copy to another
+machine, where a pipeline's `import` stage (stages/imported.py) registers it again with its history.
+
+lineage.json lists the artifact's record, then every ancestor's (breadth first): ref, kind, content key, digest,
+stage, pipeline, config, metrics and parents. An ancestor that was itself imported brings the records of its own
+lineage.json, so the chain reaches the runs that trained it.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from registry.record import ArtifactRecord
+from stages.base import POLICY_ARTIFACT_KINDS as POLICY_KINDS
+from stages.imported import LINEAGE_FILE, read_lineage
+
+
+def lineage_record(rec: ArtifactRecord) -> dict[str, Any]:
+    return {"ref": rec.ref, "name": rec.name, "version": rec.version, "kind": rec.kind,
+            "content_key": rec.content_key, "digest": rec.digest, "stage_kind": rec.stage_kind,
+            "stage_id": rec.stage_id, "pipeline": rec.pipeline, "terrains": list(rec.terrains),
+            "parents": list(rec.parents), "metrics": dict(rec.metrics), "config": rec.config,
+            "imported_from": rec.metadata.get("imported_from", ""),
+            "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(rec.created))}
+
+
+def lineage_records(registry, rec: ArtifactRecord) -> list[dict[str, Any]]:
+    out, seen, queue = [], set(), [rec]
+    while queue:
+        r = queue.pop(0)
+        if r.ref in seen:
+            continue
+        seen.add(r.ref)
+        out.append(lineage_record(r))
+        for earlier in read_lineage(Path(r.path)):  # an imported artifact: the history it came with
+            key = (earlier.get("ref"), earlier.get("content_key"))
+            if key not in {(x["ref"], x["content_key"]) for x in out}:
+                out.append(earlier)
+        queue.extend(registry.resolve(p) for p in r.parents)
+    return out
+
+
+def pack(registry, ref: str, out: Path) -> Path:
+    """Write `ref`'s files and lineage.json to `out` (a new directory, or one `pack` wrote before, replaced whole)."""
+    rec = registry.resolve(ref)
+    if rec.kind not in POLICY_KINDS:
+        raise ValueError(f"{rec.ref} is a {rec.kind} artifact; only policies ({', '.join(POLICY_KINDS)}) are packed")
+    out = Path(out)
+    if out.exists() and not (out / LINEAGE_FILE).is_file():
+        raise ValueError(f"{out} exists and was not written by `registry pack`; choose a new directory")
+    records = lineage_records(registry, rec)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    tmp.chmod(0o755)  # mkdtemp makes it private; a packed checkpoint is meant to be shared
+    try:  # nothing half-written: build next to the target, then swap it in
+        for f in Path(rec.path).iterdir():
+            if f.is_file() and f.name != LINEAGE_FILE:
+                shutil.copy2(f, tmp / f.name)
+        (tmp / LINEAGE_FILE).write_text(json.dumps(records, indent=1, default=str) + "\n")
+        if out.exists():
+            shutil.rmtree(out)
+        tmp.rename(out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out

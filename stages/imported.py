@@ -1,0 +1,95 @@
+"""`import`: a policy checkpoint directory from outside the registry (e.g. committed with the repository) as a
+pipeline stage, so a pipeline can start from trained experts instead of training them.
+
+The directory is what `parkour registry pack` writes: an artifact's files (policy.pt, config.json, curves.csv) plus
+`lineage.json`, the record of the artifact and of every ancestor (name, version, content key, stage config), so the
+imported artifact still says which runs it came from. Its identity is the digest of those files: a changed file is a
+new artifact, and a `digest` pinned in the pipeline refuses anything but the files it names.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import ValidationInfo, field_validator, model_validator
+
+from stages.artifacts import POLICY_FILE, dir_digest
+from stages.base import Stage, StageConfig, StageContext, StageOutput
+
+LINEAGE_FILE = "lineage.json"
+PolicyKind = Literal["expert", "foundation", "finetuned"]
+
+
+def read_lineage(path: Path) -> list[dict[str, Any]]:
+    """The packed artifact's record first, then its ancestors; [] when the directory has no lineage.json."""
+    f = Path(path) / LINEAGE_FILE
+    if not f.is_file():
+        return []
+    data = json.loads(f.read_text())
+    if not isinstance(data, list) or not all(isinstance(r, dict) for r in data):
+        raise ValueError(f"{f}: expected a list of artifact records")
+    return data
+
+
+class ImportConfig(StageConfig):
+    """A packed policy directory; a relative `path` is read from the pipeline file's directory."""
+
+    INPUTS = {}
+
+    path: str
+    kind: PolicyKind | None = None  # default: the kind lineage.json records
+    digest: str = ""  # pin the files (dir_digest); empty: whatever the directory holds now
+
+    @field_validator("path")
+    @classmethod
+    def _resolve(cls, v: str, info: ValidationInfo) -> str:
+        p = Path(v).expanduser()
+        if not p.is_absolute():
+            p = Path((info.context or {}).get("base_dir", ".")) / p
+        p = p.resolve()
+        if not (p / POLICY_FILE).is_file():
+            raise ValueError(f"{p}: no {POLICY_FILE} there (a directory written by `parkour registry pack`)")
+        return str(p)
+
+    @model_validator(mode="after")
+    def _identity(self) -> "ImportConfig":
+        lineage = read_lineage(Path(self.path))
+        kind = self.kind or (lineage[0].get("kind") if lineage else None)
+        if kind not in ("expert", "foundation", "finetuned"):
+            raise ValueError(f"{self.path}: set `kind` (expert, foundation or finetuned): no lineage.json names it")
+        actual = dir_digest(Path(self.path))
+        if self.digest and not actual.startswith(self.digest):
+            raise ValueError(f"{self.path}: files changed: digest {actual[:16]}, the pipeline pins {self.digest}")
+        # frozen model: the resolved kind and digest become part of the config, i.e. of the content key
+        object.__setattr__(self, "kind", kind)
+        object.__setattr__(self, "digest", actual)
+        return self
+
+
+class ImportStage(Stage):
+    kind = "import"
+    Config = ImportConfig
+
+    def run(self, ctx: StageContext) -> StageOutput:
+        from stages.artifacts import policy_env_spec
+        from stages.models_io import load_checkpoint
+
+        cfg: ImportConfig = self.config
+        src, out = Path(cfg.path), Path(ctx.output_dir)
+        if dir_digest(src) != cfg.digest:
+            raise ValueError(f"{src}: files changed since the pipeline was loaded")
+        infos = (load_checkpoint(src / POLICY_FILE).get("infos") or {})
+        if "policy" not in infos:
+            raise ValueError(f"{src / POLICY_FILE}: no infos['policy'] (not written by a parkour stage)")
+        for f in src.iterdir():
+            if f.is_file():
+                shutil.copy2(f, out / f.name)
+        lineage = read_lineage(src)
+        origin = lineage[0] if lineage else {}
+        return StageOutput(kind=cfg.kind, path=out, terrains=tuple(infos["policy"].get("terrains", ())),
+                           env_spec=policy_env_spec(infos), metrics=dict(origin.get("metrics") or {}),
+                           metadata={"imported_from": str(src), "origin": origin.get("ref", ""),
+                                     "lineage": [r.get("ref", "") for r in lineage]})
