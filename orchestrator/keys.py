@@ -1,7 +1,7 @@
 """Content keys: what decides whether a stage's artifact can be reused.
 
 key = hash(kind, resolved config, input artifact digests, env-spec hash, mujoco/torch/rsl-rl-lib versions, project
-code version, terrain fingerprints). Inputs enter by the digest of their *files*, so a forced rerun that changes an
+code version of the kind (orchestrator.codehash), terrain fingerprints). Inputs enter by the digest of their *files*, so a forced rerun that changes an
 expert's weights reruns its descendants, while a bit-identical rerun does not. Nothing here imports torch or mujoco:
 versions come from package metadata, so a fully cached pipeline decides in milliseconds.
 """
@@ -17,6 +17,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+from orchestrator.codehash import closure_hash
 from stages.artifacts import dir_digest  # noqa: F401 — the orchestrator's name for it
 from stages.base import StageConfig
 
@@ -40,14 +41,19 @@ def library_versions() -> dict[str, str]:
     return out
 
 
-def code_version() -> str:
-    """Hash of the source files of sim/, terrains/ and stages/; `$PARKOUR_CODE_VERSION` (e.g. a git tag) overrides
-    it, to keep caches across edits you know change no result."""
-    return os.environ.get("PARKOUR_CODE_VERSION") or _source_hash()
+def code_version(kind: str | None = None) -> str:
+    """Hash of the project source a stage kind's result depends on (orchestrator.codehash: the modules its stage
+    and config reach in sim/, terrains/ and stages/), or of all of it for an unknown kind; `$PARKOUR_CODE_VERSION`
+    (e.g. a git tag) overrides it, to keep caches across edits you know change no result."""
+    return os.environ.get("PARKOUR_CODE_VERSION") or _source_hash(kind)
 
 
 @lru_cache(maxsize=None)
-def _source_hash() -> str:
+def _source_hash(kind: str | None) -> str:
+    from stages.base import STAGE_KINDS
+
+    if kind in STAGE_KINDS:
+        return closure_hash(tuple(t.partition(":")[0] for t in STAGE_KINDS[kind]), CODE_PACKAGES)
     h = hashlib.sha256()
     for pkg in CODE_PACKAGES:
         spec = importlib.util.find_spec(pkg)
@@ -96,7 +102,7 @@ def content_key(kind: str, config: StageConfig, input_digests: dict[str, str | l
         "inputs": input_digests,
         "env_spec": sha(config.env_spec()),
         "libraries": library_versions(),
-        "code": code_version(),
+        "code": code_version(kind),
         "terrains": terrain_fingerprints(config),
     }
     return sha(payload)[:24]

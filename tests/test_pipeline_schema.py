@@ -230,3 +230,16 @@ def test_unknown_terrain_is_a_load_error(tmp_path, monkeypatch):
     with pytest.raises(PipelineError) as err:
         load_pipeline(path)
     assert str(err.value).startswith(f"{path}:5: stages.expert_walk.config.terrains: unknown terrain 'wlak'")
+
+
+def test_laptop_pipeline_keeps_each_obstacle_on_its_laptop_range():
+    p = load_pipeline(PIPELINES / "laptop.yaml")
+    experts = {next(iter(p.stages[s].config.terrains)): p.stages[s] for s in p.order if p.stages[s].kind == "expert"}
+    assert set(experts) == {"walk", "climb", "jump", "tables"}
+    for name in ("climb", "jump", "tables"):
+        assert experts[name].upstream() == [experts["walk"].id]
+        top = experts[name].config.env_config().difficulty_ranges[name][1]
+        assert top == p.stages["evaluate"].config.difficulty_of(name) < 1.0
+    assert p.stages["evaluate_walk"].config.difficulty_of("walk") == 0.9
+    distill = p.stages["distill"].config.env_config({"walk": 1.0, "climb": 1.0})
+    assert distill.difficulty_ranges["climb"] == (0.0, 0.3) and distill.pd_stiffness == 150.0
