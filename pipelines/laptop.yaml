@@ -1,15 +1,17 @@
 # full.yaml's experiment at laptop scale (2 CPU cores, no GPU): the runs behind docs/results.md (issue 5).
-#   walk expert -> climb, jump, tables experts (initialised from walk, as the paper starts low wall from climb)
-#   -> distill -> fine-tune on those + parkour line + a scan -> repeated fine-tune on climb down on stones
-#   (with the old-terrain mix, and alone) -> success-rate matrix at difficulty 0.9.
+#   walk expert (committed: checkpoints/lt_expert_walk, made by pipelines/laptop_walk.yaml) -> climb, jump, tables
+#   experts (initialised from walk, as the paper starts low wall from climb) -> distill -> fine-tune on those +
+#   parkour line + a scan -> repeated fine-tune on climb down on stones (with the old-terrain mix, and alone) ->
+#   success-rate matrix, each terrain at the top of its laptop-scale range.
 # Expert reward tuning (the paper: "each of the expert skills requires a specialized curriculum, reward-tuning"),
 # measured in docs/results.md: the untrained robot falls within seconds, and with Table 2's -2000 termination and
 # negative per-step totals, standing still is what PPO finds first. So the experts here use legged_gym's
 # only-positive clip, an exploration term (legged_gym's velocity-tracking kernel towards the target, faded out as
 # success reaches 50 %, as Rudin et al. 2022 do) with the regularizers at 10 % until then, no termination penalty
 # (a fall ends the episode and the reward that would have followed), a 70 deg fall limit, stiffer joint PD (150/4:
-# 5x fewer falls under random actions than 80/2) and an initial action std of 0.5.
-# Fine-tuning keeps Table 2 as the paper does. Registered names get the prefix `lt_`.
+# 5x fewer falls under random actions than 80/2) and an initial action std of 0.5 (laptop_walk.yaml has the
+# same block, less `unclipped`, which came later). Fine-tuning uses the rewards the experts end with. Registered
+# names get the prefix `lt_`.
 name: laptop
 name_prefix: lt_
 executor: local
@@ -17,7 +19,7 @@ executor: local
 defaults:
   expert:
     num_envs: 256
-    iterations: 600  # ~20 min on 2 idle cores (docs/results.md)
+    iterations: 300  # ~9 min on 2 idle cores (docs/results.md)
     checkpoint_every: 25
     eval_episodes: 0  # success at difficulty 0.9 comes from the evaluate stages
     env:
@@ -28,15 +30,15 @@ defaults:
       termination_tilt_deg: 70.0
       rewards:
         only_positive: true
+        # the task penalties stay outside the clip: inside it `dont_wait` vanished and the walk expert learned to
+        # stop ~0.8 m short of the target after ~5 s, far from the target or not (docs/results.md)
+        unclipped: [termination, dont_wait, stand_at_target]
         penalty_start_scale: 0.1
         weights: {velocity_to_target: 3.0, termination: 0.0}
     ppo:
       init_std: 0.5
       desired_kl: 0.04  # rsl_rl's 0.01 suits std ~1; KL grows as 1/std^2
       entropy_coef: 0.001  # at 0.005 the std doubled (0.46 -> 0.92) over iterations 300-500 and the reward fell
-      # the task reward comes in the last second of a ~10 s episode: at 0.99 (a 2 s horizon) a robot that arrives
-      # early sees no reason to cover the last metre (it stopped 0.86 m short on row 0, docs/results.md)
-      gamma: 0.995
       num_learning_epochs: 4
       actor_hidden_dims: [256, 128, 64]
       critic_hidden_dims: [256, 128, 64]
@@ -66,8 +68,10 @@ defaults:
       termination_tilt_deg: 70.0
       num_rows: 10
       difficulty_ranges: *laptop_ranges
-      rewards: {only_positive: true, weights: {termination: 0.0}}
-    ppo: {gamma: 0.995}
+      rewards:
+        only_positive: true
+        unclipped: [termination, dont_wait, stand_at_target]
+        weights: {termination: 0.0}
   evaluate:
     env: {pd_stiffness: 150.0, pd_damping: 4.0, joint_velocity_termination: false, termination_tilt_deg: 70.0}
     # each terrain at the top of its laptop-scale range (walk: the issue's 0.9)
@@ -75,31 +79,30 @@ defaults:
                          rock_pile: 0.3, low_wall: 0.3, gap_climb: 0.3, arranged_rocks: 0.3}
 
 stages:
-  expert_walk: {kind: expert, config: {terrains: {walk: 1.0}}}
-
-  evaluate_walk:  # issue 5 item 1: >= 90 % on walk at difficulty 0.9 over 1000 roll-outs
-    kind: evaluate
-    inputs: {policies: ["${expert_walk}"]}
-    config: {terrains: [walk], difficulty: 0.9, episodes: 1000, num_envs: 250}
+  expert_walk: {kind: import, config: {path: ../checkpoints/lt_expert_walk}}
+  expert_walk_tuned:  # 300 more iterations of walk under the unclipped task penalties
+    kind: expert
+    config: {terrains: {walk: 1.0}}
+    inputs: {init_from: "${expert_walk}"}
 
   # obstacle experts start from walk (as the paper starts low wall from climb), on laptop-scale ranges:
   # climb 0.10-0.37 m boxes, jump 0.10-0.37 m gaps, tables 0.85-0.65 m clearance (ANYmal's back is ~0.7 m up)
   expert_climb:
     kind: expert
-    config: {terrains: {climb: 1.0}, iterations: 300, env: {difficulty_ranges: {climb: [0.0, 0.3]}}}
+    config: {terrains: {climb: 1.0}, env: {difficulty_ranges: {climb: [0.0, 0.3]}}}
     inputs: {init_from: "${expert_walk}"}
   expert_jump:
     kind: expert
-    config: {terrains: {jump: 1.0}, iterations: 300, env: {difficulty_ranges: {jump: [0.0, 0.3]}}}
+    config: {terrains: {jump: 1.0}, env: {difficulty_ranges: {jump: [0.0, 0.3]}}}
     inputs: {init_from: "${expert_walk}"}
   expert_tables:
     kind: expert
-    config: {terrains: {tables: 1.0}, iterations: 300, env: {difficulty_ranges: {tables: [0.0, 0.5]}}}
+    config: {terrains: {tables: 1.0}, env: {difficulty_ranges: {tables: [0.0, 0.5]}}}
     inputs: {init_from: "${expert_walk}"}
 
   distill:
     kind: distill
-    inputs: {experts: ["${expert_walk}", "${expert_climb}", "${expert_jump}", "${expert_tables}"]}
+    inputs: {experts: ["${expert_walk_tuned}", "${expert_climb}", "${expert_jump}", "${expert_tables}"]}
     config:
       terrains: {walk: 1.0, climb: 1.0, jump: 1.0, tables: 1.0}
       num_envs: 128
@@ -143,8 +146,8 @@ stages:
   evaluate:
     kind: evaluate
     inputs:
-      policies: ["${expert_walk}", "${expert_climb}", "${expert_jump}", "${expert_tables}", "${distill}",
-                 "${finetune}", "${finetune_down_stones_mix}", "${finetune_down_stones_alone}"]
+      policies: ["${expert_walk}", "${expert_walk_tuned}", "${expert_climb}", "${expert_jump}", "${expert_tables}",
+                 "${distill}", "${finetune}", "${finetune_down_stones_mix}", "${finetune_down_stones_alone}"]
     config:
       terrains: [walk, climb, jump, tables, parkour_line, scan, climb_down_stones, rock_pile, low_wall]
       difficulty: 0.9

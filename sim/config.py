@@ -52,6 +52,17 @@ class RewardConfig(FrozenModel):
     # legged_gym's `only_positive_rewards`: clip each step's total at 0 before adding the termination term, so an
     # untrained policy that flails (and flips) is not taught that ending the episode early is the best it can do.
     only_positive: bool = False
+    # terms added after that clip (legged_gym adds the termination penalty there). A task penalty inside the clip
+    # vanishes whenever the clipped total is 0: `dont_wait` then costs a robot that stands short of the target
+    # nothing until the final second (the laptop walk expert stopped 0.8 m short, docs/results.md).
+    unclipped: tuple[str, ...] = ("termination",)
+
+    @field_validator("unclipped")
+    @classmethod
+    def _known_unclipped(cls, v: tuple[str, ...]) -> tuple[str, ...]:
+        if unknown := sorted(set(v) - set(PAPER_REWARDS)):
+            raise ValueError(f"unclipped: unknown reward terms {unknown}; known: {sorted(PAPER_REWARDS)}")
+        return v
 
     @field_validator("weights")
     @classmethod

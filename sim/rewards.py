@@ -129,7 +129,6 @@ TERMS: dict[str, Callable[[RewardInputs], np.ndarray]] = {f.__name__: f for f in
 
 
 EXPLORATION = ("move_to_target", "velocity_to_target")
-AFTER_CLIP = ("termination",)  # added after the `only_positive` clip (legged_gym's order)
 # motion-quality penalties (RewardConfig.penalty_start_scale); the task terms (tracking, don't wait, stand at target,
 # termination) always count in full
 REGULARIZERS = ("joint_velocity", "torque", "joint_velocity_limit", "torque_limit", "base_acceleration",
@@ -151,10 +150,10 @@ def compute(x: RewardInputs) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         elif name in REGULARIZERS:  # grow to their full weight as shaping fades
             value = value * (start + (1.0 - start) * p)
         terms[name] = value
-        if name not in AFTER_CLIP:
+        if name not in x.cfg.unclipped:
             total += value
     if x.cfg.only_positive:
         total = np.maximum(total, 0.0)
-    for name in AFTER_CLIP:
+    for name in x.cfg.unclipped:
         total += terms.get(name, 0.0)
     return total, terms

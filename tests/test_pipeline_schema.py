@@ -235,11 +235,25 @@ def test_unknown_terrain_is_a_load_error(tmp_path, monkeypatch):
 def test_laptop_pipeline_keeps_each_obstacle_on_its_laptop_range():
     p = load_pipeline(PIPELINES / "laptop.yaml")
     experts = {next(iter(p.stages[s].config.terrains)): p.stages[s] for s in p.order if p.stages[s].kind == "expert"}
-    assert set(experts) == {"walk", "climb", "jump", "tables"}
+    assert set(experts) == {"walk", "climb", "jump", "tables"}  # walk: expert_walk_tuned
+    assert p.stages["expert_walk"].kind == "import" and experts["walk"].upstream() == ["expert_walk"]
     for name in ("climb", "jump", "tables"):
-        assert experts[name].upstream() == [experts["walk"].id]
+        assert experts[name].upstream() == ["expert_walk"]
         top = experts[name].config.env_config().difficulty_ranges[name][1]
         assert top == p.stages["evaluate"].config.difficulty_of(name) < 1.0
-    assert p.stages["evaluate_walk"].config.difficulty_of("walk") == 0.9
+    assert p.stages["evaluate"].config.difficulty_of("walk") == 0.9
     distill = p.stages["distill"].config.env_config({"walk": 1.0, "climb": 1.0})
     assert distill.difficulty_ranges["climb"] == (0.0, 0.3) and distill.pd_stiffness == 150.0
+
+
+def test_laptop_walk_pipeline_is_what_the_committed_walk_expert_came_from():
+    import json
+
+    p = load_pipeline(PIPELINES / "laptop_walk.yaml")
+    assert p.stages["expert_walk_continued"].upstream() == ["expert_walk"]
+    lineage = json.loads((PIPELINES.parent / "checkpoints" / "lt_expert_walk" / "lineage.json").read_text())
+    assert [r["stage_id"] for r in lineage] == ["lt_expert_walk_continued", "expert_walk"]
+    for record, sid in zip(lineage, ("expert_walk_continued", "expert_walk")):
+        config = p.stages[sid].config.model_dump(mode="json")
+        for key in ("iterations", "num_envs", "env", "ppo", "seed"):
+            assert record["config"][key] == config[key], (sid, key)

@@ -116,6 +116,17 @@ def test_only_positive_clips_the_total_but_not_the_termination():
     assert others[0] > 0 and total == pytest.approx(terms["termination"] + others)
 
 
+def test_unclipped_task_penalties_count_even_when_the_clipped_total_is_zero():
+    standing = _state(joint_vel=np.full((1, 12), 10.0))  # penalties only, and slower than dont_wait_speed
+    clipped = rewards.compute(_inputs(cfg=RewardConfig(only_positive=True), state=standing))
+    assert clipped[0] == pytest.approx([0.0]) and clipped[1]["dont_wait"][0] < 0  # the clip swallowed it
+    cfg = RewardConfig(only_positive=True, unclipped=("termination", "dont_wait"))
+    total, terms = rewards.compute(_inputs(cfg=cfg, state=standing))
+    assert total == pytest.approx(terms["dont_wait"])
+    with pytest.raises(ValueError, match="unclipped: unknown reward terms"):
+        RewardConfig(unclipped=("dont_wiat",))
+
+
 def test_velocity_to_target_peaks_at_the_course_speed_towards_the_target():
     def at(v):
         s = _state()
