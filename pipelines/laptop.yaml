@@ -33,6 +33,9 @@ defaults:
         # the task penalties stay outside the clip: inside it `dont_wait` vanished and the walk expert learned to
         # stop ~0.8 m short of the target after ~5 s, far from the target or not (docs/results.md)
         unclipped: [termination, dont_wait, stand_at_target]
+        # fade the exploration term out only as success nears 100 % (Rudin et al.: 50 %): with it gone at 50 %
+        # the walk expert crept at just above dont_wait's 0.2 m/s and arrived late (docs/results.md)
+        exploration_fade_success: 1.0
         penalty_start_scale: 0.1
         weights: {velocity_to_target: 3.0, termination: 0.0}
     ppo:

@@ -21,3 +21,13 @@ def test_bench_train_names_a_stage_that_is_not_an_expert():
     result = CliRunner().invoke(app, ["bench", "train", "--config", "pipelines/smoke.yaml", "--stage", "nope"])
     assert result.exit_code == 2
     assert "pipelines/smoke.yaml" in result.stderr and "'nope' is not an expert stage" in result.stderr
+
+
+def test_bench_student_times_the_forward_pass():
+    result = CliRunner().invoke(app, ["bench", "student", "--num-envs", "8", "--steps", "2", "--json"])
+    assert result.exit_code == 0, result.output
+    row = json.loads(result.stdout)
+    assert row["num_envs"] == 8 and row["steps"] == 2 and row["target_ms"] == 10.0
+    assert 0 < row["forward_ms_best"] <= row["forward_ms_median"]
+    bad = CliRunner().invoke(app, ["bench", "student", "--new-fraction", "1.5"])
+    assert bad.exit_code == 2 and "--new-fraction" in bad.output

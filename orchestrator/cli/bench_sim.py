@@ -1,5 +1,5 @@
-"""`parkour bench env` (env throughput against bare physics of the same world, design §4 targets) and
-`parkour bench train` (a PPO iteration against collection alone)."""
+"""`parkour bench env` (env throughput against bare physics of the same world, design §4 targets), `parkour bench
+student` (the student's forward pass) and `parkour bench train` (a PPO iteration against collection alone)."""
 
 import json
 
@@ -21,6 +21,22 @@ def register(app: typer.Typer) -> None:
         if obs not in OBS_SETS:
             raise typer.BadParameter(f"--obs must be one of {sorted(OBS_SETS)}, got {obs!r}")
         result = bench_env(num_envs=num_envs, obs=obs, steps=steps, num_rows=num_rows)
+        typer.echo(json.dumps(result) if as_json else "\n".join(f"{k}: {v}" for k, v in result.items()))
+
+    @app.command("student")
+    def bench_student_cmd(
+        num_envs: int = typer.Option(256, "--num-envs", help="envs in the batch"),
+        steps: int = typer.Option(50, "--steps", help="forward passes to time (after 3 warm-up ones)"),
+        new_fraction: float = typer.Option(1 / 3, "--new-fraction", help="share of camera frames new each step"),
+        threads: int = typer.Option(1, "--threads", help="torch threads"),
+        as_json: bool = typer.Option(False, "--json", help="print one JSON line"),
+    ) -> None:
+        """The foundation student's forward pass per roll-out step; target: <= 10 ms for 256 envs."""
+        from stages.bench_student import bench_student
+
+        if not 0.0 <= new_fraction <= 1.0:
+            raise typer.BadParameter(f"--new-fraction must lie in [0, 1], got {new_fraction}")
+        result = bench_student(num_envs=num_envs, steps=steps, new_fraction=new_fraction, threads=threads)
         typer.echo(json.dumps(result) if as_json else "\n".join(f"{k}: {v}" for k, v in result.items()))
 
     @app.command("train")
