@@ -19,7 +19,10 @@ executor: local
 defaults:
   expert:
     num_envs: 256
-    iterations: 300  # ~9 min on 2 idle cores (docs/results.md)
+    iterations: 250  # two stages side by side at one thread each: ~15 min (docs/results.md)
+    # std after init_from: the walk expert had come to rely on its 0.3 std (sampled actions 94 % success on
+    # difficulty 0, its mean 0 %), so the later experts train at a smaller one
+    init_from_std: 0.2
     checkpoint_every: 25
     eval_episodes: 0  # success at difficulty 0.9 comes from the evaluate stages
     env:
@@ -83,9 +86,9 @@ defaults:
 
 stages:
   expert_walk: {kind: import, config: {path: ../checkpoints/lt_expert_walk}}
-  expert_walk_tuned:  # 300 more iterations of walk under the unclipped task penalties
+  expert_walk_tuned:  # 200 more iterations of walk: unclipped task penalties, late fade, smaller std
     kind: expert
-    config: {terrains: {walk: 1.0}}
+    config: {terrains: {walk: 1.0}, iterations: 200, init_from_std: 0.15}
     inputs: {init_from: "${expert_walk}"}
 
   # obstacle experts start from walk (as the paper starts low wall from climb), on laptop-scale ranges:
@@ -109,7 +112,7 @@ stages:
     config:
       terrains: {walk: 1.0, climb: 1.0, jump: 1.0, tables: 1.0}
       num_envs: 128
-      iterations: 150
+      iterations: 120
       action_noise_std: 0.2
 
   finetune:
@@ -118,8 +121,8 @@ stages:
     config:
       terrains: {walk: 0.2, climb: 0.2, jump: 0.2, tables: 0.2, parkour_line: 0.1, scan: 0.1}
       num_envs: 128
-      critic_warmup_iterations: 20
-      iterations: 100
+      critic_warmup_iterations: 15
+      iterations: 80
       learning_rate: 1.0e-4
       init_std: 0.3
 
@@ -132,7 +135,7 @@ stages:
       terrains: {walk: 0.2, climb: 0.15, jump: 0.15, tables: 0.15, parkour_line: 0.15, climb_down_stones: 0.2}
       num_envs: 128
       critic_warmup_iterations: 10
-      iterations: 60
+      iterations: 50
       learning_rate: 1.0e-4
       init_std: 0.3
   finetune_down_stones_alone:
@@ -142,7 +145,7 @@ stages:
       terrains: {climb_down_stones: 1.0}
       num_envs: 128
       critic_warmup_iterations: 10
-      iterations: 60
+      iterations: 50
       learning_rate: 1.0e-4
       init_std: 0.3
 
@@ -154,5 +157,5 @@ stages:
     config:
       terrains: [walk, climb, jump, tables, parkour_line, scan, climb_down_stones, rock_pile, low_wall]
       difficulty: 0.9
-      episodes: 100
-      num_envs: 50
+      episodes: 60
+      num_envs: 60

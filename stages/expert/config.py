@@ -24,6 +24,10 @@ class ExpertConfig(StageConfig):
     ppo: PPOSettings = Field(default_factory=PPOSettings)
     env: dict[str, Any] = Field(default_factory=dict, description="EnvConfig overrides (rows, rewards, ...)")
     eval_episodes: int = Field(64, ge=0, description="final success per difficulty row, episodes per row")
+    # A policy trained with a large std can come to rely on its noise (the laptop walk expert: 94 % success with
+    # sampled actions, 0 % with the mean); starting from a smaller one trains the gait the mean will execute.
+    init_from_std: float | None = Field(None, gt=0, description="action std after loading `init_from` (default: "
+                                        "the loaded one)")
 
     @model_validator(mode="after")
     def _valid_env(self) -> "ExpertConfig":

@@ -39,8 +39,8 @@ class ExpertStage(Stage):
 
         checkpoint = ctx.checkpoint_path()
         curves = resume(runner, checkpoint, env)
-        if not curves and (start := ctx.inputs.get("init_from")) is not None:
-            self._init_from(runner, start, obs, env.actuation)  # the paper starts low wall from climb
+        if not curves and (start := ctx.inputs.get("init_from")) is not None:  # the paper starts low wall from climb
+            self._init_from(runner, start, obs, env.actuation, cfg.init_from_std)
         curves = run_iterations(runner, env, cfg.iterations, ctx, checkpoint, curves,
                                 checkpoint_every=cfg.checkpoint_every, extra_infos=infos)
 
@@ -51,11 +51,15 @@ class ExpertStage(Stage):
                            env_spec=policy_env_spec(infos), metrics=metrics)
 
     @staticmethod
-    def _init_from(runner, start: InputArtifact, obs, actuation: dict) -> None:
+    def _init_from(runner, start: InputArtifact, obs, actuation: dict, std: float | None = None) -> None:
         path = Path(start.path) / POLICY_FILE
         ckpt = load_checkpoint(path)
         check_layout(read_policy_infos(ckpt, path, "expert"), obs, f"init_from {start.ref}", actuation)
         runner.alg.load(ckpt, {"actor": True, "critic": True}, strict=True)
+        if std is not None:
+            dist = runner.alg.get_policy().distribution
+            with torch.no_grad():  # scalar std parameterisation (rsl_rl's default GaussianDistribution)
+                dist.std_param.fill_(std)
 
     @staticmethod
     def _final_success(runner, env, cfg: ExpertConfig) -> dict[str, float]:
