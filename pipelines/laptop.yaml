@@ -112,7 +112,7 @@ stages:
     config:
       terrains: {walk: 1.0, climb: 1.0, jump: 1.0, tables: 1.0}
       num_envs: 128
-      iterations: 120
+      iterations: 400  # ~1 s each on 2 cores
       action_noise_std: 0.2
 
   finetune:

@@ -17,7 +17,7 @@ from typing import Any
 
 from registry.record import ArtifactRecord
 from stages.base import POLICY_ARTIFACT_KINDS as POLICY_KINDS
-from stages.imported import LINEAGE_FILE, read_lineage
+from stages.imported import LINEAGE_FILE, display_path, read_lineage
 
 
 def lineage_record(rec: ArtifactRecord) -> dict[str, Any]:
@@ -25,7 +25,8 @@ def lineage_record(rec: ArtifactRecord) -> dict[str, Any]:
             "content_key": rec.content_key, "digest": rec.digest, "stage_kind": rec.stage_kind,
             "stage_id": rec.stage_id, "pipeline": rec.pipeline, "terrains": list(rec.terrains),
             "parents": list(rec.parents), "metrics": dict(rec.metrics), "config": rec.config,
-            "imported_from": rec.metadata.get("imported_from", ""),
+            "imported_from": display_path(rec.metadata.get("imported_from", "")) if rec.metadata.get("imported_from")
+            else "",
             "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(rec.created))}
 
 

@@ -10,6 +10,7 @@ new artifact, and a `digest` pinned in the pipeline refuses anything but the fil
 from __future__ import annotations
 
 import json
+import os
 import shutil
 from pathlib import Path
 from typing import Any, Literal
@@ -21,6 +22,12 @@ from stages.base import Stage, StageConfig, StageContext, StageOutput
 
 LINEAGE_FILE = "lineage.json"
 PolicyKind = Literal["expert", "foundation", "finetuned"]
+
+
+def display_path(path: str | Path) -> str:
+    """Relative to the working directory when under it: records (and committed lineage files) hold no machine paths."""
+    p = Path(path)
+    return os.path.relpath(p) if p.is_absolute() and p.is_relative_to(Path.cwd()) else str(p)
 
 
 def read_lineage(path: Path) -> list[dict[str, Any]]:
@@ -91,5 +98,5 @@ class ImportStage(Stage):
         origin = lineage[0] if lineage else {}
         return StageOutput(kind=cfg.kind, path=out, terrains=tuple(infos["policy"].get("terrains", ())),
                            env_spec=policy_env_spec(infos), metrics=dict(origin.get("metrics") or {}),
-                           metadata={"imported_from": str(src), "origin": origin.get("ref", ""),
+                           metadata={"imported_from": display_path(src), "origin": origin.get("ref", ""),
                                      "lineage": [r.get("ref", "") for r in lineage]})
