@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import tempfile
 from pathlib import Path
 from typing import Optional
@@ -40,13 +41,31 @@ def _overrides(items: list[str]) -> dict:
     return out
 
 
-def _recorded_gains(inputs) -> dict:
-    """The PD gains the policies were trained with (one robot per run: mixed gains are refused by the stage)."""
+TERMINATIONS = ("joint_velocity_termination", "termination_tilt_deg")
+
+
+def _trained_env(path: Path) -> dict:
+    """The env overrides a policy's stage config recorded (config.json), {} when there is none."""
+    try:
+        return dict(json.loads((Path(path) / "config.json").read_text())["stage"].get("env") or {})
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return {}
+
+
+def _recorded_env(inputs) -> dict:
+    """What the policies were trained under, where they all agree: their PD gains (one robot per run: mixed gains are
+    refused by the stage) and their terminations (a policy trained without Table 2's joint-velocity termination
+    reads 0 % under it)."""
     from stages.evaluate.policy import read_policy
 
     act = [read_policy(i.path).info.get("actuation") or {} for i in inputs]
-    gains = {k: act[0][k] for k in ("pd_stiffness", "pd_damping") if k in act[0]}
-    return gains if all(a.get(k) == v for a in act for k, v in gains.items()) else {}
+    out = {k: act[0][k] for k in ("pd_stiffness", "pd_damping") if k in act[0]}
+    out = out if all(a.get(k) == v for a in act for k, v in out.items()) else {}
+    envs = [_trained_env(i.path) for i in inputs]
+    for key in TERMINATIONS:
+        if key in envs[0] and all(e.get(key) == envs[0][key] for e in envs):
+            out[key] = envs[0][key]
+    return out
 
 
 def evaluate_cmd(refs: list[str] = typer.Argument(..., help="Policies: name@v3, name@alias, a bare name or a dir."),
@@ -57,7 +76,8 @@ def evaluate_cmd(refs: list[str] = typer.Argument(..., help="Policies: name@v3, 
                                               "observations share one simulation)."),
                  seed: int = typer.Option(0, "--seed"),
                  env: list[str] = typer.Option([], "--env", help="EnvConfig override KEY=VALUE (repeat), e.g. "
-                                               "joint_velocity_termination=false; PD gains default to the policies'."),
+                                               "joint_velocity_termination=false; PD gains and terminations default to "
+                                               "the policies' (their training config)."),
                  as_json: bool = typer.Option(False, "--json", help="One object per policy and terrain.")) -> None:
     """Success rate of each policy on each terrain (not registered; use a pipeline's evaluate stage for that)."""
     from pydantic import ValidationError
@@ -70,7 +90,7 @@ def evaluate_cmd(refs: list[str] = typer.Argument(..., help="Policies: name@v3, 
     inputs = [_input(r) for r in refs]
     try:
         cfg = EvaluateConfig(terrains=list(terrain), difficulty=difficulty, episodes=episodes, num_envs=num_envs,
-                             seed=seed, env={**_recorded_gains(inputs), **_overrides(env)})
+                             seed=seed, env={**_recorded_env(inputs), **_overrides(env)})
     except ValidationError as e:
         err = e.errors()[0]
         fail(f"evaluate: {'.'.join(map(str, err['loc'])) or 'config'}: {err['msg']}")
