@@ -1,8 +1,9 @@
 """Content keys: what decides whether a stage's artifact can be reused.
 
-key = hash(kind, resolved config, input artifact digests, env-spec hash, mujoco/torch/rsl-rl-lib versions, project
-code version of the kind (orchestrator.codehash), terrain fingerprints). Inputs enter by the digest of their *files*, so a forced rerun that changes an
-expert's weights reruns its descendants, while a bit-identical rerun does not. Nothing here imports torch or mujoco:
+key = hash(kind, resolved config, input artifact digests, env-spec hash, mujoco/torch/rsl-rl-lib versions, the code
+version of the kind's sources (orchestrator.codehash), terrain fingerprints). Inputs enter by the digest of their
+*files*, so a forced rerun that changes an expert's weights reruns its descendants, while a bit-identical rerun does
+not. Nothing here imports torch or mujoco:
 versions come from package metadata, so a fully cached pipeline decides in milliseconds.
 """
 
@@ -18,7 +19,6 @@ from pathlib import Path
 from typing import Any
 
 from orchestrator.codehash import closure_hash
-from stages.artifacts import dir_digest  # noqa: F401 — the orchestrator's name for it
 from stages.base import StageConfig
 
 LIBRARIES = ("mujoco", "torch", "rsl-rl-lib")

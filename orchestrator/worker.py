@@ -79,8 +79,8 @@ def _prepare(workdir: Path, fresh: bool) -> None:
 
 def run_task(task: StageTask) -> TaskResult:
     from orchestrator.context import WorkerContext
-    from orchestrator.keys import dir_digest
     from registry.locks import FileLock
+    from stages.artifacts import dir_digest
     from stages.base import _load
 
     start = time.monotonic()

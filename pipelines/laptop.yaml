@@ -106,48 +106,51 @@ stages:
     config: {terrains: {tables: 1.0}, env: {difficulty_ranges: {tables: [0.0, 0.5]}}}
     inputs: {init_from: "${expert_walk}"}
 
+  # the tables expert never succeeded (0 % in training; it sees the table top as a wall, docs/results.md): with
+  # it, the imitation loss on tables rose from 1 to 8 over 175 iterations and dragged the others, so the student
+  # learns from the three experts that walk
   distill:
     kind: distill
-    inputs: {experts: ["${expert_walk_tuned}", "${expert_climb}", "${expert_jump}", "${expert_tables}"]}
+    inputs: {experts: ["${expert_walk_tuned}", "${expert_climb}", "${expert_jump}"]}
     config:
-      terrains: {walk: 1.0, climb: 1.0, jump: 1.0, tables: 1.0}
+      terrains: {walk: 1.0, climb: 1.0, jump: 1.0}
       num_envs: 128
-      iterations: 400  # ~1 s each on 2 cores
+      iterations: 300  # ~1.3 s each on 2 cores
       action_noise_std: 0.2
 
   finetune:
     kind: finetune
     inputs: {start: "${distill}"}
     config:
-      terrains: {walk: 0.2, climb: 0.2, jump: 0.2, tables: 0.2, parkour_line: 0.1, scan: 0.1}
+      terrains: {walk: 0.3, climb: 0.2, jump: 0.2, parkour_line: 0.15, scan: 0.15}
       num_envs: 128
       critic_warmup_iterations: 15
       iterations: 80
       learning_rate: 1.0e-4
-      init_std: 0.3
+      init_std: 0.15  # small (the paper); at 0.3 the walk expert came to rely on its noise
 
   # the paper's repeated fine-tuning: the new terrain in the old mix (the paper: 3 % of the samples; here 20 %,
-  # for a 60-iteration budget), and alone
+  # for a 35-iteration budget), and alone
   finetune_down_stones_mix:
     kind: finetune
     inputs: {start: "${finetune}"}
     config:
-      terrains: {walk: 0.2, climb: 0.15, jump: 0.15, tables: 0.15, parkour_line: 0.15, climb_down_stones: 0.2}
+      terrains: {walk: 0.25, climb: 0.15, jump: 0.15, parkour_line: 0.15, scan: 0.1, climb_down_stones: 0.2}
       num_envs: 128
-      critic_warmup_iterations: 10
-      iterations: 50
+      critic_warmup_iterations: 5
+      iterations: 30
       learning_rate: 1.0e-4
-      init_std: 0.3
+      init_std: 0.15
   finetune_down_stones_alone:
     kind: finetune
     inputs: {start: "${finetune}"}
     config:
       terrains: {climb_down_stones: 1.0}
       num_envs: 128
-      critic_warmup_iterations: 10
-      iterations: 50
+      critic_warmup_iterations: 5
+      iterations: 30
       learning_rate: 1.0e-4
-      init_std: 0.3
+      init_std: 0.15
 
   evaluate:
     kind: evaluate

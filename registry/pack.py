@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from registry.record import ArtifactRecord
+from stages.artifacts import POLICY_FILE
 from stages.base import POLICY_ARTIFACT_KINDS as POLICY_KINDS
 from stages.imported import LINEAGE_FILE, display_path, read_lineage
 
@@ -46,8 +47,21 @@ def lineage_records(registry, rec: ArtifactRecord) -> list[dict[str, Any]]:
     return out
 
 
-def pack(registry, ref: str, out: Path) -> Path:
-    """Write `ref`'s files and lineage.json to `out` (a new directory, or one `pack` wrote before, replaced whole)."""
+POLICY_ONLY_KEYS = ("actor_state_dict", "student_state_dict", "infos", "iter")
+
+
+def strip_to_policy(src: Path, dst: Path) -> None:
+    """The checkpoint without what only training needs (critic, optimizer, a distillation's teachers): enough to
+    evaluate, export, fine-tune from or distill with, not to resume."""
+    import torch
+
+    ckpt = torch.load(src, map_location="cpu", weights_only=False)
+    torch.save({k: ckpt[k] for k in POLICY_ONLY_KEYS if k in ckpt}, dst)
+
+
+def pack(registry, ref: str, out: Path, policy_only: bool = False) -> Path:
+    """Write `ref`'s files and lineage.json to `out` (a new directory, or one `pack` wrote before, replaced whole);
+    `policy_only` strips policy.pt to the policy (strip_to_policy)."""
     rec = registry.resolve(ref)
     if rec.kind not in POLICY_KINDS:
         raise ValueError(f"{rec.ref} is a {rec.kind} artifact; only policies ({', '.join(POLICY_KINDS)}) are packed")
@@ -61,7 +75,11 @@ def pack(registry, ref: str, out: Path) -> Path:
     try:  # nothing half-written: build next to the target, then swap it in
         for f in Path(rec.path).iterdir():
             if f.is_file() and f.name != LINEAGE_FILE:
-                shutil.copy2(f, tmp / f.name)
+                if policy_only and f.name == POLICY_FILE:
+                    strip_to_policy(f, tmp / f.name)
+                else:
+                    shutil.copy2(f, tmp / f.name)
+        records[0]["packed"] = "policy only" if policy_only else "whole"
         (tmp / LINEAGE_FILE).write_text(json.dumps(records, indent=1, default=str) + "\n")
         if out.exists():
             shutil.rmtree(out)

@@ -114,6 +114,22 @@ def test_pack_refuses_non_policies_and_foreign_directories(tmp_path, store_home,
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".p.")]  # no temp dir left behind
 
 
+def test_policy_only_pack_keeps_what_evaluation_needs(tmp_path, store_home, expert_dir):
+    import torch
+
+    from stages.evaluate.policy import read_policy
+
+    register("walk", expert_dir)
+    small = pack(Registry(), "walk", tmp_path / "small", policy_only=True)
+    ckpt = torch.load(small / "policy.pt", weights_only=False)
+    assert set(ckpt) == {"actor_state_dict", "infos", "iter"}
+    assert (small / "policy.pt").stat().st_size < (expert_dir / "policy.pt").stat().st_size
+    assert json.loads((small / "lineage.json").read_text())[0]["packed"] == "policy only"
+    art = read_policy(small)
+    torch.testing.assert_close(art.state_dict["mlp.0.weight"],
+                               torch.load(expert_dir / "policy.pt", weights_only=False)["actor_state_dict"]["mlp.0.weight"])
+
+
 CHAIN = """\
 stages:
   a: {kind: t_expert, config: {value: 1}}

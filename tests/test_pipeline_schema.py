@@ -257,3 +257,19 @@ def test_laptop_walk_pipeline_is_what_the_committed_walk_expert_came_from():
         config = p.stages[sid].config.model_dump(mode="json")
         for key in ("iterations", "num_envs", "env", "ppo", "seed"):
             assert record["config"][key] == config[key], (sid, key)
+
+
+def test_demo_starts_from_committed_checkpoints_of_at_most_5_mb():
+    import json
+
+    p = load_pipeline(PIPELINES / "demo.yaml")
+    imports = [p.stages[s] for s in p.order if p.stages[s].kind == "import"]
+    assert len(imports) >= 4
+    for st in imports:
+        path = Path(st.config.path)
+        assert path.parent == PIPELINES.parent / "checkpoints"
+        assert sum(f.stat().st_size for f in path.iterdir()) <= 5 * 2 ** 20, path
+        lineage = json.loads((path / "lineage.json").read_text())
+        assert lineage[0]["ref"].startswith(path.name) and lineage[0]["content_key"]
+    kinds = [p.stages[s].kind for s in p.order]
+    assert {"distill", "finetune", "evaluate"} <= set(kinds)

@@ -138,14 +138,16 @@ def export_cmd(ref: str = _REF,
 
 
 @app.command("pack")
-def pack_cmd(ref: str = _REF, out: Path = typer.Argument(..., help="Directory to write (new, or an earlier pack).")
+def pack_cmd(ref: str = _REF, out: Path = typer.Argument(..., help="Directory to write (new, or an earlier pack)."),
+             policy_only: bool = typer.Option(False, "--policy-only", help="Drop the critic, optimizer and teachers "
+                                              "from policy.pt (evaluate / export / start from it; not resume).")
              ) -> None:
     """Write a policy's files and its lineage.json to a directory, for a pipeline's `import` stage."""
     from registry import Registry, RegistryError
     from registry.pack import pack
 
     try:
-        written = pack(Registry(), ref, out)
+        written = pack(Registry(), ref, out, policy_only=policy_only)
     except (RegistryError, ValueError) as e:
         fail(str(e))
     size = sum(f.stat().st_size for f in written.iterdir()) / 2 ** 20

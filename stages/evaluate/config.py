@@ -40,7 +40,8 @@ class EvaluateConfig(StageConfig):
 
     @model_validator(mode="after")
     def _valid_env(self) -> "EvaluateConfig":
-        owned = sorted({"num_rows", "difficulty_range", "difficulty_ranges", "curriculum", "initial_max_row", "rewards"} & set(self.env))
+        owned = sorted({"num_rows", "difficulty_range", "difficulty_ranges", "curriculum", "initial_max_row",
+                        "rewards"} & set(self.env))
         if owned:
             raise ValueError(f"env.{owned[0]} is fixed by the evaluate stage (one row at `difficulty`, no curriculum, "
                              "no rewards)")

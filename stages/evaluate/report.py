@@ -15,7 +15,7 @@ from stages.evaluate.table import SuccessMatrix
 
 # Curves worth a glance per stage; any other numeric column is left to MLflow.
 CURVE_KEYS = ("mean_step_reward", "success", "episode_success_mean", "loss_value", "loss_surrogate",
-              "loss_distillation", "action_std", "mean_row", "steps_per_s")
+              "loss_behavior", "action_std", "mean_row", "steps_per_s")
 
 
 def artifacts_in_dir(root: Path) -> list[tuple[str, str, Path]]:
