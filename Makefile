@@ -16,8 +16,8 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/parkour pipeline run pipelines/quickstart.yaml
-	$(BIN)/parkour report pipelines/quickstart.yaml --out reports/quickstart
+	$(BIN)/parkour pipeline run pipelines/demo.yaml
+	$(BIN)/parkour report pipelines/demo.yaml --out reports/demo
 	$(BIN)/parkour registry list
 
 test: $(STAMP)
@@ -29,6 +29,8 @@ test-slow: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/parkour bench env --num-envs 256 --obs expert --json
 	$(BIN)/parkour bench env --num-envs 256 --obs student --json
+	$(BIN)/parkour bench student --json
+	$(BIN)/parkour bench train --config pipelines/laptop.yaml --stage expert_climb --json
 
 clean:
 	rm -rf .parkour reports

@@ -1,0 +1,66 @@
+# `make demo`: the paper's distill -> fine-tune -> evaluate, starting from trained experts instead of training them.
+# The experts (and the laptop run's fine-tuned student, for comparison) are committed in checkpoints/: made by
+# pipelines/laptop.yaml and packed with `parkour registry pack`, each with its lineage.json (checkpoints/README.md
+# says how to reproduce them). The `import` stages register them in this store; the distillation and fine-tuning
+# here are short (a few minutes on 2 cores), so the demo's own student is far weaker than the laptop one.
+name: demo
+name_prefix: demo_
+executor: local
+
+defaults:
+  distill:
+    env: &env
+      pd_stiffness: 150.0  # the experts' joint PD (laptop.yaml): a stage refuses a policy trained on other gains
+      pd_damping: 4.0
+      joint_velocity_termination: false
+      termination_tilt_deg: 70.0
+      num_rows: 5
+      difficulty_ranges: {climb: [0.0, 0.3], jump: [0.0, 0.3], tables: [0.0, 0.5], parkour_line: [0.0, 0.3]}
+  finetune:
+    env:
+      <<: *env
+      rewards:  # laptop.yaml's fine-tuning rewards
+        only_positive: true
+        unclipped: [termination, dont_wait, stand_at_target]
+        weights: {termination: 0.0}
+  evaluate:
+    env: {pd_stiffness: 150.0, pd_damping: 4.0, joint_velocity_termination: false, termination_tilt_deg: 70.0}
+    terrain_difficulty: {climb: 0.3, jump: 0.3, tables: 0.5, parkour_line: 0.3}
+
+stages:
+  expert_walk: {kind: import, config: {path: ../checkpoints/lt_expert_walk_tuned}}
+  expert_climb: {kind: import, config: {path: ../checkpoints/lt_expert_climb}}
+  expert_jump: {kind: import, config: {path: ../checkpoints/lt_expert_jump}}
+  expert_tables: {kind: import, config: {path: ../checkpoints/lt_expert_tables}}
+  laptop_finetune: {kind: import, config: {path: ../checkpoints/lt_finetune}}
+
+  distill:
+    kind: distill
+    inputs: {experts: ["${expert_walk}", "${expert_climb}", "${expert_jump}"]}  # as laptop.yaml: not tables
+    config:
+      terrains: {walk: 1.0, climb: 1.0, jump: 1.0}
+      num_envs: 64
+      iterations: 40
+      action_noise_std: 0.2
+
+  finetune:
+    kind: finetune
+    inputs: {start: "${distill}"}
+    config:
+      terrains: {walk: 0.3, climb: 0.25, jump: 0.25, parkour_line: 0.2}
+      num_envs: 64
+      critic_warmup_iterations: 5
+      iterations: 15
+      learning_rate: 1.0e-4
+      init_std: 0.15
+
+  evaluate:
+    kind: evaluate
+    inputs:
+      policies: ["${expert_walk}", "${expert_climb}", "${expert_jump}", "${expert_tables}", "${distill}",
+                 "${finetune}", "${laptop_finetune}"]
+    config:
+      terrains: [walk, climb, jump, tables, parkour_line]
+      difficulty: 0.9
+      episodes: 20
+      num_envs: 20
