@@ -162,3 +162,17 @@ stages:
       difficulty: 0.9
       episodes: 60
       num_envs: 60
+
+  # the same matrix a third of the way into each laptop range (walk 0.3), where the experts do succeed
+  evaluate_easy:
+    kind: evaluate
+    inputs:
+      policies: ["${expert_walk}", "${expert_walk_tuned}", "${expert_climb}", "${expert_jump}", "${expert_tables}",
+                 "${distill}", "${finetune}", "${finetune_down_stones_mix}", "${finetune_down_stones_alone}"]
+    config:
+      terrains: [walk, climb, jump, tables, parkour_line, scan, climb_down_stones, rock_pile, low_wall]
+      difficulty: 0.3
+      terrain_difficulty: {climb: 0.1, jump: 0.1, tables: 0.15, parkour_line: 0.1, climb_down_stones: 0.1,
+                           rock_pile: 0.1, low_wall: 0.1}
+      episodes: 40
+      num_envs: 40

@@ -29,7 +29,7 @@ def policy_labels(policies: list[InputArtifact]) -> list[str]:
 
 
 def difficulty_note(cfg: EvaluateConfig) -> str:
-    own = ", ".join(f"`{t}` {d:g}" for t, d in cfg.terrain_difficulty.items())
+    own = ", ".join(f"`{t}` {d:g}" for t, d in cfg.terrain_difficulty.items() if t in cfg.terrains)
     return f"\nDifficulty {cfg.difficulty:g}" + (f" ({own})" if own else "") + f", {cfg.episodes} roll-outs a cell.\n"
 
 
