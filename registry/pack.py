@@ -22,12 +22,12 @@ from stages.imported import LINEAGE_FILE, display_path, read_lineage
 
 
 def lineage_record(rec: ArtifactRecord) -> dict[str, Any]:
+    imported = rec.metadata.get("imported_from")
     return {"ref": rec.ref, "name": rec.name, "version": rec.version, "kind": rec.kind,
             "content_key": rec.content_key, "digest": rec.digest, "stage_kind": rec.stage_kind,
             "stage_id": rec.stage_id, "pipeline": rec.pipeline, "terrains": list(rec.terrains),
             "parents": list(rec.parents), "metrics": dict(rec.metrics), "config": rec.config,
-            "imported_from": display_path(rec.metadata.get("imported_from", "")) if rec.metadata.get("imported_from")
-            else "",
+            "imported_from": display_path(imported) if imported else "",
             "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(rec.created))}
 
 

@@ -18,7 +18,7 @@ from typing import Any, Literal
 from pydantic import ValidationInfo, field_validator, model_validator
 
 from stages.artifacts import POLICY_FILE, dir_digest
-from stages.base import Stage, StageConfig, StageContext, StageOutput
+from stages.base import POLICY_ARTIFACT_KINDS, Stage, StageConfig, StageContext, StageOutput
 
 LINEAGE_FILE = "lineage.json"
 PolicyKind = Literal["expert", "foundation", "finetuned"]
@@ -65,7 +65,7 @@ class ImportConfig(StageConfig):
     def _identity(self) -> "ImportConfig":
         lineage = read_lineage(Path(self.path))
         kind = self.kind or (lineage[0].get("kind") if lineage else None)
-        if kind not in ("expert", "foundation", "finetuned"):
+        if kind not in POLICY_ARTIFACT_KINDS:
             raise ValueError(f"{self.path}: set `kind` (expert, foundation or finetuned): no lineage.json names it")
         actual = dir_digest(Path(self.path))
         if self.digest and not actual.startswith(self.digest):
