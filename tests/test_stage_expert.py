@@ -32,3 +32,14 @@ def test_init_from_loads_the_expert_and_can_reset_its_std(tmp_path):
         torch.testing.assert_close(actor["distribution.std_param"], want, atol=1e-6, rtol=0)
     with pytest.raises(ValueError):
         ExpertConfig(init_from_std=0.0)
+
+    # a policy-only checkpoint (no critic, no optimizer) is a valid start too
+    from registry.pack import strip_to_policy
+
+    bare = tmp_path / "bare"
+    bare.mkdir()
+    strip_to_policy(start / "policy.pt", bare / "policy.pt")
+    inputs = {"init_from": InputArtifact("expert_walk", 1, "expert", bare, ("walk",))}
+    out = ExpertStage(ExpertConfig(**cfg)).run(WorkerContext(tmp_path / "from_bare", inputs, 1))
+    actor = load_checkpoint(out.path / "policy.pt")["actor_state_dict"]
+    torch.testing.assert_close(actor["mlp.0.weight"], start_actor["mlp.0.weight"])

@@ -55,7 +55,8 @@ class ExpertStage(Stage):
         path = Path(start.path) / POLICY_FILE
         ckpt = load_checkpoint(path)
         check_layout(read_policy_infos(ckpt, path, "expert"), obs, f"init_from {start.ref}", actuation)
-        runner.alg.load(ckpt, {"actor": True, "critic": True}, strict=True)
+        # a policy-only checkpoint (`registry pack --policy-only`) has no critic: this one then starts fresh
+        runner.alg.load(ckpt, {"actor": True, "critic": "critic_state_dict" in ckpt}, strict=True)
         if std is not None:
             dist = runner.alg.get_policy().distribution
             with torch.no_grad():  # scalar std parameterisation (rsl_rl's default GaussianDistribution)
