@@ -33,16 +33,20 @@ def lineage_record(rec: ArtifactRecord) -> dict[str, Any]:
 
 def lineage_records(registry, rec: ArtifactRecord) -> list[dict[str, Any]]:
     out, seen, queue = [], set(), [rec]
+
+    def add(record: dict[str, Any]) -> None:
+        key = (record.get("ref"), record.get("content_key"))
+        if key not in seen:
+            seen.add(key)
+            out.append(record)
+
     while queue:
         r = queue.pop(0)
-        if r.ref in seen:
+        if (r.ref, r.content_key) in seen:
             continue
-        seen.add(r.ref)
-        out.append(lineage_record(r))
+        add(lineage_record(r))
         for earlier in read_lineage(Path(r.path)):  # an imported artifact: the history it came with
-            key = (earlier.get("ref"), earlier.get("content_key"))
-            if key not in {(x["ref"], x["content_key"]) for x in out}:
-                out.append(earlier)
+            add(earlier)
         queue.extend(registry.resolve(p) for p in r.parents)
     return out
 

@@ -1,7 +1,8 @@
 """Why a policy fails: how its episodes end on one terrain at one difficulty (fell, timed out far / close but
 misaligned / at the target), with the final distance to the target.
 
-usage: python scripts/episode_ends.py ARTIFACT_DIR TERRAIN DIFFICULTY [ENVS] [KEY=VALUE ...]   (EnvConfig overrides)
+usage: python scripts/episode_ends.py ARTIFACT_DIR TERRAIN DIFFICULTY [ENVS] [KEY=VALUE ...]   (EnvConfig overrides;
+PD gains and terminations default to the policy's training config, as in `parkour evaluate`)
 """
 import sys
 
@@ -9,37 +10,36 @@ import numpy as np
 import torch
 import yaml
 
-from sim.config import EnvConfig
 from sim.env import ParkourEnv
 from sim.math import mat_yaw, wrap_angle
-from stages.evaluate.policy import read_policy
+from stages.evaluate.config import EvaluateConfig
+from stages.evaluate.policy import read_policy, trained_env
 
 art = read_policy(sys.argv[1])
 terrain, difficulty = sys.argv[2], float(sys.argv[3])
 n = int(sys.argv[4]) if len(sys.argv) > 4 else 64
 overrides = {k: yaml.safe_load(v) for k, v in (a.split("=", 1) for a in sys.argv[5:])}
-act = art.info.get("actuation") or {}
-cfg = EnvConfig(num_envs=n, terrains={terrain: 1.0}, num_rows=1, difficulty_range=(difficulty, difficulty),
-                curriculum=False, obs_groups=art.env_obs_groups(), nthread=1,
-                pd_stiffness=act.get("pd_stiffness", 80.0), pd_damping=act.get("pd_damping", 2.0), **overrides)
-env = ParkourEnv(cfg)
+# the evaluation's env (one row, no curriculum, no rewards) under what the policy was trained with
+cfg = EvaluateConfig(terrains=[terrain], difficulty=difficulty, episodes=n, num_envs=n,
+                     env={**trained_env([sys.argv[1]]), "nthread": 1, **overrides})
+env = ParkourEnv(cfg.env_config(terrain, art.env_obs_groups()))
 policy = art.build(env.get_observations())
 obs, ended = env.reset(), np.zeros(n, bool)
-rows = []
+rows = []  # (timed out, success, final distance, heading error, time) of each env's first episode
 with torch.inference_mode():
     while not ended.all():
-        prev = env.backend.state()
-        target, heading_star, steps = env.target_pos.copy(), env.target_heading.copy(), env.episode_length_buf.numpy() + 1
+        # the last state before the step that ends an episode (the env resets ended envs inside step)
+        prev, target, heading_star = env._state, env.target_pos.copy(), env.target_heading.copy()
+        steps = env.episode_length_buf.numpy() + 1
         obs, _, dones, extras = env.step(policy(obs))
-        for i in extras["episode_end"]["ids"]:
+        end = extras["episode_end"]
+        for i, won in zip(end["ids"], end["success"]):
             if ended[i]:
                 continue
             ended[i] = True
             dist = float(np.linalg.norm(prev.base_pos[i, :2] - target[i, :2]))
             dpsi = float(abs(wrap_angle(mat_yaw(prev.rot[i:i + 1])[0] - heading_star[i])))
-            timeout = bool(extras["time_outs"][i])
-            rows.append((timeout, bool(extras["episode_end"]["success"][np.flatnonzero(extras["episode_end"]["ids"] == i)[0]]),
-                         dist, dpsi, steps[i] * env.dt))
+            rows.append((bool(extras["time_outs"][i]), bool(won), dist, dpsi, steps[i] * env.dt))
 t = np.array(rows, dtype=float)
 fell, won = t[:, 0] == 0, t[:, 1] == 1
 close = (t[:, 0] == 1) & ~won & (t[:, 2] < 0.25)

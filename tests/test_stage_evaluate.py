@@ -178,18 +178,18 @@ def test_cli_evaluate_json(expert_dir):
 def test_cli_evaluate_defaults_to_the_policies_training_terminations(expert_dir, tmp_path):
     import shutil
 
-    from orchestrator.cli.eval_cmds import _recorded_env
+    from stages.evaluate.policy import trained_env
 
     lax = tmp_path / "lax"
     shutil.copytree(expert_dir, lax)
     cfg = json.loads((lax / "config.json").read_text())
     cfg["stage"]["env"].update(joint_velocity_termination=False, termination_tilt_deg=70.0)
     (lax / "config.json").write_text(json.dumps(cfg))
-    inp = [InputArtifact("a", 1, "expert", lax), InputArtifact("b", 1, "expert", expert_dir)]
-    got = _recorded_env(inp[:1])
+    inp = [lax, expert_dir]
+    got = trained_env(inp[:1])
     assert got["joint_velocity_termination"] is False and got["termination_tilt_deg"] == 70.0
     assert got["pd_stiffness"] == 80.0  # the actuation the tiny expert recorded
-    assert "joint_velocity_termination" not in _recorded_env(inp)  # they disagree: Table 2's default stays
+    assert "joint_velocity_termination" not in trained_env(inp)  # they disagree: Table 2's default stays
 
 
 def test_cli_evaluate_bad_ref(tmp_path):

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import tempfile
 from pathlib import Path
 from typing import Optional
@@ -41,33 +40,6 @@ def _overrides(items: list[str]) -> dict:
     return out
 
 
-TERMINATIONS = ("joint_velocity_termination", "termination_tilt_deg")
-
-
-def _trained_env(path: Path) -> dict:
-    """The env overrides a policy's stage config recorded (config.json), {} when there is none."""
-    try:
-        return dict(json.loads((Path(path) / "config.json").read_text())["stage"].get("env") or {})
-    except (OSError, ValueError, KeyError, TypeError, AttributeError):
-        return {}
-
-
-def _recorded_env(inputs) -> dict:
-    """What the policies were trained under, where they all agree: their PD gains (one robot per run: mixed gains are
-    refused by the stage) and their terminations (a policy trained without Table 2's joint-velocity termination
-    reads 0 % under it)."""
-    from stages.evaluate.policy import read_policy
-
-    act = [read_policy(i.path).info.get("actuation") or {} for i in inputs]
-    out = {k: act[0][k] for k in ("pd_stiffness", "pd_damping") if k in act[0]}
-    out = out if all(a.get(k) == v for a in act for k, v in out.items()) else {}
-    envs = [_trained_env(i.path) for i in inputs]
-    for key in TERMINATIONS:
-        if key in envs[0] and all(e.get(key) == envs[0][key] for e in envs):
-            out[key] = envs[0][key]
-    return out
-
-
 def evaluate_cmd(refs: list[str] = typer.Argument(..., help="Policies: name@v3, name@alias, a bare name or a dir."),
                  terrain: list[str] = typer.Option(..., "--terrain", help="Terrain to evaluate on (repeat)."),
                  difficulty: float = typer.Option(0.9, "--difficulty", help="Fixed difficulty in [0, 1]."),
@@ -84,13 +56,14 @@ def evaluate_cmd(refs: list[str] = typer.Argument(..., help="Policies: name@v3, 
 
     from orchestrator.context import WorkerContext
     from stages.evaluate.config import EvaluateConfig
+    from stages.evaluate.policy import trained_env
     from stages.evaluate.stage import EvaluateStage
     from stages.evaluate.table import SuccessMatrix
 
     inputs = [_input(r) for r in refs]
     try:
         cfg = EvaluateConfig(terrains=list(terrain), difficulty=difficulty, episodes=episodes, num_envs=num_envs,
-                             seed=seed, env={**_recorded_env(inputs), **_overrides(env)})
+                             seed=seed, env={**trained_env([i.path for i in inputs]), **_overrides(env)})
     except ValidationError as e:
         err = e.errors()[0]
         fail(f"evaluate: {'.'.join(map(str, err['loc'])) or 'config'}: {err['msg']}")

@@ -64,12 +64,13 @@ def show_cmd(ref: str = _REF, as_json: bool = _JSON) -> None:
 
     c = Console()
     c.print(f"[bold]{rec.ref}[/]  {rec.kind}  aliases: {', '.join(rec.aliases) or '-'}")
-    for label, value in (("path", rec.path), ("content key", rec.content_key), ("digest", rec.digest[:16]),
-                         ("stage", f"{rec.stage_id} ({rec.stage_kind}) in {rec.pipeline}"),
-                         ("terrains", ", ".join(rec.terrains) or "-"), ("parents", ", ".join(rec.parents) or "-"),
-                         ("mlflow", f"model {rec.model_id}, run {rec.run_id}"),
-                         *((("imported", f"{rec.metadata['imported_from']} (was {rec.metadata.get('origin') or '?'})"),)
-                           if rec.metadata.get("imported_from") else ())):
+    rows = [("path", rec.path), ("content key", rec.content_key), ("digest", rec.digest[:16]),
+            ("stage", f"{rec.stage_id} ({rec.stage_kind}) in {rec.pipeline}"),
+            ("terrains", ", ".join(rec.terrains) or "-"), ("parents", ", ".join(rec.parents) or "-"),
+            ("mlflow", f"model {rec.model_id}, run {rec.run_id}")]
+    if rec.metadata.get("imported_from"):
+        rows.append(("imported", f"{rec.metadata['imported_from']} (was {rec.metadata.get('origin') or '?'})"))
+    for label, value in rows:
         c.print(f"  {label:>11}: {value}")
     for label, value in (("metrics", rec.metrics), ("config", rec.config), ("env spec", rec.env_spec)):
         if value:

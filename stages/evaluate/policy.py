@@ -7,6 +7,7 @@ layout checked against the env it will run in.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -69,6 +70,31 @@ def read_policy(artifact_dir: str | Path, name: str = "") -> PolicyArtifact:
     if state is None:
         raise ValueError(f"{path}: neither actor_state_dict nor student_state_dict in the checkpoint")
     return PolicyArtifact(Path(artifact_dir), info, state, name or info.get("name") or Path(artifact_dir).name)
+
+
+TERMINATIONS = ("joint_velocity_termination", "termination_tilt_deg")
+
+
+def _stage_env(path: Path) -> dict[str, Any]:
+    """The env overrides a policy's stage config recorded (config.json), {} when there is none."""
+    try:
+        return dict(json.loads((Path(path) / "config.json").read_text())["stage"].get("env") or {})
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return {}
+
+
+def trained_env(artifact_dirs: list[str | Path]) -> dict[str, Any]:
+    """EnvConfig overrides for what the policies were trained under, where they all agree: their PD gains (one robot
+    per run: mixed gains are refused by check_layout) and their terminations (a policy trained without Table 2's
+    joint-velocity termination reads 0 % under it)."""
+    act = [read_policy(d).info.get("actuation") or {} for d in artifact_dirs]
+    out = {k: act[0][k] for k in ("pd_stiffness", "pd_damping") if k in act[0]}
+    out = out if all(a.get(k) == v for a in act for k, v in out.items()) else {}
+    envs = [_stage_env(d) for d in artifact_dirs]
+    for key in TERMINATIONS:
+        if key in envs[0] and all(e.get(key) == envs[0][key] for e in envs):
+            out[key] = envs[0][key]
+    return out
 
 
 class LoadedPolicy:
