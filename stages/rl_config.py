@@ -53,8 +53,10 @@ class DistillSettings(FrozenModel):
 
     num_steps_per_env: int = Field(24, gt=0)
     learning_rate: float = Field(1e-3, gt=0)
-    num_learning_epochs: int = Field(1, gt=0)
-    gradient_length: int = Field(24, gt=0)
+    # 4 epochs of 8-step windows: 12 optimizer steps per iteration instead of rsl_rl's 1 (1 epoch, 24 steps). The
+    # update is ~20 % of a laptop iteration; per wall second the imitation loss fell ~10x faster (docs/results.md)
+    num_learning_epochs: int = Field(4, gt=0)
+    gradient_length: int = Field(8, gt=0)
     max_grad_norm: float | None = 1.0
     loss_type: Literal["mse", "huber"] = "mse"
     action_noise_std: float = Field(0.2, gt=0)  # sigma of the noise added to the student's actions (paper Sec. III-B)

@@ -192,6 +192,29 @@ def test_cli_evaluate_defaults_to_the_policies_training_terminations(expert_dir,
     assert "joint_velocity_termination" not in trained_env(inp)  # they disagree: Table 2's default stays
 
 
+def test_sampled_actions_come_from_the_policys_gaussian_and_its_seed(expert_dir):
+    from sim.env import ParkourEnv
+    from stages.evaluate.policy import read_policy
+
+    art = read_policy(expert_dir)
+    env = ParkourEnv(EvaluateConfig(terrains=["walk"], episodes=64, num_envs=64).env_config("walk",
+                                                                                          art.env_obs_groups()))
+    obs = env.get_observations()
+    mean = art.build(obs)(obs)
+    draws = [art.build(obs, sample_seed=s)(obs) for s in (1, 1, 2)]
+    assert torch.equal(draws[0], draws[1]) and not torch.equal(draws[0], draws[2])
+    std = art.build(obs).model.distribution.std_param.detach()
+    z = (draws[0] - mean) / std  # standard normal, one draw per env and joint
+    assert abs(float(z.mean())) < 0.15 and abs(float(z.std()) - 1.0) < 0.1
+
+    from orchestrator.cli import app
+
+    res = CliRunner().invoke(app, ["evaluate", str(expert_dir), "--terrain", "walk", "--episodes", "2",
+                                   "--num-envs", "2", "--sampled", "--json"])
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.stdout)[0]["episodes"] == 2
+
+
 def test_cli_evaluate_bad_ref(tmp_path):
     from orchestrator.cli import app
 
@@ -299,7 +322,7 @@ class ConstantArtifact:
     def __init__(self, value: float):
         self.value = value
 
-    def build(self, obs, what: str = "", actuation=None) -> Constant:
+    def build(self, obs, what: str = "", actuation=None, sample_seed=None) -> Constant:
         return Constant(self.value)
 
 

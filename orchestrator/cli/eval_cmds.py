@@ -50,6 +50,8 @@ def evaluate_cmd(refs: list[str] = typer.Argument(..., help="Policies: name@v3, 
                  env: list[str] = typer.Option([], "--env", help="EnvConfig override KEY=VALUE (repeat), e.g. "
                                                "joint_velocity_termination=false; PD gains and terminations default to "
                                                "the policies' (their training config)."),
+                 sampled: bool = typer.Option(False, "--sampled", help="Draw actions from the policies' Gaussians "
+                                              "(seeded) instead of taking the mean."),
                  as_json: bool = typer.Option(False, "--json", help="One object per policy and terrain.")) -> None:
     """Success rate of each policy on each terrain (not registered; use a pipeline's evaluate stage for that)."""
     from pydantic import ValidationError
@@ -63,7 +65,8 @@ def evaluate_cmd(refs: list[str] = typer.Argument(..., help="Policies: name@v3, 
     inputs = [_input(r) for r in refs]
     try:
         cfg = EvaluateConfig(terrains=list(terrain), difficulty=difficulty, episodes=episodes, num_envs=num_envs,
-                             seed=seed, env={**trained_env([i.path for i in inputs]), **_overrides(env)})
+                             seed=seed, env={**trained_env([i.path for i in inputs]), **_overrides(env)},
+                             actions="sampled" if sampled else "mean")
     except ValidationError as e:
         err = e.errors()[0]
         fail(f"evaluate: {'.'.join(map(str, err['loc'])) or 'config'}: {err['msg']}")

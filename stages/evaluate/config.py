@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any, ClassVar
+from typing import Annotated, Any, ClassVar, Literal
 
 from pydantic import Field, field_validator, model_validator
 
@@ -27,6 +27,9 @@ class EvaluateConfig(StageConfig):
                           "observations share one, in turns when their slices do not fit together")
     workers: int = Field(2, ge=1, description="simulations stepped at once (threads sharing the stage's cores)")
     env: dict[str, Any] = Field(default_factory=dict, description="EnvConfig overrides (num_cols, noise, ...)")
+    # the paper's success rates are of the deterministic policy; "sampled" draws from its Gaussian instead (seeded),
+    # the check for a policy that relies on its exploration noise (docs/results.md: 94 % sampled, 0 % mean)
+    actions: Literal["mean", "sampled"] = "mean"
 
     @field_validator("terrains")
     @classmethod

@@ -45,7 +45,8 @@ class PolicyArtifact:
         """Groups an evaluation env must produce: the policy's plus the critic's (cheap; keeps env layouts uniform)."""
         return tuple(dict.fromkeys(self.obs_groups + list(CRITIC_OBS)))
 
-    def build(self, obs: TensorDict, what: str = "", actuation: dict | None = None) -> "LoadedPolicy":
+    def build(self, obs: TensorDict, what: str = "", actuation: dict | None = None,
+              sample_seed: int | None = None) -> "LoadedPolicy":
         from rsl_rl.utils import resolve_class
 
         what = what or str(self.path)
@@ -54,7 +55,7 @@ class PolicyArtifact:
         model = cls(obs, {ACTOR_SET: self.obs_groups}, ACTOR_SET, 12, **cfg)
         model.load_state_dict(self.state_dict, strict=True)
         model.eval()
-        return LoadedPolicy(model, self)
+        return LoadedPolicy(model, self, sample_seed)
 
 
 def read_policy(artifact_dir: str | Path, name: str = "") -> PolicyArtifact:
@@ -98,15 +99,26 @@ def trained_env(artifact_dirs: list[str | Path]) -> dict[str, Any]:
 
 
 class LoadedPolicy:
-    """`policy(obs) -> actions` (deterministic) and `policy.reset(dones)` for recurrent students."""
+    """`policy(obs) -> actions` and `policy.reset(dones)` for recurrent students. Actions are the mean, or with a
+    `sample_seed` drawn from the policy's Gaussian by its own generator (evaluation threads share torch's)."""
 
-    def __init__(self, model: nn.Module, artifact: PolicyArtifact):
+    def __init__(self, model: nn.Module, artifact: PolicyArtifact, sample_seed: int | None = None):
         self.model = model
         self.artifact = artifact
         self.is_recurrent = bool(getattr(model, "is_recurrent", False))
+        self.generator = None
+        if sample_seed is not None:
+            if getattr(model, "distribution", None) is None:
+                raise ValueError(f"{artifact.path}: the policy has no action distribution to sample from")
+            self.generator = torch.Generator().manual_seed(sample_seed)
 
     def __call__(self, obs: TensorDict) -> torch.Tensor:
-        return self.model(obs)
+        mean = self.model(obs)
+        if self.generator is None:
+            return mean
+        dist = self.model.distribution
+        dist.update(mean)
+        return mean + dist.std * torch.randn(mean.shape, generator=self.generator)
 
     def reset(self, dones: torch.Tensor) -> None:
         if self.is_recurrent:

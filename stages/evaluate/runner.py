@@ -108,7 +108,9 @@ class _Matrix:
                 env = None  # free the previous simulation first
                 env = self.env_factory(cfg.env_config(terrain, groups, m * len(turn), self.nthread))
             obs = env.get_observations()[:m]
-            built = [p.artifact.build(obs, f"policy {p.ref}", getattr(env, "actuation", None)) for p in turn]
+            seeds = [cfg.seed + i if cfg.actions == "sampled" else None for i in range(len(turn))]
+            built = [p.artifact.build(obs, f"policy {p.ref}", getattr(env, "actuation", None), s)
+                     for p, s in zip(turn, seeds)]
             same_tiles_per_slice(env, len(turn))
             reseed(env, cfg.seed)
             found = success_rates(built, env, cfg.episodes, cancel=self.cancelled.is_set)
