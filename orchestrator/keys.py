@@ -98,7 +98,8 @@ def terrain_fingerprints(config: StageConfig) -> dict[str, str]:
 def content_key(kind: str, config: StageConfig, input_digests: dict[str, str | list[str]]) -> str:
     payload = {
         "kind": kind,
-        "config": config.model_dump(mode="json"),
+        # defaults are code (hashed below): a new optional field leaves existing keys as they were
+        "config": config.model_dump(mode="json", exclude_defaults=True),
         "inputs": input_digests,
         "env_spec": sha(config.env_spec()),
         "libraries": library_versions(),

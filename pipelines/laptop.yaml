@@ -117,6 +117,7 @@ stages:
       num_envs: 128
       iterations: 300  # ~1.3 s each on 2 cores
       action_noise_std: 0.2
+      distill: {num_learning_epochs: 1, gradient_length: 24}  # the default then (session 4: 4 x 8, laptop_continue)
 
   finetune:
     kind: finetune

@@ -42,6 +42,9 @@ class RewardConfig(FrozenModel):
     dont_wait_speed: float = 0.2
     target_speed: float = Field(0.8, gt=0)  # m/s of `velocity_to_target`: the course speed that sizes t*
     velocity_sigma: float = Field(0.5, gt=0)  # m/s, its kernel width (legged_gym's sqrt(0.25))
+    # within this distance of the target the reference speed of `velocity_to_target` falls linearly towards 0; None:
+    # full speed up to the success radius, where it drops to 0 (the experts then braked early and stood 0.3 m short)
+    brake_distance: float | None = Field(None, gt=0)
     # Rudin et al. 2022 drop the exploration terms once the task is half solved: their weight fades linearly to 0
     # as the running success rate rises to this value, and never comes back (a falling rate on harder rows must not
     # re-bias the policy). None keeps them constant.

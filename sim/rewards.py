@@ -117,7 +117,10 @@ def velocity_to_target(x: RewardInputs) -> np.ndarray:
     (which ends the episode) costs the reward that would have followed — the signal that teaches not to fall."""
     to_target = x.target_pos[:, :2] - x.state.base_pos[:, :2]
     dist = np.linalg.norm(to_target, axis=1, keepdims=True)
-    v_ref = np.where(dist > 0.25, to_target / np.maximum(dist, 1e-6) * x.cfg.target_speed, 0.0)
+    speed = x.cfg.target_speed
+    if x.cfg.brake_distance is not None:
+        speed = speed * np.minimum(dist / x.cfg.brake_distance, 1.0)
+    v_ref = np.where(dist > 0.25, to_target / np.maximum(dist, 1e-6) * speed, 0.0)
     err = np.sum((x.state.lin_vel_w[:, :2] - v_ref) ** 2, axis=1)
     return np.exp(-err / x.cfg.velocity_sigma ** 2)
 

@@ -79,6 +79,26 @@ def check_layout(info: dict[str, Any], obs: TensorDict, what: str, actuation: di
                          f"(hash {info['layout_hash']}), but the env provides {ours} (hash {layout_hash(env)})")
 
 
+def widen_inputs(state: dict[str, torch.Tensor], old_groups: list[str], new_groups: list[str] | tuple[str, ...],
+                 obs: TensorDict, what: str) -> dict[str, torch.Tensor]:
+    """An MLP actor's weights for `new_groups` = `old_groups` + more: rsl_rl concatenates the groups in order, so the
+    added inputs are trailing columns of the first layer, set to zero (and normalised as mean 0, variance 1 until
+    the running statistics learn them): the widened policy acts exactly as the old one."""
+    new_groups = list(new_groups)
+    if new_groups[:len(old_groups)] != list(old_groups) or "mlp.0.weight" not in state:
+        raise ValueError(f"{what}: an MLP actor on {list(old_groups)} can only start one that reads those groups "
+                         f"first and more after them; actor_obs is {new_groups}")
+    extra = sum(obs[g].shape[-1] for g in new_groups[len(old_groups):])
+    out = dict(state)
+    w = state["mlp.0.weight"]
+    out["mlp.0.weight"] = torch.cat([w, w.new_zeros(w.shape[0], extra)], dim=1)
+    for key, fill in (("obs_normalizer._mean", 0.0), ("obs_normalizer._var", 1.0), ("obs_normalizer._std", 1.0)):
+        if key in state:
+            v = state[key]
+            out[key] = torch.cat([v, v.new_full((*v.shape[:-1], extra), fill)], dim=-1)
+    return out
+
+
 def load_student_weights(actor: nn.Module, checkpoint: dict, source: str | Path = "checkpoint",
                          drop_distribution: bool = True) -> None:
     """Load a foundation (`student_state_dict`) or fine-tuned (`actor_state_dict`) student into `actor` exactly.

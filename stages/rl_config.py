@@ -129,9 +129,9 @@ def _runner(num_steps_per_env: int, obs_groups: dict[str, list[str]], **models: 
     return {"num_steps_per_env": num_steps_per_env, "save_interval": 50, "obs_groups": obs_groups, **models}
 
 
-def expert_ppo_cfg(ppo: PPOSettings = PPOSettings()) -> dict[str, Any]:
-    """Expert: MLP actor on proprio + command + elevation_fine; MLP critic on the paper's critic set."""
-    return _runner(ppo.num_steps_per_env, {"actor": list(EXPERT_OBS), "critic": list(CRITIC_OBS)},
+def expert_ppo_cfg(ppo: PPOSettings = PPOSettings(), actor_obs: tuple[str, ...] = EXPERT_OBS) -> dict[str, Any]:
+    """Expert: MLP actor on `actor_obs` (proprio + command + elevation_fine); MLP critic on the paper's critic set."""
+    return _runner(ppo.num_steps_per_env, {"actor": list(actor_obs), "critic": list(CRITIC_OBS)},
                    algorithm=_ppo_algorithm(ppo, ppo.symmetry),
                    actor=_mlp(ppo.actor_hidden_dims, _gaussian(ppo.init_std)),
                    critic=_mlp(ppo.critic_hidden_dims))

@@ -54,3 +54,15 @@ def test_the_hash_follows_function_level_and_string_imports_only(tmp_path, monke
         after = closure_hash(("hashpkg.entry",), ("hashpkg",))
         assert after != before, name
         before = after
+
+
+def test_a_config_field_left_at_its_default_does_not_change_the_content_key():
+    from orchestrator.keys import content_key
+    from sim.layout import EXPERT_OBS
+    from stages.expert.config import ExpertConfig
+
+    key = content_key("expert", ExpertConfig(iterations=5), {})
+    # a field added later with a default (here: set to it explicitly) keeps the keys of existing stores
+    assert content_key("expert", ExpertConfig(iterations=5, actor_obs=EXPERT_OBS), {}) == key
+    assert content_key("expert", ExpertConfig(iterations=6), {}) != key
+    assert content_key("expert", ExpertConfig(iterations=5, actor_obs=EXPERT_OBS + ("scan",)), {}) != key

@@ -138,6 +138,18 @@ def test_velocity_to_target_peaks_at_the_course_speed_towards_the_target():
     assert at([0.0, 0.4, 0.0]) > at([0.0, 0.0, 0.0]) > at([0.0, -0.4, 0.0])
 
 
+def test_brake_distance_lowers_the_reference_speed_near_the_target():
+    def at(v, brake):
+        s = _state()
+        s.lin_vel_w[:] = v
+        return rewards.velocity_to_target(_inputs(state=s, cfg=RewardConfig(brake_distance=brake)))[0]
+
+    # 1 m from the target: with a 2 m brake distance the reference is half the course speed
+    assert at([0.0, 0.4, 0.0], 2.0) == pytest.approx(1.0)
+    assert at([0.0, 0.8, 0.0], 2.0) == pytest.approx(np.exp(-0.16 / 0.25))
+    assert at([0.0, 0.8, 0.0], 0.5) == pytest.approx(1.0)  # farther than the brake distance: full speed
+
+
 def test_penalties_start_scaled_and_reach_their_weight_as_shaping_fades():
     cfg = RewardConfig(penalty_start_scale=0.1)
     x = dict(cfg=cfg, state=_state(joint_vel=np.full((1, 12), 2.0)), terminated=np.array([True]))

@@ -109,3 +109,13 @@ def test_non_expert_input_is_refused(tmp_path, experts):
     wrong = InputArtifact("distill", 1, "foundation", experts[0].path, ("walk",))
     with pytest.raises(ValueError, match=r"must be expert artifacts; got \['distill@v1 \(foundation\)'\]"):
         distill(tmp_path, [wrong])
+
+
+def test_an_expert_that_reads_the_scan_labels_its_terrain(tmp_path, experts):
+    cfg = ExpertConfig(terrains={"tables": 1.0}, num_envs=4, iterations=1, eval_episodes=0, env=SMOKE_ENV,
+                       actor_obs=("proprio", "command", "elevation_fine", "scan"),
+                       ppo={"num_steps_per_env": 4, "actor_hidden_dims": [16], "critic_hidden_dims": [16]})
+    made = ExpertStage(cfg).run(WorkerContext(tmp_path / "expert_tables", {}, 1))
+    tables = InputArtifact("expert_tables", 1, "expert", made.path, made.terrains)
+    out = distill(tmp_path / "d", [experts[0], tables])
+    assert out.terrains == ("walk", "tables") and out.metrics["imitation_loss_tables"] >= 0.0

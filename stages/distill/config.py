@@ -41,6 +41,9 @@ class DistillConfig(StageConfig):
         """The rsl_rl settings with the top-level noise sigma (the field pipelines set)."""
         return self.distill.model_copy(update={"action_noise_std": self.action_noise_std})
 
-    def env_config(self, terrains: dict[str, float], num_envs: int | None = None) -> EnvConfig:
-        return env_config(self.env, terrains=terrains, num_envs=num_envs or self.num_envs,
-                          obs_groups=DISTILL_ENV_OBS, seed=self.seed)
+    def env_config(self, terrains: dict[str, float], num_envs: int | None = None,
+                   expert_obs: tuple[str, ...] = ()) -> EnvConfig:
+        """`expert_obs`: groups the experts read beyond the usual ones (an expert whose actor sees the scan)."""
+        groups = tuple(dict.fromkeys(DISTILL_ENV_OBS + tuple(expert_obs)))
+        return env_config(self.env, terrains=terrains, num_envs=num_envs or self.num_envs, obs_groups=groups,
+                          seed=self.seed)

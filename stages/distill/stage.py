@@ -66,7 +66,7 @@ class DistillStage(Stage):
         experts = read_experts(inputs)
         terrains = world_terrains(cfg, experts)
         torch.manual_seed(cfg.seed)
-        env = ParkourEnv(cfg.env_config(terrains))
+        env = ParkourEnv(cfg.env_config(terrains, expert_obs=tuple(g for e in experts for g in e.spec["obs_groups"])))
         obs = env.get_observations()
         for a, e in zip(inputs, experts):  # before building the teacher: name the artifact and its file
             check_layout(e.spec, obs, f"distill: expert {a.ref} ({Path(a.path) / POLICY_FILE})", env.actuation)

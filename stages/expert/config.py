@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from sim.config import EnvConfig
 from sim.layout import CRITIC_OBS, EXPERT_OBS
@@ -28,6 +28,20 @@ class ExpertConfig(StageConfig):
     # sampled actions, 0 % with the mean); starting from a smaller one trains the gait the mean will execute.
     init_from_std: float | None = Field(None, gt=0, description="action std after loading `init_from` (default: "
                                         "the loaded one)")
+    # What the actor reads. The paper's experts see the elevation map; one that must tell an overhang from a wall
+    # (tables: the map holds the table top) can add the lidar-like scan. Groups appended to an `init_from` expert's
+    # start with zero weights, so the loaded policy acts exactly as before until it learns to use them.
+    actor_obs: tuple[str, ...] = EXPERT_OBS
+
+    @field_validator("actor_obs")
+    @classmethod
+    def _actor_obs(cls, v: tuple[str, ...]) -> tuple[str, ...]:
+        if unknown := [g for g in v if g not in EXPERT_ENV_OBS]:
+            raise ValueError(f"actor_obs: {unknown} are not groups an expert env provides; choose from "
+                             f"{list(EXPERT_ENV_OBS)}")
+        if len(set(v)) != len(v) or not {"proprio", "command"} <= set(v):
+            raise ValueError(f"actor_obs: needs proprio and command, each group once; got {list(v)}")
+        return v
 
     @model_validator(mode="after")
     def _valid_env(self) -> "ExpertConfig":

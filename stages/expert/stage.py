@@ -7,12 +7,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from sim.layout import EXPERT_OBS
 from stages.artifacts import POLICY_FILE, policy_env_spec, write_policy_artifact
 from stages.base import InputArtifact, Stage, StageContext, StageOutput
 from stages.evaluate.rollout import success_rate
 from stages.expert.config import ExpertConfig
-from stages.models_io import check_layout, load_checkpoint, policy_infos, read_policy_infos
+from stages.models_io import check_layout, load_checkpoint, policy_infos, read_policy_infos, widen_inputs
 from stages.rl_config import expert_ppo_cfg
 from stages.training import resume, run_iterations
 
@@ -29,10 +28,10 @@ class ExpertStage(Stage):
         cfg: ExpertConfig = self.config
         torch.manual_seed(cfg.seed)
         env = ParkourEnv(cfg.env_config())
-        train_cfg = expert_ppo_cfg(cfg.ppo)
+        train_cfg = expert_ppo_cfg(cfg.ppo, cfg.actor_obs)
         runner = OnPolicyRunner(env, train_cfg, log_dir=None)
         obs = env.get_observations()
-        infos = policy_infos("expert", train_cfg["actor"], EXPERT_OBS, obs, tuple(cfg.terrains),
+        infos = policy_infos("expert", train_cfg["actor"], cfg.actor_obs, obs, tuple(cfg.terrains),
                              actuation=env.actuation)
         ctx.log_params({"terrains": ",".join(cfg.terrains), "num_envs": cfg.num_envs, "iterations": cfg.iterations,
                         **{f"ppo.{k}": v for k, v in cfg.ppo.model_dump().items()}})
@@ -40,7 +39,7 @@ class ExpertStage(Stage):
         checkpoint = ctx.checkpoint_path()
         curves = resume(runner, checkpoint, env)
         if not curves and (start := ctx.inputs.get("init_from")) is not None:  # the paper starts low wall from climb
-            self._init_from(runner, start, obs, env.actuation, cfg.init_from_std)
+            self._init_from(runner, start, obs, env.actuation, cfg.init_from_std, cfg.actor_obs)
         curves = run_iterations(runner, env, cfg.iterations, ctx, checkpoint, curves,
                                 checkpoint_every=cfg.checkpoint_every, extra_infos=infos)
 
@@ -51,10 +50,14 @@ class ExpertStage(Stage):
                            env_spec=policy_env_spec(infos), metrics=metrics)
 
     @staticmethod
-    def _init_from(runner, start: InputArtifact, obs, actuation: dict, std: float | None = None) -> None:
+    def _init_from(runner, start: InputArtifact, obs, actuation: dict, std: float | None, actor_obs) -> None:
         path = Path(start.path) / POLICY_FILE
         ckpt = load_checkpoint(path)
-        check_layout(read_policy_infos(ckpt, path, "expert"), obs, f"init_from {start.ref}", actuation)
+        info = read_policy_infos(ckpt, path, "expert")
+        check_layout(info, obs, f"init_from {start.ref}", actuation)
+        if list(info["obs_groups"]) != list(actor_obs):  # more groups: their input weights start at zero
+            ckpt = {**ckpt, "actor_state_dict": widen_inputs(ckpt["actor_state_dict"], info["obs_groups"], actor_obs,
+                                                             obs, f"init_from {start.ref}")}
         # a policy-only checkpoint (`registry pack --policy-only`) has no critic: this one then starts fresh
         runner.alg.load(ckpt, {"actor": True, "critic": "critic_state_dict" in ckpt}, strict=True)
         if std is not None:
