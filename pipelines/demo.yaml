@@ -1,7 +1,7 @@
 # `make demo`: the paper's distill -> fine-tune -> evaluate, starting from trained experts instead of training them.
 # The experts (and the laptop run's fine-tuned student, for comparison) are committed in checkpoints/: made by
-# pipelines/laptop.yaml and packed with `parkour registry pack`, each with its lineage.json (checkpoints/README.md
-# says how to reproduce them). The `import` stages register them in this store; the distillation and fine-tuning
+# pipelines/laptop.yaml and laptop_continue.yaml, packed with `parkour registry pack`, each with its lineage.json
+# (checkpoints/README.md says how to reproduce them). The `import` stages register them in this store; the distillation and fine-tuning
 # here are short (a few minutes on 2 cores), so the demo's own student is far weaker than the laptop one.
 name: demo
 name_prefix: demo_
@@ -19,6 +19,7 @@ defaults:
   finetune:
     env:
       <<: *env
+      initial_max_row: 2  # start on the easier rows, not only row 0, where the students fail (laptop_continue.yaml)
       rewards:  # laptop.yaml's fine-tuning rewards
         only_positive: true
         unclipped: [termination, dont_wait, stand_at_target]
@@ -31,7 +32,7 @@ defaults:
 stages:
   expert_walk: {kind: import, config: {path: ../checkpoints/lt_expert_walk_tuned}}
   expert_climb: {kind: import, config: {path: ../checkpoints/lt_expert_climb}}
-  expert_jump: {kind: import, config: {path: ../checkpoints/lt_expert_jump}}
+  expert_jump: {kind: import, config: {path: ../checkpoints/lt_expert_jump4}}  # session 4's (laptop_continue.yaml)
   expert_tables: {kind: import, config: {path: ../checkpoints/lt_expert_tables}}
   laptop_finetune: {kind: import, config: {path: ../checkpoints/lt_finetune}}
 

@@ -53,7 +53,7 @@ defaults:
     env:
       <<: *env
       # robots start on rows 0-4 (legged_gym's max_init_terrain_level 5 of 10): on row 0 alone the foundation
-      # succeeded in 0 of 131 episodes (it does 34 % on walk at 0.3), so PPO saw no success to build on
+      # succeeded in 0 of 131 episodes (it does 22-34 % on walk at 0.3), so PPO saw no success to build on
       initial_max_row: 4
       rewards:
         only_positive: true
@@ -137,9 +137,13 @@ stages:
     kind: expert
     config: {terrains: {jump: 1.0}, env: {difficulty_ranges: {jump: [0.0, 0.3]}}}
     inputs: {init_from: "${expert_jump2}"}
-  expert_low_wall2:  # no success in 300 iterations: 400 more from where it stopped
+  expert_jump5:  # jump4: 55 / 53 / 48 % at difficulty 0 / 0.1 / 0.2; 300 more (run standalone, docs/results.md)
     kind: expert
-    config: {terrains: {low_wall: 1.0}, iterations: 400, init_from_std: null,
+    config: {terrains: {jump: 1.0}, env: {difficulty_ranges: {jump: [0.0, 0.3]}}}
+    inputs: {init_from: "${expert_jump4}"}
+  expert_low_wall2:  # no success in 300 iterations: 250 more from where it stopped
+    kind: expert
+    config: {terrains: {low_wall: 1.0}, iterations: 250, init_from_std: null,
              env: {difficulty_ranges: {low_wall: [0.0, 0.3]}}}
     inputs: {init_from: "${expert_low_wall}"}
   # tables with the lidar-like scan in the actor (on the elevation map alone a table top reads as a 0.93 m wall):
@@ -170,7 +174,7 @@ stages:
     kind: evaluate
     inputs:
       policies: ["${walk_start}", "${climb_start}", "${jump_start}", "${expert_jump2}", "${expert_jump4}",
-                 "${expert_low_wall2}", "${distill}", "${distill_noise01}", "${finetune}",
+                 "${expert_low_wall2}", "${expert_tables_scan}", "${distill}", "${distill_noise01}", "${finetune}",
                  "${finetune_down_stones_mix}", "${finetune_down_stones_alone}"]
     config:
       terrains: [walk, climb, jump, low_wall, parkour_line, scan, climb_down_stones, rock_pile, tables]
