@@ -32,7 +32,7 @@ defaults:
 stages:
   expert_walk: {kind: import, config: {path: ../checkpoints/lt_expert_walk_tuned}}
   expert_climb: {kind: import, config: {path: ../checkpoints/lt_expert_climb}}
-  expert_jump: {kind: import, config: {path: ../checkpoints/lt_expert_jump4}}  # session 4's (laptop_continue.yaml)
+  expert_jump: {kind: import, config: {path: ../checkpoints/lt_expert_jump5}}  # session 4 (laptop_continue.yaml)
   expert_tables: {kind: import, config: {path: ../checkpoints/lt_expert_tables}}
   laptop_finetune: {kind: import, config: {path: ../checkpoints/lt_finetune}}
 

@@ -169,6 +169,37 @@ stages:
       iterations: 250
       action_noise_std: 0.1
 
+  # the chain again with the improved jump expert as the jump teacher (run standalone, docs/results.md)
+  distill2:
+    kind: distill
+    inputs: {experts: ["${walk_start}", "${climb_start}", "${expert_jump5}"]}
+    config:
+      terrains: {walk: 1.0, climb: 1.0, jump: 1.0}
+      num_envs: 128
+      iterations: 250
+      action_noise_std: 0.2
+  finetune2:
+    kind: finetune
+    inputs: {start: "${distill2}"}
+    config:
+      terrains: {walk: 0.3, climb: 0.2, jump: 0.2, parkour_line: 0.15, scan: 0.15}
+      num_envs: 128
+      critic_warmup_iterations: 15
+      iterations: 80
+      learning_rate: 1.0e-4
+      init_std: 0.15
+
+  evaluate2:  # the second chain beside the first (run standalone, docs/results.md)
+    kind: evaluate
+    inputs:
+      policies: ["${expert_jump5}", "${distill}", "${distill2}", "${finetune}", "${finetune2}"]
+    config:
+      terrains: [walk, climb, jump, tables, parkour_line]
+      difficulty: 0.3
+      terrain_difficulty: {climb: 0.1, jump: 0.1, parkour_line: 0.1, tables: 0.15}
+      episodes: 40
+      num_envs: 40
+
   # Table 3 where the experts succeed: walk at 0.3, the obstacles a third into their laptop ranges
   evaluate:
     kind: evaluate
