@@ -147,7 +147,7 @@ stages:
              env: {difficulty_ranges: {low_wall: [0.0, 0.3]}}}
     inputs: {init_from: "${expert_low_wall}"}
   # tables with the lidar-like scan in the actor (on the elevation map alone a table top reads as a 0.93 m wall):
-  # started from walk, the scan's input weights at zero (run standalone beside this pipeline: docs/probes/tables_scan.yaml)
+  # started from walk, the scan's input weights at zero
   expert_tables_scan:
     kind: expert
     config:

@@ -50,7 +50,8 @@ class ExpertStage(Stage):
                            env_spec=policy_env_spec(infos), metrics=metrics)
 
     @staticmethod
-    def _init_from(runner, start: InputArtifact, obs, actuation: dict, std: float | None, actor_obs) -> None:
+    def _init_from(runner, start: InputArtifact, obs, actuation: dict, std: float | None,
+                   actor_obs: tuple[str, ...]) -> None:
         path = Path(start.path) / POLICY_FILE
         ckpt = load_checkpoint(path)
         info = read_policy_infos(ckpt, path, "expert")
