@@ -76,16 +76,19 @@ class Canvas:
     def stones(self, region: np.ndarray, x_span: tuple[float, float], stone: float, gap: float, pit: float,
                rng: np.random.Generator, top: float = 0.0, height_jitter: float = 0.0,
                pos_jitter: float = 0.0) -> None:
-        """Sink `region` to -pit, then raise square stones (side `stone`, spaced by `gap`) back to about `top`.
+        """Sink `region` to -pit, then raise square stones (side at least `stone`, spaced by `gap`) back to about
+        `top`.
 
-        The stone grid is centred in x_span with at least one gap before the first row and after the last, and
-        centred in y; stone heights and positions jitter uniformly.
+        The rows of stones fill x_span with exactly one `gap` before the first row and after the last: the stones
+        widen to take up what is left over (left to the end gaps, it made 0.33 m trenches at difficulty 0 that
+        the walk expert fell into). The grid is centred in y; stone heights and positions jitter uniformly.
         """
         self.h[region] = -pit
+        length = x_span[1] - x_span[0]
+        nx = max(1, int((length - gap) // (stone + gap)))
+        stone = max(stone, (length - (nx + 1) * gap) / nx)
         pitch = stone + gap
-        span = x_span[1] - x_span[0] - gap  # a gap before the first row and after the last one
-        nx = max(1, int(span // pitch))
-        xs = x_span[0] + gap + (span - nx * pitch) / 2 + stone / 2 + pitch * np.arange(nx)
+        xs = x_span[0] + gap + stone / 2 + pitch * np.arange(nx)
         ny = int(np.ceil(self.size / pitch)) + 1
         ys = pitch * (np.arange(ny) - (ny - 1) / 2)
         for x in xs:

@@ -167,6 +167,20 @@ def test_obstacles_scale_with_difficulty():
         assert top_surface(measure(name, 0.0)).max() < top_surface(measure(name, 1.0)).max(), name
 
 
+def test_stepping_stones_gaps_are_the_difficultys_including_the_first_and_last():
+    # the stones fill the pit: the gap before the first row is no wider than the others (it once took up the
+    # leftover, a 0.33 m trench at difficulty 0)
+    for d, gap in ((0.0, 0.05), (0.3, 0.14)):
+        tile = _tile("stepping_stones", d, seed=2)
+        widest = []
+        for y in np.arange(-1.0, 1.0, 0.05):  # some line along x crosses a row of stones, not only gaps
+            pit = np.append(_x_profile(tile, y) < -0.3, False)
+            edges = np.flatnonzero(np.diff(np.concatenate([[0], pit.astype(int)])))
+            runs = edges[1::2] - edges[0::2]
+            widest.append(runs.max() * RESOLUTION)
+        assert min(widest) <= gap + 2 * RESOLUTION, (d, min(widest))
+
+
 def test_catalogue_lists_the_paper_sets():
     sets = {i.name: i.set for i in list_terrains()}
     assert all(sets[n] == "expert" for n in EXPERT)
