@@ -36,6 +36,7 @@ def bench_train(cfg: ExpertConfig, ctx, iterations: int = 5) -> dict:
     steps = cfg.ppo.num_steps_per_env * cfg.num_envs
     return {
         "num_envs": cfg.num_envs, "terrains": list(cfg.terrains), "symmetry": cfg.ppo.symmetry,
+        "mixed_precision": cfg.ppo.mixed_precision,
         "iterations": iterations, "steps_per_iteration": steps,
         "collect_steps_per_s": round(collect, 1), "iteration_steps_per_s": round(whole, 1),
         "ratio": round(whole / collect, 3), "update_s": round(steps / whole - steps / collect, 3),

@@ -19,7 +19,7 @@ from sim.config import FrozenModel
 from sim.layout import CRITIC_OBS, EXPERT_OBS, STUDENT_OBS
 from stages.settings import PPOSettings  # the shared PPO hyper-parameters (the expert config's `ppo:` block)
 
-PPO_CLASS = "rsl_rl.algorithms:PPO"
+PPO_CLASS = "stages.ppo:ExpertPPO"  # rsl_rl PPO less a redundant actor pass (stages/ppo.py)
 DISTILLATION_CLASS = "stages.teacher:MultiExpertDistillation"  # rsl_rl Distillation + per-terrain imitation error
 MLP_CLASS = "rsl_rl.models:MLPModel"
 GAUSSIAN_CLASS = "rsl_rl.modules:GaussianDistribution"
@@ -118,6 +118,7 @@ def _ppo_algorithm(ppo: PPOSettings, symmetric: bool) -> dict[str, Any]:
         "value_loss_coef": ppo.value_loss_coef, "entropy_coef": ppo.entropy_coef,
         "learning_rate": ppo.learning_rate, "schedule": ppo.schedule, "desired_kl": ppo.desired_kl,
         "max_grad_norm": ppo.max_grad_norm, "use_clipped_value_loss": getattr(ppo, "use_clipped_value_loss", True),
+        "use_mixed_precision": bool(getattr(ppo, "mixed_precision", False)),
         "rnd_cfg": None,
         "symmetry_cfg": {"data_augmentation_func": MIRROR_FUNC, "use_data_augmentation": augment,
                          "use_mirror_loss": mirror_loss > 0, "mirror_loss_coeff": mirror_loss} if symmetric else None,

@@ -36,6 +36,9 @@ class PPOSettings(FrozenModel):
     # ratios far from 1 on half the batch (measured in docs/results.md). The mirror loss has no such assumption.
     symmetry_augmentation: bool = True
     mirror_loss_coeff: float = Field(0.0, ge=0)
+    # rsl_rl's bf16 autocast of the update (the collection stays fp32): ~2x faster matmuls on a CPU with AVX-512
+    # BF16; the action means are rounded to bf16, so the first epoch's PPO ratios are 1 +- ~1 % (docs/results.md)
+    mixed_precision: bool = False
 
 
 def env_config(env: dict[str, Any], *, terrains: dict[str, float], num_envs: int, obs_groups: tuple[str, ...],

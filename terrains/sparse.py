@@ -7,7 +7,7 @@ The pit spans x ∈ [-2, 2] over the full width; missing a foothold means fallin
 | beams            | beam width      | 0.60 m       | 0.20 m       | one beam per lane, top at ground level       |
 | beams            | lateral offset  | 0.00 m       | 0.40 m       | beam end shifted ±offset in y (random sign)  |
 | beams            | pit depth       | 0.50 m       | 1.00 m       |                                             |
-| stepping_stones  | stone side      | 0.80 m       | 0.30 m       | square stones on a jittered grid             |
+| stepping_stones  | stone side      | 0.80 m       | 0.30 m       | square boxes on a jittered grid (at least)   |
 | stepping_stones  | gap             | 0.05 m       | 0.35 m       | between neighbouring stones                  |
 | stepping_stones  | height jitter   | 0.00 m       | ±0.10 m      | per stone                                    |
 | stepping_stones  | position jitter | 0.00 m       | ±0.05 m      | per stone, in x and y                        |
@@ -59,7 +59,8 @@ def stepping_stones(difficulty: float, rng: np.random.Generator, cfg: SteppingSt
     d = check_difficulty(difficulty)
     cfg = cfg or SteppingStonesConfig()
     c = Canvas()
+    stones: list = []  # boxes: a height field's gaps are V grooves that trap the feet (Canvas.stones)
     c.stones(c.rect(*cfg.pit_x), cfg.pit_x, lerp(cfg.stone_range, d), lerp(cfg.gap_range, d),
              lerp(cfg.pit_depth_range, d), rng, height_jitter=lerp(cfg.height_jitter_range, d),
-             pos_jitter=lerp(cfg.pos_jitter_range, d))
-    return finish("stepping_stones", d, c.h, [], cfg, rng, extra_time=1.5)
+             pos_jitter=lerp(cfg.pos_jitter_range, d), boxes=stones)
+    return finish("stepping_stones", d, c.h, stones, cfg, rng, extra_time=1.5)

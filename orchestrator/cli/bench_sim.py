@@ -47,6 +47,7 @@ def register(app: typer.Typer) -> None:
         num_envs: int = typer.Option(None, "--num-envs", help="override the config's num_envs"),
         iterations: int = typer.Option(5, "--iterations", help="PPO iterations to time (after one warm-up)"),
         threads: int = typer.Option(2, "--threads", help="torch threads for the update"),
+        mixed_precision: bool = typer.Option(False, "--mixed-precision", help="bf16 update (ppo.mixed_precision)"),
         as_json: bool = typer.Option(False, "--json", help="print one JSON line"),
     ) -> None:
         """Steps/s of collection and of the whole PPO iteration (default: walk, 256 envs); target: iteration >= 0.6 x
@@ -67,6 +68,8 @@ def register(app: typer.Typer) -> None:
             fail(str(e))
         if num_envs:
             cfg = cfg.model_copy(update={"num_envs": num_envs})
+        if mixed_precision:
+            cfg = cfg.model_copy(update={"ppo": cfg.ppo.model_copy(update={"mixed_precision": True})})
         with tempfile.TemporaryDirectory(prefix="parkour-bench-") as wd, \
                 contextlib.redirect_stdout(sys.stderr):  # rsl_rl prints its models: keep stdout to the result
             result = bench_train(cfg, WorkerContext(Path(wd), {}, threads), iterations=iterations)

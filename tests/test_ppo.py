@@ -1,0 +1,82 @@
+"""stages.ppo.ExpertPPO: rsl_rl's PPO update, bit for bit, without the extra actor pass of the symmetry loss."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import pytest
+import torch
+from tensordict import TensorDict
+
+from rsl_rl.algorithms import PPO
+from sim import layout as L
+from stages.ppo import ExpertPPO
+from stages.rl_config import expert_ppo_cfg
+from stages.settings import PPOSettings
+
+N, T = 16, 4
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
+
+
+def _obs(gen: torch.Generator) -> TensorDict:
+    return TensorDict({g: torch.randn(N, *L.group_shape(g), generator=gen) for g in L.GROUPS}, batch_size=[N])
+
+
+def _collected(alg_class, ppo: PPOSettings):
+    """The algorithm built from the expert config with `alg_class`, its storage filled with T random steps."""
+    cfg = expert_ppo_cfg(ppo)
+    cfg["multi_gpu"] = None
+    cfg["algorithm"]["class_name"] = f"{alg_class.__module__}:{alg_class.__name__}"
+    torch.manual_seed(0)
+    gen = torch.Generator().manual_seed(1)
+    obs = _obs(gen)
+    alg = alg_class.construct_algorithm(obs, SimpleNamespace(num_envs=N, num_actions=L.NUM_JOINTS), cfg, "cpu")
+    assert type(alg) is alg_class
+    with torch.inference_mode():
+        for _ in range(T):
+            alg.act(obs)
+            obs = _obs(gen)
+            alg.process_env_step(obs, torch.randn(N, generator=gen), torch.zeros(N), {})
+        alg.compute_returns(obs)
+    return alg
+
+
+@pytest.mark.parametrize("mirror_loss", [0.0, 0.5])
+def test_expert_ppo_updates_exactly_like_rsl_rl(mirror_loss):
+    ppo = PPOSettings(num_steps_per_env=T, num_learning_epochs=2, num_mini_batches=2, actor_hidden_dims=(32, 16),
+                      critic_hidden_dims=(32, 16), init_std=0.3, mirror_loss_coeff=mirror_loss)
+    ours, theirs = _collected(ExpertPPO, ppo), _collected(PPO, ppo)
+    assert type(ours.symmetry) is not type(theirs.symmetry)
+    torch.manual_seed(2)  # the mini-batch order
+    ours_losses = ours.update()
+    torch.manual_seed(2)
+    their_losses = theirs.update()
+    assert ours_losses.keys() == their_losses.keys() and "symmetry" in ours_losses
+    for k in ours_losses:
+        assert ours_losses[k] == pytest.approx(their_losses[k], rel=1e-5, abs=1e-7), k
+    for (name, a), b in zip(ours.actor.state_dict().items(), theirs.actor.state_dict().values()):
+        torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-6, msg=name)
+
+
+def _log_ratio(alg) -> torch.Tensor:
+    """log pi_new - log pi_old over the stored batch before any optimizer step, with the update's arithmetic."""
+    obs, actions = alg.storage.observations.flatten(0, 1), alg.storage.actions.flatten(0, 1)
+    with torch.inference_mode(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=alg.use_mixed_precision):
+        alg.actor(obs, stochastic_output=True)
+        fresh = alg.actor.get_output_log_prob(actions)
+    return fresh - alg.storage.actions_log_prob.flatten()
+
+
+def test_mixed_precision_updates_in_bf16_with_ratios_near_one():
+    ppo = PPOSettings(num_steps_per_env=T, num_learning_epochs=1, num_mini_batches=1, actor_hidden_dims=(64, 32),
+                      critic_hidden_dims=(64, 32), init_std=0.15, mixed_precision=True)
+    alg = _collected(ExpertPPO, ppo)
+    assert alg.use_mixed_precision
+    # the means rounded to bf16 move the ratios off 1: ~1 % typically, well inside PPO's clip range
+    err = _log_ratio(alg).abs()
+    assert 0 < float(err.mean()) < 0.02 and float(err.max()) < 0.5 * ppo.clip_param
+    before = [p.clone() for p in alg.actor.parameters()]
+    losses = alg.update()
+    assert all(torch.isfinite(torch.tensor(v)) for v in losses.values())
+    assert all(p.dtype == torch.float32 for p in alg.actor.parameters())  # fp32 master weights
+    assert any(not torch.equal(a, b) for a, b in zip(before, alg.actor.parameters()))
