@@ -57,6 +57,9 @@ def parse_yaml(text: str, file: str) -> YamlDoc:
     loader = yaml.SafeLoader(text)
     try:
         node = loader.get_single_node()
+        lines: dict[tuple, int] = {}
+        if node is not None:  # before construction, which flattens `<<` merges into the mapping (an override of a
+            _walk(node, (), lines, file)  # merged key would read as a duplicate)
         data = loader.construct_document(node) if node is not None else None
     except yaml.MarkedYAMLError as e:
         mark = e.problem_mark or e.context_mark
@@ -66,9 +69,6 @@ def parse_yaml(text: str, file: str) -> YamlDoc:
         raise PipelineError(f"YAML error: {e}", file) from None
     finally:
         loader.dispose()
-    lines: dict[tuple, int] = {}
-    if node is not None:
-        _walk(node, (), lines, file)
     return YamlDoc(file=file, text=text, data=data, lines=lines, node=node)
 
 

@@ -54,3 +54,24 @@ stages:
     kind: expert
     config: {terrains: {jump: 1.0}, env: {difficulty_ranges: {jump: [0.0, 0.2]}}}
     inputs: {init_from: "${jump5_start}"}
+
+  # A/B of ppo.mixed_precision (bf16 update, ~1.5x faster): laptop.yaml's climb expert, 150 iterations each way,
+  # the same seed; compare the curves and the evaluation (docs/results.md)
+  climb_fp32:
+    kind: expert
+    config:
+      terrains: {climb: 1.0}
+      iterations: 150
+      init_from_std: 0.2
+      ppo: {entropy_coef: 0.001}
+      env: {difficulty_ranges: {climb: [0.0, 0.3]}}
+    inputs: {init_from: "${walk_start}"}
+  climb_bf16:
+    kind: expert
+    config:
+      terrains: {climb: 1.0}
+      iterations: 150
+      init_from_std: 0.2
+      ppo: {entropy_coef: 0.001, mixed_precision: true}
+      env: {difficulty_ranges: {climb: [0.0, 0.3]}}
+    inputs: {init_from: "${walk_start}"}

@@ -138,6 +138,22 @@ BAD = {
 }
 
 
+def test_a_merged_mapping_can_be_overridden(tmp_path):
+    # YAML's `<<` merge: explicit keys win over merged ones, which is not a duplicate key
+    p = load_pipeline(write(tmp_path, """\
+        stages:
+          a:
+            kind: t_expert
+            config: &base {value: 1, steps: 3}
+          b:
+            kind: t_expert
+            config:
+              <<: *base
+              value: 5
+        """))
+    assert p.stages["b"].config.value == 5.0 and p.stages["b"].config.steps == 3
+
+
 @pytest.mark.parametrize("case", sorted(BAD))
 def test_bad_pipeline_is_one_line_with_file_line_and_field(tmp_path, case):
     text, line, expected = BAD[case]
@@ -249,6 +265,8 @@ def test_laptop_pipeline_keeps_each_obstacle_on_its_laptop_range():
 def test_laptop_walk_pipeline_is_what_the_committed_walk_expert_came_from():
     import json
 
+    from stages.settings import PPOSettings
+
     p = load_pipeline(PIPELINES / "laptop_walk.yaml")
     assert p.stages["expert_walk_continued"].upstream() == ["expert_walk"]
     lineage = json.loads((PIPELINES.parent / "checkpoints" / "lt_expert_walk" / "lineage.json").read_text())
@@ -256,7 +274,11 @@ def test_laptop_walk_pipeline_is_what_the_committed_walk_expert_came_from():
     for record, sid in zip(lineage, ("expert_walk_continued", "expert_walk")):
         config = p.stages[sid].config.model_dump(mode="json")
         for key in ("iterations", "num_envs", "env", "ppo", "seed"):
-            assert record["config"][key] == config[key], (sid, key)
+            mine = config[key]
+            if key == "ppo":  # settings added since (at their defaults) are not in the older record
+                assert all(mine[k] == PPOSettings.model_fields[k].default for k in set(mine) - set(record["config"][key]))
+                mine = {k: v for k, v in mine.items() if k in record["config"][key]}
+            assert record["config"][key] == mine, (sid, key)
 
 
 def test_demo_starts_from_committed_checkpoints_of_at_most_5_mb():
