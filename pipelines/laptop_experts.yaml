@@ -35,11 +35,34 @@ defaults:
       num_learning_epochs: 4
       actor_hidden_dims: [256, 128, 64]
       critic_hidden_dims: [256, 128, 64]
+  distill:
+    env: &env
+      pd_stiffness: 150.0
+      pd_damping: 4.0
+      joint_velocity_termination: false
+      termination_tilt_deg: 70.0
+      num_rows: 10
+      difficulty_ranges: &laptop_ranges  # the experts' training ranges
+        climb: [0.0, 0.3]
+        jump: [0.0, 0.2]
+        stepping_stones: [0.0, 0.3]
+        low_wall: [0.0, 0.3]
+        parkour_line: [0.0, 0.3]
+        climb_down_stones: [0.0, 0.3]
+  finetune:
+    env:
+      <<: *env
+      initial_max_row: 4  # as laptop_continue.yaml: on row 0 alone the foundation never succeeded
+      rewards:
+        only_positive: true
+        unclipped: [termination, dont_wait, stand_at_target]
+        weights: {termination: 0.0}
   evaluate:
     env: {pd_stiffness: 150.0, pd_damping: 4.0, joint_velocity_termination: false, termination_tilt_deg: 70.0}
 
 stages:
   walk_start: {kind: import, config: {path: ../checkpoints/lt_expert_walk_tuned}}
+  climb_start: {kind: import, config: {path: ../checkpoints/lt_expert_climb}}
   jump5_start: {kind: import, config: {path: ../checkpoints/lt_expert_jump5}}
 
   expert_stones:
@@ -75,3 +98,58 @@ stages:
       ppo: {entropy_coef: 0.001, mixed_precision: true}
       env: {difficulty_ranges: {climb: [0.0, 0.3]}}
     inputs: {init_from: "${walk_start}"}
+
+  # the walk expert on the upper half of its range only (stairs 0.11-0.20 m, slopes 0.22-0.40 rad): it reached
+  # 9 % at difficulty 0.6 and 0 % at 0.9 on the full-range curriculum, whose robots rarely got that far up
+  expert_walk_hard:
+    kind: expert
+    config:
+      terrains: {walk: 1.0}
+      iterations: 400
+      init_from_std: 0.2
+      ppo: {entropy_coef: 0.001}
+      env: {difficulty_ranges: {walk: [0.4, 1.0]}}
+    inputs: {init_from: "${walk_start}"}
+  expert_stones2:  # success was still rising (0.09 at iteration 225 of 300): 500 more from where it stopped
+    kind: expert
+    config:
+      terrains: {stepping_stones: 1.0}
+      iterations: 500
+      init_from_std: null
+      ppo: {entropy_coef: 0.001}
+      env: {difficulty_ranges: {stepping_stones: [0.0, 0.3]}}
+    inputs: {init_from: "${expert_stones}"}
+
+  # the chain with the session's experts: the committed walk and climb experts, jump6 and the stones expert
+  distill3:
+    kind: distill
+    inputs: {experts: ["${walk_start}", "${climb_start}", "${expert_jump6}", "${expert_stones2}"]}
+    config:
+      terrains: {walk: 1.0, climb: 1.0, jump: 1.0, stepping_stones: 1.0}
+      num_envs: 128
+      iterations: 250
+      action_noise_std: 0.2
+  finetune3:
+    kind: finetune
+    inputs: {start: "${distill3}"}
+    config:
+      terrains: {walk: 0.25, climb: 0.2, jump: 0.2, stepping_stones: 0.1, parkour_line: 0.15, scan: 0.1}
+      num_envs: 128
+      critic_warmup_iterations: 15
+      iterations: 80
+      learning_rate: 1.0e-4
+      init_std: 0.15
+  # Table 3: walk at 0.3, each obstacle where its expert is at 80 % or more (climb, jump 0.1; stones 0)
+  evaluate3:
+    kind: evaluate
+    inputs:
+      policies: ["${walk_start}", "${climb_start}", "${expert_jump6}", "${expert_stones2}", "${expert_walk_hard}",
+                 "${distill3}", "${finetune3}"]
+    config:
+      terrains: [walk, climb, jump, stepping_stones, tables, rock_pile, low_wall, parkour_line, scan,
+                 climb_down_stones]
+      difficulty: 0.3
+      terrain_difficulty: {climb: 0.1, jump: 0.1, stepping_stones: 0.0, low_wall: 0.1, parkour_line: 0.1,
+                           climb_down_stones: 0.1, rock_pile: 0.1, tables: 0.15}
+      episodes: 64
+      num_envs: 64
