@@ -1,6 +1,6 @@
 # `make demo`: the paper's distill -> fine-tune -> evaluate, starting from trained experts instead of training them.
 # The experts (and the laptop run's fine-tuned student, for comparison) are committed in checkpoints/: made by
-# pipelines/laptop.yaml and laptop_continue.yaml, packed with `parkour registry pack`, each with its lineage.json
+# pipelines/laptop.yaml, laptop_continue.yaml and laptop_experts.yaml, packed with `parkour registry pack`, each with its lineage.json
 # (checkpoints/README.md says how to reproduce them). The `import` stages register them in this store; the distillation and fine-tuning
 # here are short (a few minutes on 2 cores), so the demo's own student is far weaker than the laptop one.
 name: demo
@@ -15,7 +15,7 @@ defaults:
       joint_velocity_termination: false
       termination_tilt_deg: 70.0
       num_rows: 5
-      difficulty_ranges: {climb: [0.0, 0.3], jump: [0.0, 0.3], tables: [0.0, 0.5], parkour_line: [0.0, 0.3]}
+      difficulty_ranges: {climb: [0.0, 0.3], jump: [0.0, 0.2], tables: [0.0, 0.5], parkour_line: [0.0, 0.3]}
   finetune:
     env:
       <<: *env
@@ -27,12 +27,13 @@ defaults:
   evaluate:
     env: {pd_stiffness: 150.0, pd_damping: 4.0, joint_velocity_termination: false, termination_tilt_deg: 70.0}
     # a third of the way into each laptop range (laptop.yaml's evaluate_easy): at the top every rate reads 0
-    terrain_difficulty: {climb: 0.1, jump: 0.1, tables: 0.15, parkour_line: 0.1}
+    terrain_difficulty: {climb: 0.1, jump: 0.1, stepping_stones: 0.0, tables: 0.15, parkour_line: 0.1}
 
 stages:
   expert_walk: {kind: import, config: {path: ../checkpoints/lt_expert_walk_tuned}}
   expert_climb: {kind: import, config: {path: ../checkpoints/lt_expert_climb}}
-  expert_jump: {kind: import, config: {path: ../checkpoints/lt_expert_jump5}}  # session 4 (laptop_continue.yaml)
+  expert_jump: {kind: import, config: {path: ../checkpoints/lt_expert_jump6}}  # session 5 (laptop_experts.yaml)
+  expert_stones: {kind: import, config: {path: ../checkpoints/lt_expert_stones3}}  # session 5, evaluated only
   expert_tables: {kind: import, config: {path: ../checkpoints/lt_expert_tables}}
   laptop_finetune: {kind: import, config: {path: ../checkpoints/lt_finetune}}
 
@@ -59,10 +60,10 @@ stages:
   evaluate:
     kind: evaluate
     inputs:
-      policies: ["${expert_walk}", "${expert_climb}", "${expert_jump}", "${expert_tables}", "${distill}",
-                 "${finetune}", "${laptop_finetune}"]
+      policies: ["${expert_walk}", "${expert_climb}", "${expert_jump}", "${expert_stones}", "${expert_tables}",
+                 "${distill}", "${finetune}", "${laptop_finetune}"]
     config:
-      terrains: [walk, climb, jump, tables, parkour_line]
+      terrains: [walk, climb, jump, stepping_stones, tables, parkour_line]
       difficulty: 0.3
       episodes: 20
       num_envs: 20

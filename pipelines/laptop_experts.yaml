@@ -98,6 +98,26 @@ stages:
       ppo: {entropy_coef: 0.001, mixed_precision: true}
       env: {difficulty_ranges: {climb: [0.0, 0.3]}}
     inputs: {init_from: "${walk_start}"}
+  climb_fp32_seed1:  # the same pair with another seed
+    kind: expert
+    config:
+      seed: 1
+      terrains: {climb: 1.0}
+      iterations: 150
+      init_from_std: 0.2
+      ppo: {entropy_coef: 0.001}
+      env: {difficulty_ranges: {climb: [0.0, 0.3]}}
+    inputs: {init_from: "${walk_start}"}
+  climb_bf16_seed1:
+    kind: expert
+    config:
+      seed: 1
+      terrains: {climb: 1.0}
+      iterations: 150
+      init_from_std: 0.2
+      ppo: {entropy_coef: 0.001, mixed_precision: true}
+      env: {difficulty_ranges: {climb: [0.0, 0.3]}}
+    inputs: {init_from: "${walk_start}"}
 
   # the walk expert on the upper half of its range only (stairs 0.11-0.20 m, slopes 0.22-0.40 rad): it reached
   # 9 % at difficulty 0.6 and 0 % at 0.9 on the full-range curriculum, whose robots rarely got that far up
@@ -119,6 +139,15 @@ stages:
       ppo: {entropy_coef: 0.001}
       env: {difficulty_ranges: {stepping_stones: [0.0, 0.3]}}
     inputs: {init_from: "${expert_stones}"}
+  expert_stones3:  # 56 % at difficulty 0 after stones2 (training success 0.3-0.4, still rising): 500 more
+    kind: expert
+    config:
+      terrains: {stepping_stones: 1.0}
+      iterations: 500
+      init_from_std: null
+      ppo: {entropy_coef: 0.001}
+      env: {difficulty_ranges: {stepping_stones: [0.0, 0.3]}}
+    inputs: {init_from: "${expert_stones2}"}
 
   # the chain with the session's experts: the committed walk and climb experts, jump6 and the stones expert
   distill3:
@@ -143,13 +172,33 @@ stages:
   evaluate3:
     kind: evaluate
     inputs:
-      policies: ["${walk_start}", "${climb_start}", "${expert_jump6}", "${expert_stones2}", "${expert_walk_hard}",
-                 "${distill3}", "${finetune3}"]
+      policies: ["${walk_start}", "${climb_start}", "${expert_jump6}", "${expert_stones2}", "${expert_stones3}",
+                 "${expert_walk_hard}", "${distill3}", "${finetune3}"]
     config:
       terrains: [walk, climb, jump, stepping_stones, tables, rock_pile, low_wall, parkour_line, scan,
                  climb_down_stones]
       difficulty: 0.3
       terrain_difficulty: {climb: 0.1, jump: 0.1, stepping_stones: 0.0, low_wall: 0.1, parkour_line: 0.1,
                            climb_down_stones: 0.1, rock_pile: 0.1, tables: 0.15}
+      episodes: 64
+      num_envs: 64
+
+  # distill3 (four experts) did not transfer (0 % deterministic on walk, climb and jump; imitation loss 0.09 vs
+  # session 4's 0.015): the three experts without stepping stones, for comparison
+  distill4:
+    kind: distill
+    inputs: {experts: ["${walk_start}", "${climb_start}", "${expert_jump6}"]}
+    config:
+      terrains: {walk: 1.0, climb: 1.0, jump: 1.0}
+      num_envs: 128
+      iterations: 250
+      action_noise_std: 0.2
+  evaluate4:
+    kind: evaluate
+    inputs: {policies: ["${expert_jump6}", "${expert_stones3}", "${distill3}", "${distill4}"]}
+    config:
+      terrains: [walk, climb, jump, stepping_stones, tables, parkour_line]
+      difficulty: 0.3
+      terrain_difficulty: {climb: 0.1, jump: 0.1, stepping_stones: 0.0, parkour_line: 0.1, tables: 0.15}
       episodes: 64
       num_envs: 64
