@@ -1,4 +1,4 @@
-"""stages.ppo.ExpertPPO: rsl_rl's PPO update, bit for bit, without the extra actor pass of the symmetry loss."""
+"""stages.ppo.ExpertPPO: rsl_rl's PPO update (to float rounding) without the extra actor pass of the symmetry loss."""
 
 from __future__ import annotations
 

@@ -172,6 +172,8 @@ def test_stepping_stones_gaps_are_the_difficultys_including_the_first_and_last()
     # leftover, a 0.33 m trench at difficulty 0)
     for d, gap in ((0.0, 0.05), (0.3, 0.14)):
         tile = _tile("stepping_stones", d, seed=2)
+        # box stones standing on the pit floor: vertical sides, which a height field's one-cell gap lacks
+        assert tile.boxes and {round(b.bottom, 6) for b in tile.boxes} == {round(float(tile.heights.min()), 6)}
         widest = []
         for y in np.arange(-1.0, 1.0, 0.05):  # some line along x crosses a row of stones, not only gaps
             pit = np.append(_x_profile(tile, y) < -0.3, False)
