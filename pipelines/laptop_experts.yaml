@@ -202,3 +202,24 @@ stages:
       terrain_difficulty: {climb: 0.1, jump: 0.1, stepping_stones: 0.0, parkour_line: 0.1, tables: 0.15}
       episodes: 64
       num_envs: 64
+
+  # distill4's imitation loss blew up at iterations 25-75 (walk 0.05 -> 5.3) and settled 5x above session 4's:
+  # the same at a third of the learning rate
+  distill5:
+    kind: distill
+    inputs: {experts: ["${walk_start}", "${climb_start}", "${expert_jump6}"]}
+    config:
+      terrains: {walk: 1.0, climb: 1.0, jump: 1.0}
+      num_envs: 128
+      iterations: 250
+      action_noise_std: 0.2
+      distill: {learning_rate: 3.0e-4}
+  evaluate5:
+    kind: evaluate
+    inputs: {policies: ["${distill4}", "${distill5}"]}
+    config:
+      terrains: [walk, climb, jump, tables, parkour_line]
+      difficulty: 0.3
+      terrain_difficulty: {climb: 0.1, jump: 0.1, parkour_line: 0.1, tables: 0.15}
+      episodes: 64
+      num_envs: 64
