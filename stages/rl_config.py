@@ -109,8 +109,7 @@ def student_model_cfg(student: StudentSettings, distribution: dict | None) -> di
 
 
 def _ppo_algorithm(ppo: PPOSettings, symmetric: bool) -> dict[str, Any]:
-    mirror_loss = float(getattr(ppo, "mirror_loss_coeff", 0.0))
-    augment = bool(getattr(ppo, "symmetry_augmentation", True))
+    mirror_loss, augment = ppo.mirror_loss_coeff, ppo.symmetry_augmentation
     return {
         "class_name": PPO_CLASS,
         "num_learning_epochs": ppo.num_learning_epochs, "num_mini_batches": ppo.num_mini_batches,
@@ -118,7 +117,7 @@ def _ppo_algorithm(ppo: PPOSettings, symmetric: bool) -> dict[str, Any]:
         "value_loss_coef": ppo.value_loss_coef, "entropy_coef": ppo.entropy_coef,
         "learning_rate": ppo.learning_rate, "schedule": ppo.schedule, "desired_kl": ppo.desired_kl,
         "max_grad_norm": ppo.max_grad_norm, "use_clipped_value_loss": getattr(ppo, "use_clipped_value_loss", True),
-        "use_mixed_precision": bool(getattr(ppo, "mixed_precision", False)),
+        "use_mixed_precision": ppo.mixed_precision,
         "rnd_cfg": None,
         "symmetry_cfg": {"data_augmentation_func": MIRROR_FUNC, "use_data_augmentation": augment,
                          "use_mirror_loss": mirror_loss > 0, "mirror_loss_coeff": mirror_loss} if symmetric else None,
