@@ -58,7 +58,7 @@ def export_policy(artifact_dir: str | Path, fmt: str, out: str | Path) -> Path:
     if fmt == "torchscript":
         torch.jit.script(model.as_jit().cpu().eval()).save(str(policy_file))
     else:
-        onnx_model = model.as_onnx(verbose=False).cpu().eval()
+        onnx_model = model.as_onnx().cpu().eval()  # rsl-rl-lib 5.5.2 dropped as_onnx(verbose=...)
         torch.onnx.export(onnx_model, onnx_model.get_dummy_inputs(), str(policy_file), export_params=True,
                           opset_version=ONNX_OPSET, input_names=onnx_model.input_names,
                           output_names=onnx_model.output_names, dynamic_axes={"obs": {0: "batch"}}, dynamo=False)
