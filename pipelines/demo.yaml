@@ -20,10 +20,13 @@ defaults:
     env:
       <<: *env
       initial_max_row: 2  # start on the easier rows, not only row 0, where the students fail (laptop_continue.yaml)
-      rewards:  # laptop.yaml's fine-tuning rewards
+      rewards:  # the experts' own reward (laptop_experts.yaml): under laptop.yaml's fine-tuning reward (no velocity
+        # shaping, full penalties) a walk student fell from 70 to 20 %, under this one to 38 % (laptop_s6.yaml)
         only_positive: true
         unclipped: [termination, dont_wait, stand_at_target]
-        weights: {termination: 0.0}
+        exploration_fade_success: 1.0
+        penalty_start_scale: 0.1
+        weights: {velocity_to_target: 3.0, termination: 0.0}
   evaluate:
     env: {pd_stiffness: 150.0, pd_damping: 4.0, joint_velocity_termination: false, termination_tilt_deg: 70.0}
     # a third of the way into each laptop range (laptop.yaml's evaluate_easy): at the top every rate reads 0
@@ -36,6 +39,8 @@ stages:
   expert_stones: {kind: import, config: {path: ../checkpoints/lt_expert_stones3}}  # session 5, evaluated only
   expert_tables: {kind: import, config: {path: ../checkpoints/lt_expert_tables}}
   laptop_finetune: {kind: import, config: {path: ../checkpoints/lt_finetune}}
+  laptop_walk_student: {kind: import, config: {path: ../checkpoints/lt_distill_walk}}  # session 6, walk expert only
+  laptop_student: {kind: import, config: {path: ../checkpoints/lt_distill6}}  # session 6, walk + climb + jump6
 
   distill:
     kind: distill
@@ -56,12 +61,16 @@ stages:
       iterations: 15
       learning_rate: 1.0e-4
       init_std: 0.15
+      # KL-adaptive (rsl_rl's schedule): a walk student at 66 % fell to 38 % in 80 iterations at a fixed 1e-4 and to
+      # 52 % with this, which sat at its 1e-5 floor throughout (laptop_s6.yaml: finetune_walk2, finetune_walk3)
+      ppo: {schedule: adaptive, desired_kl: 0.01}
 
   evaluate:
     kind: evaluate
     inputs:
       policies: ["${expert_walk}", "${expert_climb}", "${expert_jump}", "${expert_stones}", "${expert_tables}",
-                 "${distill}", "${finetune}", "${laptop_finetune}"]
+                 "${distill}", "${finetune}", "${laptop_finetune}", "${laptop_walk_student}",
+                 "${laptop_student}"]
     config:
       terrains: [walk, climb, jump, stepping_stones, tables, parkour_line]
       difficulty: 0.3
