@@ -1,8 +1,8 @@
 # `make demo`: the paper's distill -> fine-tune -> evaluate, starting from trained experts instead of training them.
-# The experts (and the laptop run's fine-tuned student, for comparison) are committed in checkpoints/: made by
-# pipelines/laptop.yaml, laptop_continue.yaml and laptop_experts.yaml, packed with `parkour registry pack`, each with its lineage.json
+# The experts (and three laptop students, for comparison) are committed in checkpoints/: made by pipelines/laptop.yaml,
+# laptop_continue.yaml, laptop_experts.yaml and laptop_s6.yaml, packed with `parkour registry pack`, each with its lineage.json
 # (checkpoints/README.md says how to reproduce them). The `import` stages register them in this store; the distillation and fine-tuning
-# here are short (a few minutes on 2 cores), so the demo's own student is far weaker than the laptop one.
+# here are short (a few minutes on 2 cores), so the demo's own student is far weaker than the laptop ones.
 name: demo
 name_prefix: demo_
 executor: local

@@ -3,6 +3,8 @@
 # (walk, climb, jump6: each >= 80 % on its laptop range but walk) are distilled four times longer at a learning rate
 # between session 5's two, beside a walk-only student with the same settings: if that one matches its expert and
 # the three-expert one does not, the gap is the multi-expert mix, not the student's view of the terrain.
+# Then fine-tuning from those students (reward and step size), stages added as the results came in (each block says
+# why); results in docs/results.md ("Session 6").
 name: laptop_s6
 name_prefix: lt_
 executor: local
