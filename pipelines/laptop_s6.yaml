@@ -22,7 +22,12 @@ defaults:
       termination_tilt_deg: 70.0
       num_rows: 10
       difficulty_ranges: {climb: [0.0, 0.3], jump: [0.0, 0.2], parkour_line: [0.0, 0.3]}
-  finetune:
+  finetune:  # every fine-tuning here: 15 warm-up + 80 PPO iterations, 10x below the experts' learning rate
+    num_envs: 128
+    critic_warmup_iterations: 15
+    iterations: 80
+    learning_rate: 1.0e-4
+    init_std: 0.15
     env:
       <<: *env
       initial_max_row: 4
@@ -32,6 +37,7 @@ defaults:
         weights: {termination: 0.0}
   evaluate:
     env: {pd_stiffness: 150.0, pd_damping: 4.0, joint_velocity_termination: false, termination_tilt_deg: 70.0}
+    difficulty: 0.3
 
 stages:
   walk_start: {kind: import, config: {path: ../checkpoints/lt_expert_walk_tuned}}
@@ -58,17 +64,11 @@ stages:
     inputs: {start: "${distill_walk}"}
     config:
       terrains: {walk: 1.0}
-      num_envs: 128
-      critic_warmup_iterations: 15
-      iterations: 80
-      learning_rate: 1.0e-4
-      init_std: 0.15
   evaluate_walk:
     kind: evaluate
     inputs: {policies: ["${walk_start}", "${distill_walk}", "${finetune_walk}"]}
     config:
       terrains: [walk]
-      difficulty: 0.3
       episodes: 128
       num_envs: 64
 
@@ -78,7 +78,6 @@ stages:
     inputs: {policies: ["${walk_start}", "${climb_start}", "${jump6_start}", "${distill_walk}", "${distill6}"]}
     config:
       terrains: [walk, climb, jump, tables, parkour_line]
-      difficulty: 0.3
       terrain_difficulty: {climb: 0.1, jump: 0.1, parkour_line: 0.1, tables: 0.15}
       episodes: 64
       num_envs: 64
@@ -92,11 +91,6 @@ stages:
     inputs: {start: "${distill_walk}"}
     config:
       terrains: {walk: 1.0}
-      num_envs: 128
-      critic_warmup_iterations: 15
-      iterations: 80
-      learning_rate: 1.0e-4
-      init_std: 0.15
       env:
         rewards: &expert_rewards
           only_positive: true
@@ -109,11 +103,10 @@ stages:
     inputs: {policies: ["${distill_walk}", "${finetune_walk2}"]}
     config:
       terrains: [walk]
-      difficulty: 0.3
       episodes: 128
       num_envs: 64
 
-  # finetune_walk2 held longer but its mean reward still fell after iteration ~24 (0.09 -> 0.045): PPO lowering its
+  # finetune_walk2 held longer but its mean step reward still fell after iteration ~25 (0.08 -> 0.04-0.06): PPO lowering its
   # own objective. The same with rsl_rl's adaptive schedule (KL target 0.01, starting at 1e-4): if the step size is
   # the problem, the learning rate it settles at says by how much
   finetune_walk3:
@@ -121,11 +114,6 @@ stages:
     inputs: {start: "${distill_walk}"}
     config:
       terrains: {walk: 1.0}
-      num_envs: 128
-      critic_warmup_iterations: 15
-      iterations: 80
-      learning_rate: 1.0e-4
-      init_std: 0.15
       ppo: {schedule: adaptive, desired_kl: 0.01}
       env: {rewards: *expert_rewards}
   evaluate_walk3:
@@ -133,11 +121,10 @@ stages:
     inputs: {policies: ["${distill_walk}", "${finetune_walk3}"]}
     config:
       terrains: [walk]
-      difficulty: 0.3
       episodes: 128
       num_envs: 64
 
-  # distill6 walks (50 % against its expert's 66) and runs the unseen parkour line (75 %, every expert 0-8 %), but
+  # distill6 walks (50 % against its expert's 66) and runs the unseen parkour line (75 %, every expert 0-3 %), but
   # climbs and jumps only with its collection noise (climb 3 % mean, 73 % sampled): the paper's fine-tuning, with
   # what finetune_walk3 found (the experts' reward, KL-adaptive steps)
   finetune6:
@@ -145,11 +132,6 @@ stages:
     inputs: {start: "${distill6}"}
     config:
       terrains: {walk: 0.3, climb: 0.25, jump: 0.25, parkour_line: 0.2}
-      num_envs: 128
-      critic_warmup_iterations: 15
-      iterations: 80
-      learning_rate: 1.0e-4
-      init_std: 0.15
       ppo: {schedule: adaptive, desired_kl: 0.01}
       env: {rewards: *expert_rewards}
   evaluate6b:
@@ -157,7 +139,6 @@ stages:
     inputs: {policies: ["${distill6}", "${finetune6}"]}
     config:
       terrains: [walk, climb, jump, tables, parkour_line]
-      difficulty: 0.3
       terrain_difficulty: {climb: 0.1, jump: 0.1, parkour_line: 0.1, tables: 0.15}
       episodes: 64
       num_envs: 64

@@ -102,7 +102,7 @@ class StudentModel(MLPModel):
     def as_jit(self) -> nn.Module:
         raise NotImplementedError("TorchScript export of StudentModel is not provided; save its state_dict instead")
 
-    def as_onnx(self) -> nn.Module:
+    def as_onnx(self, verbose: bool = False) -> nn.Module:
         raise NotImplementedError("ONNX export of StudentModel is not provided; save its state_dict instead")
 
     # --- internals ---------------------------------------------------------------------------------------------------
