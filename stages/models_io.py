@@ -18,6 +18,7 @@ from tensordict import TensorDict
 from sim.layout import GROUPS, layout_hash
 
 POLICY_KINDS = ("expert", "student")
+STUDENT_KINDS = ("foundation", "finetuned")  # artifact kinds that hold a student
 
 
 def obs_layout(obs: TensorDict, groups: list[str] | tuple[str, ...]) -> dict[str, list[int]]:
@@ -124,3 +125,31 @@ def load_student_weights(actor: nn.Module, checkpoint: dict, source: str | Path 
 def load_checkpoint(path: str | Path) -> dict:
     # rsl_rl checkpoints hold plain Python objects (infos); they are our own files, not untrusted input.
     return torch.load(path, map_location="cpu", weights_only=False)
+
+
+def student_start(inputs: dict[str, Any], stage: str, required: bool = True):
+    """The `start` input of a stage that continues a student (fine-tuning, continued distillation), checked."""
+    start = inputs.get("start")
+    if isinstance(start, list):
+        if len(start) > 1 or (required and not start):
+            raise ValueError(f"{stage}: input 'start' takes one artifact, got {len(start)}")
+        start = start[0] if start else None
+    if start is None:
+        if required:
+            raise ValueError(f"{stage}: input 'start' is missing (a foundation or finetuned artifact)")
+        return None
+    if start.kind and start.kind not in STUDENT_KINDS:
+        raise ValueError(f"{stage}: inputs.start {start.ref} is an artifact of kind {start.kind!r}, not a student; "
+                         f"{stage} starts from one of {STUDENT_KINDS}")
+    return start
+
+
+def read_student_start(start, stage: str, policy_file: str) -> tuple[dict, dict, Path]:
+    """The start checkpoint and its policy metadata; refuses anything that is not a student."""
+    path = Path(start.path) / policy_file
+    ckpt = load_checkpoint(path)
+    try:
+        info = read_policy_infos(ckpt, path, "student")
+    except ValueError as e:
+        raise ValueError(f"{stage}: inputs.start {start.ref} is not a student: {e}") from None
+    return ckpt, info, path

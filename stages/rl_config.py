@@ -138,9 +138,10 @@ def expert_ppo_cfg(ppo: PPOSettings = PPOSettings(), actor_obs: tuple[str, ...] 
 
 
 def distill_cfg(distill: DistillSettings, student: StudentSettings, experts: list[dict[str, Any]],
-                terrain_names: list[str]) -> dict[str, Any]:
+                terrain_names: list[str], start_model_cfg: dict[str, Any] | None = None) -> dict[str, Any]:
     """Multi-expert DAgger: `experts` are `stages.teacher.ExpertCheckpoint.spec`s, `terrain_names` the world's terrain
-    list (the index `terrain_id` holds)."""
+    list (the index `terrain_id` holds). `start_model_cfg` (a student checkpoint's model cfg) rebuilds that student
+    exactly, with the distillation's fixed noise; `student` is then ignored."""
     teacher_obs = list(dict.fromkeys(g for e in experts for g in e["obs_groups"])) + [TERRAIN_GROUP]
     algorithm = {"class_name": DISTILLATION_CLASS, **distill.model_dump(include={
         "num_learning_epochs", "gradient_length", "learning_rate", "max_grad_norm", "loss_type"})}
@@ -148,7 +149,8 @@ def distill_cfg(distill: DistillSettings, student: StudentSettings, experts: lis
                "terrain_names": list(terrain_names), "terrain_group": TERRAIN_GROUP}
     return _runner(distill.num_steps_per_env, {"student": list(STUDENT_OBS), "teacher": teacher_obs},
                    algorithm=algorithm,
-                   student=student_model_cfg(student, _gaussian(distill.action_noise_std, learn_std=False)),
+                   student=_student_actor(student, _gaussian(distill.action_noise_std, learn_std=False),
+                                          start_model_cfg),
                    teacher=teacher)
 
 
@@ -161,15 +163,21 @@ def finetune_cfg(finetune: FinetuneSettings = FinetuneSettings(), student: Stude
     distribution of the fine-tuning init std; `student` is then ignored.
     """
     ppo = finetune.ppo
-    if start_model_cfg is None:
-        actor = student_model_cfg(student, _gaussian(ppo.init_std))
-    elif start_model_cfg.get("class_name") != STUDENT_CLASS:
-        raise ValueError(f"fine-tuning needs a student ({STUDENT_CLASS}); the start checkpoint holds "
-                         f"{start_model_cfg.get('class_name')!r}")
-    else:
-        actor = {**start_model_cfg, "distribution_cfg": _gaussian(ppo.init_std)}
+    actor = _student_actor(student, _gaussian(ppo.init_std), start_model_cfg)
     return _runner(ppo.num_steps_per_env, {"actor": list(STUDENT_OBS), "critic": list(CRITIC_OBS)},
                    algorithm=_ppo_algorithm(ppo, False), actor=actor, critic=_mlp(ppo.critic_hidden_dims))
+
+
+def _student_actor(student: StudentSettings, distribution: dict[str, Any],
+                   start_model_cfg: dict[str, Any] | None) -> dict[str, Any]:
+    """The student from settings, or rebuilt exactly as a start checkpoint's (settings such as activations do not
+    show in state-dict shapes) with a fresh distribution."""
+    if start_model_cfg is None:
+        return student_model_cfg(student, distribution)
+    if start_model_cfg.get("class_name") != STUDENT_CLASS:
+        raise ValueError(f"the start checkpoint holds {start_model_cfg.get('class_name')!r}, not a student "
+                         f"({STUDENT_CLASS})")
+    return {**start_model_cfg, "distribution_cfg": distribution}
 
 
 @contextmanager

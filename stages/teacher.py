@@ -133,6 +133,8 @@ class MultiExpertTeacher(nn.Module):
 class MultiExpertDistillation(Distillation):
     """rsl_rl's `Distillation`, also reporting the on-policy imitation error per terrain.
 
+    `deterministic_envs` (set by the distill stage) makes some envs act with the student's mean: the states a
+    noise-free student reaches (where it is evaluated) get labelled too, not only those its noise leads to.
     During collection it accumulates the squared error between the student's mean action and the teacher's label per
     world terrain; `update()` adds `imitation/<terrain>` entries to its loss dict (the runner logs them as
     `Loss/imitation/<terrain>`).
@@ -140,9 +142,14 @@ class MultiExpertDistillation(Distillation):
 
     _error_sum: torch.Tensor | None = None
     _error_count: torch.Tensor | None = None
+    deterministic_envs: torch.Tensor | None = None  # (num_envs,) bool: these envs act with the student's mean
 
     def act(self, obs: TensorDict) -> torch.Tensor:
         actions = super().act(obs)
+        if self.deterministic_envs is not None:
+            # only the env sees the action; the loss compares the mean with the label either way
+            actions = torch.where(self.deterministic_envs[:, None], self._raw_student.output_mean.detach(), actions)
+            self.transition.actions = actions
         teacher = self._raw_teacher
         ids = obs[teacher.terrain_group].reshape(-1).round().long()
         error = (self._raw_student.output_mean - self.transition.privileged_actions).square().mean(-1)

@@ -119,3 +119,37 @@ def test_an_expert_that_reads_the_scan_labels_its_terrain(tmp_path, experts):
     tables = InputArtifact("expert_tables", 1, "expert", made.path, made.terrains)
     out = distill(tmp_path / "d", [experts[0], tables])
     assert out.terrains == ("walk", "tables") and out.metrics["imitation_loss_tables"] >= 0.0
+
+
+def test_distillation_continues_a_start_student(tmp_path, experts):
+    first = distill(tmp_path / "a", experts)
+    start = InputArtifact("foundation", 1, "foundation", first.path, first.terrains)
+    # a vanishing learning rate: one iteration leaves the start's weights (the noise std is this run's own)
+    cfg = DistillConfig(num_envs=4, iterations=1, env=SMOKE_ENV, student=TINY_STUDENT, action_noise_std=0.3,
+                        deterministic_fraction=0.5,
+                        distill={"num_steps_per_env": 8, "gradient_length": 4, "learning_rate": 1e-12})
+    out = DistillStage(cfg).run(WorkerContext(tmp_path / "b", {"experts": experts, "start": start}, 1))
+    assert out.metadata["parents"] == ["expert_walk@v1", "expert_climb@v1", "foundation@v1"]
+    before = load_checkpoint(first.path / POLICY_FILE)["student_state_dict"]
+    after = load_checkpoint(out.path / POLICY_FILE)["student_state_dict"]
+    for k, v in before.items():
+        if "normalizer" in k:  # the running statistics go on from the start's: its count plus this run's samples
+            if k.endswith("count"):
+                assert after[k] == v + 4 * 8, k
+        elif k.startswith("distribution."):
+            assert torch.allclose(after[k], torch.full_like(v, 0.3)), k
+        else:
+            assert torch.allclose(after[k], v, atol=1e-8), k
+    expert_start = InputArtifact("expert_walk", 1, "expert", experts[0].path, ("walk",))
+    with pytest.raises(ValueError, match=r"distill: inputs.start expert_walk@v1 is an artifact of kind 'expert'"):
+        DistillStage(cfg).run(WorkerContext(tmp_path / "c", {"experts": experts, "start": expert_start}, 1))
+
+
+def test_deterministic_envs_are_a_seeded_share():
+    from stages.distill.stage import deterministic_envs
+
+    cfg = DistillConfig(deterministic_fraction=0.25, seed=3)
+    mask = deterministic_envs(cfg, 128)
+    assert mask.sum() == 32 and torch.equal(mask, deterministic_envs(cfg, 128))
+    assert not torch.equal(mask, deterministic_envs(cfg.model_copy(update={"seed": 4}), 128))
+    assert deterministic_envs(DistillConfig(), 128) is None

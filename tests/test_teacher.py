@@ -125,7 +125,7 @@ def test_fine_tuning_from_an_expert_checkpoint_is_refused(tmp_path):
     expert = load_checkpoint(path)
     with pytest.raises(ValueError, match="walk.pt: checkpoint holds a policy of kind 'expert', expected 'student'"):
         read_policy_infos(expert, path, "student")
-    with pytest.raises(ValueError, match="fine-tuning needs a student"):
+    with pytest.raises(ValueError, match="not a student"):
         R.finetune_cfg(start_model_cfg=expert["infos"]["policy"]["model_cfg"])
     env = FakeVecEnv()
     finetune = OnPolicyRunner(env, R.finetune_cfg(student=SMALL_STUDENT), log_dir=None)
@@ -188,3 +188,17 @@ def test_a_policy_trained_on_other_pd_gains_is_refused_naming_both():
     check_layout(info["policy"], obs, "expert x", {"pd_stiffness": 80.0, "pd_damping": 2.0})  # same: accepted
     with pytest.raises(ValueError, match=r"expert x: trained with actuation .*80.0.* env has .*150.0"):
         check_layout(info["policy"], obs, "expert x", {"pd_stiffness": 150.0, "pd_damping": 2.0})
+
+
+def test_deterministic_envs_act_with_the_students_mean(tmp_path):
+    experts = [read_expert(_save_expert(tmp_path, "walk", ["walk"], constant=0.3))]
+    env = FakeVecEnv(num_envs=8, num_terrains=1)
+    runner = _distill_runner(env, experts, ["walk"])
+    alg = runner.alg
+    alg.deterministic_envs = torch.tensor([True, False] * 4)
+    with torch.inference_mode():
+        actions = alg.act(env.get_observations())
+    mean = alg._raw_student.output_mean
+    det = alg.deterministic_envs
+    assert torch.equal(actions[det], mean[det]) and torch.equal(alg.transition.actions, actions)
+    assert (actions[~det] - mean[~det]).abs().min() > 0  # the others keep their noise (sigma 0.2)

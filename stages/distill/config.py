@@ -19,13 +19,17 @@ DISTILL_ENV_OBS = tuple(dict.fromkeys(STUDENT_OBS + EXPERT_OBS + (TERRAIN_GROUP,
 class DistillConfig(StageConfig):
     """Multi-expert DAgger: the depth student acts (with Gaussian action noise), each env's terrain expert labels."""
 
-    INPUTS = {"experts": "many"}
+    # `start`: continue distilling a student (a foundation or fine-tuned artifact) instead of a fresh one
+    INPUTS = {"experts": "many", "start": "optional"}
 
     terrains: dict[str, float] | None = Field(
         None, description="terrain mix of the world; default: every expert's terrains, equal fractions")
     num_envs: int = Field(256, ge=1)
     iterations: int = Field(1000, ge=1)
     action_noise_std: float = Field(0.2, gt=0, description="sigma of the noise on the student's actions")
+    deterministic_fraction: float = Field(
+        0.0, ge=0.0, lt=1.0, description="share of envs (a fixed seeded draw) where the student acts with its mean, "
+        "so DAgger also labels the states its noise-free policy reaches")
     checkpoint_every: int = Field(10, ge=1)
     distill: DistillSettings = Field(default_factory=DistillSettings)
     student: StudentSettings = Field(default_factory=StudentSettings)

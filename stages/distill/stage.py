@@ -8,7 +8,6 @@ multi-expert teacher (`stages.teacher`) labels every env with its own terrain's 
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import torch
@@ -17,7 +16,8 @@ from sim.layout import STUDENT_OBS
 from stages.artifacts import POLICY_FILE, policy_env_spec, write_policy_artifact
 from stages.base import InputArtifact, Stage, StageContext, StageOutput
 from stages.distill.config import DistillConfig
-from stages.models_io import check_layout, policy_infos
+from stages.models_io import (check_layout, load_student_weights, policy_infos, read_student_start,
+                               student_start)
 from stages.rl_config import distill_cfg
 from stages.teacher import ExpertCheckpoint, load_teacher, read_expert
 from stages.training import recent_means, resume, run_iterations
@@ -52,6 +52,16 @@ def world_terrains(cfg: DistillConfig, experts: list[ExpertCheckpoint]) -> dict[
     return terrains
 
 
+def deterministic_envs(cfg: DistillConfig, num_envs: int) -> torch.Tensor | None:
+    """A fixed, seeded share of the envs that act without noise (None for none)."""
+    k = round(cfg.deterministic_fraction * num_envs)
+    if k == 0:
+        return None
+    mask = torch.zeros(num_envs, dtype=torch.bool)
+    mask[torch.randperm(num_envs, generator=torch.Generator().manual_seed(cfg.seed))[:k]] = True
+    return mask
+
+
 class DistillStage(Stage):
     kind = "distill"
     Config = DistillConfig
@@ -71,18 +81,30 @@ class DistillStage(Stage):
         for a, e in zip(inputs, experts):  # before building the teacher: name the artifact and its file
             check_layout(e.spec, obs, f"distill: expert {a.ref} ({Path(a.path) / POLICY_FILE})", env.actuation)
 
+        start = student_start(ctx.inputs, "distill", required=False)
+        start_ckpt = start_info = None
+        if start is not None:
+            start_ckpt, start_info, start_path = read_student_start(start, "distill", POLICY_FILE)
+            check_layout(start_info, obs, f"distill: inputs.start {start.ref} ({start_path})", env.actuation)
         names = list(env.world.terrain_names)
-        train_cfg = distill_cfg(cfg.settings(), cfg.student, [e.spec for e in experts], names)
+        train_cfg = distill_cfg(cfg.settings(), cfg.student, [e.spec for e in experts], names,
+                                start_model_cfg=start_info and start_info["model_cfg"])
         runner = DistillationRunner(env, train_cfg, log_dir=None)
+        runner.alg.deterministic_envs = deterministic_envs(cfg, env.num_envs)
         infos = policy_infos("student", train_cfg["student"], STUDENT_OBS, obs, tuple(terrains),
                              actuation=env.actuation)
         ctx.log_params({"terrains": ",".join(terrains), "experts": ",".join(e.name for e in experts),
                         "num_envs": cfg.num_envs, "iterations": cfg.iterations,
-                        "action_noise_std": cfg.action_noise_std,
+                        "action_noise_std": cfg.action_noise_std, "deterministic_fraction": cfg.deterministic_fraction,
+                        "start": start.ref if start else "",
                         **{f"distill.{k}": v for k, v in cfg.distill.model_dump().items()}})
 
         checkpoint = ctx.checkpoint_path()
+        fresh = not checkpoint.exists()
         curves = resume(runner, checkpoint, env)
+        if start is not None and fresh:  # the start student's weights exactly, with this run's noise std
+            load_student_weights(getattr(runner.alg, "_raw_student", runner.alg.student), start_ckpt,
+                                 source=start_path)
         load_teacher(runner.alg, experts)  # the experts' files are the truth, resumed or not
         curves = run_iterations(runner, env, cfg.iterations, ctx, checkpoint, curves, phase="distill",
                                 checkpoint_every=cfg.checkpoint_every, extra_infos=infos)
@@ -92,7 +114,7 @@ class DistillStage(Stage):
                               {"stage": cfg.model_dump(mode="json"), "runner": train_cfg, "terrains": terrains})
         return StageOutput(kind="foundation", path=out, terrains=tuple(terrains), env_spec=policy_env_spec(infos),
                            metrics=self._metrics(curves, cfg.success_window),
-                           metadata={"parents": [a.ref for a in inputs]})
+                           metadata={"parents": [a.ref for a in inputs] + ([start.ref] if start else [])})
 
     @staticmethod
     def _metrics(curves: list[dict], window: int) -> dict[str, float]:

@@ -8,7 +8,6 @@ checkpoint's infos carry the phase, so a resumed run knows where it is.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -19,36 +18,11 @@ from sim.layout import STUDENT_OBS
 from stages.artifacts import POLICY_FILE, policy_env_spec, write_policy_artifact
 from stages.base import InputArtifact, Stage, StageContext, StageOutput
 from stages.finetune.config import FinetuneConfig
-from stages.models_io import check_layout, load_checkpoint, load_student_weights, policy_infos, read_policy_infos
+from stages.models_io import (check_layout, load_checkpoint, load_student_weights, policy_infos, read_student_start,
+                               student_start)
 from stages.rl_config import critic_warmup, finetune_cfg
 from stages.training import recent_means, resume, run_iterations
-STUDENT_KINDS = ("foundation", "finetuned")
 WARMUP, PPO = "critic_warmup", "ppo"
-
-
-def start_input(ctx: StageContext) -> InputArtifact:
-    start = ctx.inputs.get("start")
-    if isinstance(start, list):
-        if len(start) != 1:
-            raise ValueError(f"finetune: input 'start' takes one artifact, got {len(start)}")
-        start = start[0]
-    if start is None:
-        raise ValueError("finetune: input 'start' is missing (a foundation or finetuned artifact)")
-    if start.kind and start.kind not in STUDENT_KINDS:
-        raise ValueError(f"finetune: inputs.start {start.ref} is an artifact of kind {start.kind!r}, not a student; "
-                         f"fine-tuning starts from one of {STUDENT_KINDS}")
-    return start
-
-
-def read_start(start: InputArtifact) -> tuple[dict, dict, Path]:
-    """The start checkpoint and its policy metadata; refuses anything that is not a student."""
-    path = Path(start.path) / POLICY_FILE
-    ckpt = load_checkpoint(path)
-    try:
-        info = read_policy_infos(ckpt, path, "student")
-    except ValueError as e:
-        raise ValueError(f"finetune: inputs.start {start.ref} is not a student: {e}") from None
-    return ckpt, info, path
 
 
 def stored_phase(checkpoint: Path) -> str | None:
@@ -79,8 +53,8 @@ class FinetuneStage(Stage):
         from sim.env import ParkourEnv
 
         cfg: FinetuneConfig = self.config
-        start = start_input(ctx)
-        start_ckpt, start_info, start_path = read_start(start)
+        start = student_start(ctx.inputs, "finetune")
+        start_ckpt, start_info, start_path = read_student_start(start, "finetune", POLICY_FILE)
         torch.manual_seed(cfg.seed)
         env = ParkourEnv(cfg.env_config())
         obs = env.get_observations()

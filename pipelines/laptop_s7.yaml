@@ -1,0 +1,51 @@
+# Session 7 of issue 5: why the three-expert student climbs and jumps only with its noise. lt_distill6 (session 6)
+# succeeds on climb @ 0.1 in 3 % of episodes with its mean action and in 73 % with actions drawn at its sigma 0.2;
+# its deterministic episodes mostly time out ~0.5 m from the target, in front of the box. DAgger labelled only the
+# states its noisy actions reached (sigma 0.2 on every env). Both arms below continue lt_distill6 for 150 more
+# iterations with the same experts and settings; in one, half of the envs act with the student's mean. If that arm
+# climbs with its mean and the other does not, the gap was the states DAgger never labelled, not more training.
+# Results in docs/results.md ("Session 7").
+name: laptop_s7
+name_prefix: lt_
+executor: local
+
+defaults:
+  distill:
+    num_envs: 128
+    action_noise_std: 0.2
+    checkpoint_every: 25
+    iterations: 150
+    terrains: {walk: 1.0, climb: 1.0, jump: 1.0}
+    distill: {learning_rate: 5.0e-4}
+    env: &env
+      pd_stiffness: 150.0
+      pd_damping: 4.0
+      joint_velocity_termination: false
+      termination_tilt_deg: 70.0
+      num_rows: 10
+      difficulty_ranges: {climb: [0.0, 0.3], jump: [0.0, 0.2], parkour_line: [0.0, 0.3]}
+  evaluate:
+    env: {pd_stiffness: 150.0, pd_damping: 4.0, joint_velocity_termination: false, termination_tilt_deg: 70.0}
+    difficulty: 0.3
+    terrain_difficulty: {climb: 0.1, jump: 0.1, parkour_line: 0.1}
+    episodes: 64
+    num_envs: 64
+
+stages:
+  walk_start: {kind: import, config: {path: ../checkpoints/lt_expert_walk_tuned}}
+  climb_start: {kind: import, config: {path: ../checkpoints/lt_expert_climb}}
+  jump6_start: {kind: import, config: {path: ../checkpoints/lt_expert_jump6}}
+  distill6_start: {kind: import, config: {path: ../checkpoints/lt_distill6}}
+
+  distill6_more:  # the control: 150 more iterations of the same DAgger
+    kind: distill
+    inputs: {experts: ["${walk_start}", "${climb_start}", "${jump6_start}"], start: "${distill6_start}"}
+  distill6_det:  # the same, half of the envs acting with the student's mean
+    kind: distill
+    inputs: {experts: ["${walk_start}", "${climb_start}", "${jump6_start}"], start: "${distill6_start}"}
+    config: {deterministic_fraction: 0.5}
+
+  evaluate_det:
+    kind: evaluate
+    inputs: {policies: ["${distill6_start}", "${distill6_more}", "${distill6_det}"]}
+    config: {terrains: [walk, climb, jump, parkour_line]}
