@@ -49,3 +49,19 @@ stages:
     kind: evaluate
     inputs: {policies: ["${distill6_start}", "${distill6_more}", "${distill6_det}"]}
     config: {terrains: [walk, climb, jump, parkour_line]}
+
+  # distill6_det climbs with its mean (50 % on climb @ 0.1, against 12.5 % for distill6_more and 1.6 % at the start);
+  # jump stayed at 0-5 % in all three. 300 more iterations of it, at the same and at a larger noise-free share:
+  distill6_det2:
+    kind: distill
+    inputs: {experts: ["${walk_start}", "${climb_start}", "${jump6_start}"], start: "${distill6_det}"}
+    config: {deterministic_fraction: 0.5, iterations: 300}
+  distill6_det75:
+    kind: distill
+    inputs: {experts: ["${walk_start}", "${climb_start}", "${jump6_start}"], start: "${distill6_det}"}
+    config: {deterministic_fraction: 0.75, iterations: 300}
+  evaluate_det2:
+    kind: evaluate
+    inputs: {policies: ["${walk_start}", "${climb_start}", "${jump6_start}", "${distill6_start}", "${distill6_det}",
+                        "${distill6_det2}", "${distill6_det75}"]}
+    config: {terrains: [walk, climb, jump, parkour_line, tables], terrain_difficulty: {tables: 0.15}}

@@ -367,3 +367,53 @@ def test_process_real_shape_and_range():
     assert set(cfg.real_params()) >= {"max_depth", "min_depth", "blur_ksize", "blur_sigma", "image_hw", "real_crop_px"}
     with pytest.raises(ValueError, match="one \\(h, w\\) depth frame"):
         process_real(np.zeros((2, 3, 4)), cfg)
+
+
+# ---- ray packets ----------------------------------------------------------------------------------------------------
+
+def test_packets_match_single_rays_on_a_world_mesh():
+    """The packet kernel against embreex's robust single rays on camera rays over real terrain tiles."""
+    from sim.world import World, WorldConfig
+
+    world = World.build(WorldConfig(terrains={"walk": 1.0, "stepping_stones": 1.0}, num_rows=2, num_cols=2, seed=0))
+    packed, single = RayCaster(world.mesh), RayCaster(world.mesh, packets=False)
+    if not packed.uses_packets:
+        pytest.skip("ray packets unavailable here (no C compiler): the single-ray path is the one in use")
+    assert not single.uses_packets
+    rng = np.random.default_rng(0)
+    lo, hi = world.mesh.bounds
+    base = np.c_[rng.uniform(lo[0] + 1, hi[0] - 1, 64), rng.uniform(lo[1] + 1, hi[1] - 1, 64), np.full(64, 0.6)]
+    quat = yaw_quat(rng.uniform(-np.pi, np.pi, 64))
+    a = DepthCameras(packed, max_depth=2.0).render(base, quat)
+    b = DepthCameras(single, max_depth=2.0).render(base, quat)
+    differ = np.isfinite(a) != np.isfinite(b)
+    assert np.isfinite(b).mean() > 0.3 and differ.mean() < 1e-4  # a ray in ~10^6 slips through an edge
+    both = np.isfinite(a) & np.isfinite(b)
+    assert np.quantile(np.abs(a[both] - b[both]), 0.9999) < 1e-4
+    # the kernel's own rotation against directions rotated beforehand (numpy), both as packets
+    cams = DepthCameras(packed)
+    rot, cam = quat_to_matrix(quat), np.arange(64) % 4
+    world_dirs = np.matmul(cams._dirs_base[cam], rot.astype(np.float32).transpose(0, 2, 1))
+    inside = packed.cast_cameras(base, rot, cams._dirs_base, cam, 3.0)
+    outside = packed.cast_bundles(base, world_dirs, 3.0)
+    assert (np.isfinite(inside) != np.isfinite(outside)).mean() < 1e-4
+    both = np.isfinite(inside) & np.isfinite(outside)
+    np.testing.assert_allclose(inside[both], outside[both], atol=1e-4)
+
+
+def test_packets_off_or_unbuildable_fall_back_to_single_rays(monkeypatch, tmp_path):
+    from sim.sensors import packets
+
+    monkeypatch.setenv("PARKOUR_RAY_PACKETS", "0")
+    packets.load.cache_clear()
+    assert not RayCaster(ground()).uses_packets
+    monkeypatch.setenv("PARKOUR_RAY_PACKETS", "1")
+    monkeypatch.setenv("PARKOUR_CACHE", str(tmp_path))
+    monkeypatch.setenv("CC", "false")  # a compiler that always fails
+    packets.load.cache_clear()
+    with pytest.warns(UserWarning, match="ray packets unavailable"):
+        caster = RayCaster(ground())
+    assert not caster.uses_packets and list(tmp_path.iterdir()) == []  # nothing half-built left behind
+    r = caster.cast(np.array([[0.0, 0.0, 2.0]]), np.array([[0.0, 0.0, -1.0]]))
+    assert r[0] == pytest.approx(2.0)
+    packets.load.cache_clear()

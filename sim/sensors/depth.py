@@ -130,10 +130,8 @@ class DepthCameras:
         rot = quat_to_matrix(np.asarray(base_quat)[env_ids])  # (K, 3, 3)
         pos = np.asarray(base_pos, dtype=np.float64)[env_ids]
         origins = pos + np.einsum("kij,kj->ki", rot, self._mount_pos[cam_ids])  # (K, 3)
-        # Batched matmul in float32: ~20x faster than a float64 einsum over K * P rays.
-        dirs = np.matmul(self._dirs_base[cam_ids], rot.astype(np.float32).transpose(0, 2, 1))  # (K, P, 3)
         far = [d for d in (self.max_depth, max_depth) if d is not None]
         tfar = (min(far) / self.z_per_t).astype(np.float32) if far else None  # (P,): ray length at the far plane
-        depth = self.caster.cast_bundles(origins, dirs, max_dist=tfar)
+        depth = self.caster.cast_cameras(origins, rot, self._dirs_base, cam_ids, max_dist=tfar)
         depth *= self._z_per_t32
         return depth.reshape(k, self.height, self.width)
