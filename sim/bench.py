@@ -49,3 +49,31 @@ def bench_env(num_envs: int = 256, obs: str = "expert", steps: int = 100, num_ro
         "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
         "build_s": round(build_s, 2), "world_tiles": int(env.world.num_rows * env.world.num_cols),
     }
+
+
+def bench_pair(num_envs: int = 256, steps: int = 40, rounds: int = 6, num_rows: int = 5,
+               terrains: tuple[str, ...] = ALL_TERRAINS, seed: int = 0) -> dict:
+    """Student env (depth) against expert env (elevation maps) on one world, in alternating rounds of `steps` steps
+    from a reset: both see the same machine load, so their ratio (target >= 0.5) is steadier than two separate runs."""
+    from sim.env import ParkourEnv
+
+    torch.set_num_threads(1)
+    envs = {obs: ParkourEnv(EnvConfig(num_envs=num_envs, terrains={t: 1.0 for t in terrains}, num_rows=num_rows,
+                                      obs_groups=OBS_SETS[obs], seed=seed)) for obs in ("expert", "student")}
+    rng = torch.Generator().manual_seed(seed)
+    actions = 0.3 * torch.randn((steps, num_envs, envs["expert"].num_actions), generator=rng)
+    rates: dict[str, list[float]] = {obs: [] for obs in envs}
+    for _ in range(rounds):
+        for obs, env in envs.items():
+            env.reset()
+            t0 = time.perf_counter()
+            for a in actions:
+                env.step(a)
+            rates[obs].append(steps * num_envs / (time.perf_counter() - t0))
+    ratios = sorted(s / e for s, e in zip(rates["student"], rates["expert"]))
+    median = {obs: sorted(r)[len(r) // 2] for obs, r in rates.items()}
+    return {"num_envs": num_envs, "rounds": rounds, "steps": steps,
+            "expert_steps_per_s": round(median["expert"], 1), "student_steps_per_s": round(median["student"], 1),
+            "student_to_expert": round(ratios[len(ratios) // 2], 3),
+            "student_to_expert_range": [round(ratios[0], 3), round(ratios[-1], 3)],
+            "ray_packets": envs["student"].depth.cameras.caster.uses_packets}

@@ -31,3 +31,15 @@ def test_bench_student_times_the_forward_pass():
     assert 0 < row["forward_ms_best"] <= row["forward_ms_median"]
     bad = CliRunner().invoke(app, ["bench", "student", "--new-fraction", "1.5"])
     assert bad.exit_code == 2 and "--new-fraction" in bad.output
+
+
+def test_bench_env_both_reports_the_student_to_expert_ratio():
+    result = CliRunner().invoke(app, ["bench", "env", "--obs", "both", "--num-envs", "4", "--steps", "2",
+                                      "--num-rows", "1", "--json"])
+    assert result.exit_code == 0, result.output
+    out = json.loads(result.output.strip().splitlines()[-1])
+    lo, hi = out["student_to_expert_range"]
+    assert 0 < lo <= out["student_to_expert"] <= hi and out["rounds"] == 6
+    assert out["student_steps_per_s"] > 0 and isinstance(out["ray_packets"], bool)
+    bad = CliRunner().invoke(app, ["bench", "env", "--obs", "depth"])
+    assert bad.exit_code != 0 and "--obs must be one of" in bad.output
