@@ -50,6 +50,7 @@ stages:
       num_envs: 64
       iterations: 40
       action_noise_std: 0.2
+      deterministic_fraction: 0.5  # half the envs act with the mean: DAgger labels where the noise-free student goes
 
   finetune:
     kind: finetune
@@ -76,3 +77,4 @@ stages:
       difficulty: 0.3
       episodes: 20
       num_envs: 20
+      max_envs: 20  # one policy per simulation: a committed policy's cells do not move with the demo's own students

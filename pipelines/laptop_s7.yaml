@@ -24,6 +24,23 @@ defaults:
       termination_tilt_deg: 70.0
       num_rows: 10
       difficulty_ranges: {climb: [0.0, 0.3], jump: [0.0, 0.2], parkour_line: [0.0, 0.3]}
+  finetune:  # session 6's recipe (finetune6): the experts' reward, KL-adaptive steps from 1e-4, 15 + 80 iterations
+    num_envs: 128
+    critic_warmup_iterations: 15
+    iterations: 80
+    learning_rate: 1.0e-4
+    init_std: 0.15
+    ppo: {schedule: adaptive, desired_kl: 0.01}
+    env:
+      <<: *env
+      difficulty_ranges: {climb: [0.0, 0.3], jump: [0.0, 0.2], parkour_line: [0.0, 0.3], climb_down_stones: [0.0, 0.3]}
+      initial_max_row: 4
+      rewards:
+        only_positive: true
+        unclipped: [termination, dont_wait, stand_at_target]
+        exploration_fade_success: 1.0
+        penalty_start_scale: 0.1
+        weights: {velocity_to_target: 3.0, termination: 0.0}
   evaluate:
     env: {pd_stiffness: 150.0, pd_damping: 4.0, joint_velocity_termination: false, termination_tilt_deg: 70.0}
     difficulty: 0.3
@@ -65,3 +82,20 @@ stages:
     inputs: {policies: ["${walk_start}", "${climb_start}", "${jump6_start}", "${distill6_start}", "${distill6_det}",
                         "${distill6_det2}", "${distill6_det75}"]}
     config: {terrains: [walk, climb, jump, parkour_line, tables], terrain_difficulty: {tables: 0.15}}
+
+  # repeated fine-tuning (the paper's climb down on stones, a terrain no expert or student has seen) from the
+  # student that climbs, with the old terrains in the mix and on the new terrain alone
+  finetune_down_stones_mix:
+    kind: finetune
+    inputs: {start: "${distill6_det2}"}
+    config: {terrains: {walk: 0.2, climb: 0.2, jump: 0.1, parkour_line: 0.1, climb_down_stones: 0.4}}
+  finetune_down_stones_alone:
+    kind: finetune
+    inputs: {start: "${distill6_det2}"}
+    config: {terrains: {climb_down_stones: 1.0}}
+  evaluate_down_stones:
+    kind: evaluate
+    inputs: {policies: ["${distill6_det2}", "${finetune_down_stones_mix}", "${finetune_down_stones_alone}"]}
+    config:
+      terrains: [climb_down_stones, walk, climb, jump, parkour_line]
+      terrain_difficulty: {climb: 0.1, jump: 0.1, parkour_line: 0.1, climb_down_stones: 0.1}
