@@ -6,9 +6,9 @@ two threads, docs/results.md). The price of dropping robust mode: about one ray 
 edge of two triangles and reads "no hit" (the depth noise model empties thousands of pixels per frame anyway).
 
 The kernel (`embree_packets.c`) is compiled with the system C compiler into `$PARKOUR_CACHE` (default
-`~/.cache/parkour`) under the hash of its source, and gets Embree's functions as pointers from the libembree4 that
-embreex ships, so nothing is linked. Without a compiler (or with `PARKOUR_RAY_PACKETS=0`) `load()` returns None and
-the ray caster keeps embreex's single rays.
+`~/.cache/parkour`) under the hash of its source and the machine type, and gets Embree's functions as pointers from
+the libembree4 that embreex ships, so nothing is linked. Without a compiler (or with `PARKOUR_RAY_PACKETS=0`)
+`load()` returns None and the ray caster keeps embreex's single rays.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ import ctypes
 import glob
 import hashlib
 import os
+import platform
 import shutil
 import subprocess
 import tempfile
@@ -59,7 +60,7 @@ def load() -> "Packets | None":
         libs = glob.glob(str(Path(embreex.__file__).parent.parent / "embreex.libs" / "libembree4*"))
         embree = ctypes.CDLL(libs[0]) if libs else ctypes.CDLL("libembree4.so.4")
         digest = hashlib.sha256(_SOURCE.read_bytes()).hexdigest()[:16]
-        so = cache_dir() / f"embree_packets-{digest}.so"
+        so = cache_dir() / f"embree_packets-{platform.machine()}-{digest}.so"
         if not so.exists():
             _compile(so)
         return Packets(embree, ctypes.CDLL(str(so)))
