@@ -28,7 +28,7 @@ test-slow: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/parkour bench env --num-envs 256 --obs expert --json
-	$(BIN)/parkour bench env --num-envs 256 --obs student --json
+	$(BIN)/parkour bench env --num-envs 256 --obs both --json
 	$(BIN)/parkour bench student --json
 	$(BIN)/parkour bench train --config pipelines/laptop.yaml --stage expert_climb --json
 

@@ -1,8 +1,9 @@
 # `make demo`: the paper's distill -> fine-tune -> evaluate, starting from trained experts instead of training them.
 # The experts (and three laptop students, for comparison) are committed in checkpoints/: made by pipelines/laptop.yaml,
-# laptop_continue.yaml, laptop_experts.yaml and laptop_s6.yaml, packed with `parkour registry pack`, each with its lineage.json
-# (checkpoints/README.md says how to reproduce them). The `import` stages register them in this store; the distillation and fine-tuning
-# here are short (a few minutes on 2 cores), so the demo's own student is far weaker than the laptop ones.
+# laptop_continue.yaml, laptop_experts.yaml, laptop_s6.yaml and laptop_s7.yaml, packed with `parkour registry pack`,
+# each with its lineage.json (checkpoints/README.md says how to reproduce them). The `import` stages register them in
+# this store; the distillation and fine-tuning here are short (a few minutes on 2 cores), so the demo's own student
+# is far weaker than the laptop ones.
 name: demo
 name_prefix: demo_
 executor: local
@@ -40,7 +41,9 @@ stages:
   expert_tables: {kind: import, config: {path: ../checkpoints/lt_expert_tables}}
   laptop_finetune: {kind: import, config: {path: ../checkpoints/lt_finetune}}
   laptop_walk_student: {kind: import, config: {path: ../checkpoints/lt_distill_walk}}  # session 6, walk expert only
-  laptop_student: {kind: import, config: {path: ../checkpoints/lt_distill6}}  # session 6, walk + climb + jump6
+  # session 7: lt_distill6 (session 6, walk + climb + jump6) distilled 150 iterations more, half of the envs acting
+  # with the student's mean (laptop_s7.yaml): climbs with its mean action (50 % on climb @ 0.1, lt_distill6: 2-5 %)
+  laptop_student: {kind: import, config: {path: ../checkpoints/lt_distill6_det}}
 
   distill:
     kind: distill

@@ -84,18 +84,19 @@ stages:
     config: {terrains: [walk, climb, jump, parkour_line, tables], terrain_difficulty: {tables: 0.15}}
 
   # repeated fine-tuning (the paper's climb down on stones, a terrain no expert or student has seen) from the
-  # student that climbs, with the old terrains in the mix and on the new terrain alone
+  # student that climbs (distill6_det: as good on climb as distill6_det2 and det75, better on walk), with the old
+  # terrains in the mix and on the new terrain alone
   finetune_down_stones_mix:
     kind: finetune
-    inputs: {start: "${distill6_det2}"}
+    inputs: {start: "${distill6_det}"}
     config: {terrains: {walk: 0.2, climb: 0.2, jump: 0.1, parkour_line: 0.1, climb_down_stones: 0.4}}
   finetune_down_stones_alone:
     kind: finetune
-    inputs: {start: "${distill6_det2}"}
+    inputs: {start: "${distill6_det}"}
     config: {terrains: {climb_down_stones: 1.0}}
   evaluate_down_stones:
     kind: evaluate
-    inputs: {policies: ["${distill6_det2}", "${finetune_down_stones_mix}", "${finetune_down_stones_alone}"]}
+    inputs: {policies: ["${distill6_det}", "${finetune_down_stones_mix}", "${finetune_down_stones_alone}"]}
     config:
       terrains: [climb_down_stones, walk, climb, jump, parkour_line]
       terrain_difficulty: {climb: 0.1, jump: 0.1, parkour_line: 0.1, climb_down_stones: 0.1}
