@@ -100,3 +100,18 @@ stages:
     config:
       terrains: [climb_down_stones, walk, climb, jump, parkour_line]
       terrain_difficulty: {climb: 0.1, jump: 0.1, parkour_line: 0.1, climb_down_stones: 0.1}
+
+  # jump did not move in any arm (0-3 %; its imitation loss 3-5x the others'): is it just under-sampled? The same
+  # continuation from distill6_det with jump at twice and four times the share of the world
+  distill6_jump2:
+    kind: distill
+    inputs: {experts: ["${walk_start}", "${climb_start}", "${jump6_start}"], start: "${distill6_det}"}
+    config: {terrains: {walk: 1.0, climb: 1.0, jump: 2.0}, deterministic_fraction: 0.5}
+  distill6_jump4:
+    kind: distill
+    inputs: {experts: ["${walk_start}", "${climb_start}", "${jump6_start}"], start: "${distill6_det}"}
+    config: {terrains: {walk: 1.0, climb: 1.0, jump: 4.0}, deterministic_fraction: 0.5}
+  evaluate_jump:
+    kind: evaluate
+    inputs: {policies: ["${distill6_det}", "${distill6_jump2}", "${distill6_jump4}"]}
+    config: {terrains: [jump, climb, walk, tables, parkour_line], terrain_difficulty: {tables: 0.15}}

@@ -9,13 +9,16 @@ another layout is refused with both layouts named.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import torch
 import torch.nn as nn
 from tensordict import TensorDict
 
 from sim.layout import GROUPS, layout_hash
+
+if TYPE_CHECKING:
+    from stages.base import InputArtifact
 
 POLICY_KINDS = ("expert", "student")
 STUDENT_KINDS = ("foundation", "finetuned")  # artifact kinds that hold a student
@@ -127,7 +130,7 @@ def load_checkpoint(path: str | Path) -> dict:
     return torch.load(path, map_location="cpu", weights_only=False)
 
 
-def student_start(inputs: dict[str, Any], stage: str, required: bool = True):
+def student_start(inputs: dict[str, Any], stage: str, required: bool = True) -> InputArtifact | None:
     """The `start` input of a stage that continues a student (fine-tuning, continued distillation), checked."""
     start = inputs.get("start")
     if isinstance(start, list):
@@ -144,7 +147,7 @@ def student_start(inputs: dict[str, Any], stage: str, required: bool = True):
     return start
 
 
-def read_student_start(start, stage: str, policy_file: str) -> tuple[dict, dict, Path]:
+def read_student_start(start: InputArtifact, stage: str, policy_file: str) -> tuple[dict, dict, Path]:
     """The start checkpoint and its policy metadata; refuses anything that is not a student."""
     path = Path(start.path) / policy_file
     ckpt = load_checkpoint(path)

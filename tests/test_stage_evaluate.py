@@ -343,3 +343,36 @@ def test_policies_beyond_max_envs_take_turns_on_one_env(stand_here, tmp_path, mo
         assert sizes == turn_sizes  # turns of 2, of 1, all at once: one env each time, reseeded between turns
         assert [cells[(p.ref, stand_here)].success_rate for p in policies] == [1.0, 0.0, 0.0, 1.0]
     assert seen == [(4, 4)] * 3
+
+
+class Recorder(Constant):
+    """A constant policy that also keeps every observation it is given."""
+
+    def __call__(self, obs) -> torch.Tensor:
+        self.seen = getattr(self, "seen", []) + [obs["proprio"].clone()]
+        return super().__call__(obs)
+
+
+class RecorderArtifact(ConstantArtifact):
+    def build(self, obs, what: str = "", actuation=None, sample_seed=None) -> Recorder:
+        self.policy = Recorder(self.value)
+        return self.policy
+
+
+def test_one_policy_per_turn_makes_a_cell_independent_of_its_neighbours(stand_here, tmp_path):
+    """max_envs = num_envs: a policy sees the same observations (noise, resets) alone or after another policy;
+    sharing one env in slices, it does not (the other's resets draw from the same generator)."""
+    from stages.evaluate import runner
+
+    def stream(max_envs: int, with_flailer: bool) -> list[torch.Tensor]:
+        me = runner.EvalPolicy("me@v1", "me", RecorderArtifact(0.0))
+        others = [runner.EvalPolicy("flail@v1", "flail", ConstantArtifact(3.0))] if with_flailer else []
+        cfg = EvaluateConfig(terrains=[stand_here], difficulty=0.0, episodes=4, num_envs=4, max_envs=max_envs,
+                             workers=1)
+        runner.evaluate_matrix(cfg, others + [me], CellStore(tmp_path / f"c_{max_envs}_{with_flailer}.jsonl"))
+        return me.artifact.policy.seen
+
+    alone = stream(4, False)
+    assert all(torch.equal(a, b) for a, b in zip(alone, stream(4, True), strict=True))
+    shared = stream(64, True)
+    assert len(shared) == len(alone) and not all(torch.equal(a, b) for a, b in zip(alone, shared))

@@ -24,8 +24,8 @@ class EvaluateConfig(StageConfig):
     episodes: int = Field(1000, ge=1, description="roll-outs per (policy, terrain)")
     num_envs: int = Field(64, ge=1, description="envs per policy (capped at `episodes`): its slice of a shared env")
     max_envs: int = Field(1024, ge=1, description="most envs in one simulation; policies that read the same "
-                          "observations share one, in turns when their slices do not fit together; = num_envs: one policy per turn, "
-                          "cells independent of the other policies (stages.evaluate.runner)")
+                          "observations share one, in turns when their slices do not fit together; = num_envs: one "
+                          "policy per turn, cells independent of the other policies (stages.evaluate.runner)")
     workers: int = Field(2, ge=1, description="simulations stepped at once (threads sharing the stage's cores)")
     env: dict[str, Any] = Field(default_factory=dict, description="EnvConfig overrides (num_cols, noise, ...)")
     # the paper's success rates are of the deterministic policy; "sampled" draws from its Gaussian instead (seeded),

@@ -22,6 +22,7 @@ from stages.models_io import (check_layout, load_checkpoint, load_student_weight
                                student_start)
 from stages.rl_config import critic_warmup, finetune_cfg
 from stages.training import recent_means, resume, run_iterations
+
 WARMUP, PPO = "critic_warmup", "ppo"
 
 
