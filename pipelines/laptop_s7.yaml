@@ -115,3 +115,26 @@ stages:
     kind: evaluate
     inputs: {policies: ["${distill6_det}", "${distill6_jump2}", "${distill6_jump4}"]}
     config: {terrains: [jump, climb, walk, tables, parkour_line], terrain_difficulty: {tables: 0.15}}
+
+  # the mix lost walk and climb (59 -> 0 %, 53 -> 0 %) in 15 warm-up + 80 PPO iterations. Is the critic the reason
+  # (15 warm-up iterations)? The same mix after a 50-iteration warm-up, and after it with a 3x smaller KL target
+  finetune_mix_w50:
+    kind: finetune
+    inputs: {start: "${distill6_det}"}
+    config:
+      terrains: {walk: 0.2, climb: 0.2, jump: 0.1, parkour_line: 0.1, climb_down_stones: 0.4}
+      critic_warmup_iterations: 50
+  finetune_mix_w50_kl:
+    kind: finetune
+    inputs: {start: "${distill6_det}"}
+    config:
+      terrains: {walk: 0.2, climb: 0.2, jump: 0.1, parkour_line: 0.1, climb_down_stones: 0.4}
+      critic_warmup_iterations: 50
+      ppo: {schedule: adaptive, desired_kl: 0.003}
+  evaluate_mix:
+    kind: evaluate
+    inputs: {policies: ["${distill6_det}", "${finetune_down_stones_mix}", "${finetune_mix_w50}",
+                        "${finetune_mix_w50_kl}"]}
+    config:
+      terrains: [climb_down_stones, walk, climb, jump, parkour_line]
+      terrain_difficulty: {climb: 0.1, jump: 0.1, parkour_line: 0.1, climb_down_stones: 0.1}
