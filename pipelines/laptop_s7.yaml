@@ -4,6 +4,8 @@
 # states its noisy actions reached (sigma 0.2 on every env). Both arms below continue lt_distill6 for 150 more
 # iterations with the same experts and settings; in one, half of the envs act with the student's mean. If that arm
 # climbs with its mean and the other does not, the gap was the states DAgger never labelled, not more training.
+# Stages below were added as the results came in (each block says why): longer runs and a larger noise-free share,
+# repeated fine-tuning on climb_down_stones, more jump in the world, a longer critic warm-up.
 # Results in docs/results.md ("Session 7").
 name: laptop_s7
 name_prefix: lt_
