@@ -1,4 +1,4 @@
-"""Depth cameras (pinhole geometry on the ray caster) and the paper's depth noise model, including the real-image path."""
+"""Depth cameras (pinhole geometry on the ray caster) and the depth noise model, including the real-image path."""
 
 import numpy as np
 import pytest
