@@ -18,13 +18,18 @@ OBS_SETS = {
 ALL_TERRAINS = ("walk", "climb", "climb_down", "jump", "tables", "rock_pile", "low_wall", "beams", "stepping_stones")
 
 
+def _bench_config(obs: str, num_envs: int, num_rows: int, terrains: tuple[str, ...], seed: int) -> EnvConfig:
+    """The benchmark world: every terrain at equal share, `num_rows` difficulty rows."""
+    return EnvConfig(num_envs=num_envs, terrains={t: 1.0 for t in terrains}, num_rows=num_rows,
+                     obs_groups=OBS_SETS[obs], seed=seed)
+
+
 def bench_env(num_envs: int = 256, obs: str = "expert", steps: int = 100, num_rows: int = 5,
               terrains: tuple[str, ...] = ALL_TERRAINS, seed: int = 0) -> dict:
     from sim.env import ParkourEnv
 
     torch.set_num_threads(1)
-    cfg = EnvConfig(num_envs=num_envs, terrains={t: 1.0 for t in terrains}, num_rows=num_rows,
-                    obs_groups=OBS_SETS[obs], seed=seed)
+    cfg = _bench_config(obs, num_envs, num_rows, terrains, seed)
     t0 = time.perf_counter()
     env = ParkourEnv(cfg)
     build_s = time.perf_counter() - t0
@@ -58,8 +63,7 @@ def bench_pair(num_envs: int = 256, steps: int = 40, rounds: int = 6, num_rows: 
     from sim.env import ParkourEnv
 
     torch.set_num_threads(1)
-    envs = {obs: ParkourEnv(EnvConfig(num_envs=num_envs, terrains={t: 1.0 for t in terrains}, num_rows=num_rows,
-                                      obs_groups=OBS_SETS[obs], seed=seed)) for obs in ("expert", "student")}
+    envs = {obs: ParkourEnv(_bench_config(obs, num_envs, num_rows, terrains, seed)) for obs in ("expert", "student")}
     rng = torch.Generator().manual_seed(seed)
     actions = 0.3 * torch.randn((steps, num_envs, envs["expert"].num_actions), generator=rng)
     rates: dict[str, list[float]] = {obs: [] for obs in envs}

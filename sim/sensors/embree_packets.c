@@ -23,6 +23,13 @@ static void fill(RayHit16 *rh, int i, const float *o, float dx, float dy, float 
   GEOM_ID(*rh, i) = INVALID_ID;
 }
 
+/* Intersect the packet (its first n lanes valid) and write the n distances to out, INFINITY where nothing is hit. */
+static void intersect_into(intersect16_fn intersect, void *scene, RayHit16 *rh, const int *valid, int n, float *out) {
+  intersect(valid, scene, rh, 0);
+  for (int i = 0; i < n; i++)
+    out[i] = GEOM_ID(*rh, i) == INVALID_ID ? INFINITY : rh->tfar[i];
+}
+
 /* Rays r in [0, m) from origin r / org_every (a camera's rays share one) along unit dir[r]; tfar[r] holds the bound
  * on input and the hit distance on output, INFINITY where nothing is hit within the bound. */
 void cast16(void *fn, void *scene, long m, long org_every, const float *org, const float *dir, float *tfar) {
@@ -36,9 +43,7 @@ void cast16(void *fn, void *scene, long m, long org_every, const float *org, con
       valid[i] = i < n ? -1 : 0;
       fill(&rh, i, org + 3 * (r / org_every), dir[3 * r], dir[3 * r + 1], dir[3 * r + 2], tfar[r]);
     }
-    intersect(valid, scene, &rh, 0);
-    for (int i = 0; i < n; i++)
-      tfar[s + i] = GEOM_ID(rh, i) == INVALID_ID ? INFINITY : rh.tfar[i];
+    intersect_into(intersect, scene, &rh, valid, n, tfar + s);
   }
 }
 
@@ -60,9 +65,7 @@ void cast16_cameras(void *fn, void *scene, long k, long p, const float *org, con
         fill(&rh, i, org + 3 * b, R[0] * d[0] + R[1] * d[1] + R[2] * d[2], R[3] * d[0] + R[4] * d[1] + R[5] * d[2],
              R[6] * d[0] + R[7] * d[1] + R[8] * d[2], tfar[j]);
       }
-      intersect(valid, scene, &rh, 0);
-      for (int i = 0; i < n; i++)
-        out[b * p + s + i] = GEOM_ID(rh, i) == INVALID_ID ? INFINITY : rh.tfar[i];
+      intersect_into(intersect, scene, &rh, valid, n, out + b * p + s);
     }
   }
 }
