@@ -5,6 +5,10 @@ mini-batch, only to log the mirror loss (or to add it, with `use_mirror_loss`). 
 ones the PPO loss computed an instant earlier from the same parameters and observations (a Gaussian's mean is the
 MLP output, `GaussianDistribution.deterministic_output`), so `ReusedMeansSymmetry` reads them from the actor's
 distribution instead: the same loss, one actor forward and backward less per mini-batch.
+
+`critic_learning_rate` gives the critic its own Adam at a fixed rate (`CriticApartAdam`): rsl_rl steps actor and
+critic with one optimizer, so a KL-adaptive schedule that must take the student's steps down to 1e-5 takes a fresh
+critic's with them (fine-tuning, docs/results.md).
 """
 
 from __future__ import annotations
@@ -27,9 +31,45 @@ class ReusedMeansSymmetry(Symmetry):
         return loss if self.use_mirror_loss else loss.detach()
 
 
+class CriticApartAdam:
+    """Two Adams behind one optimizer's interface. `param_groups` are the actor's, so rsl_rl's learning-rate
+    schedule (which sets every group's lr) moves the actor's steps only; the critic keeps `critic.param_groups`."""
+
+    def __init__(self, actor_params: list, critic_params: list, lr: float, critic_lr: float) -> None:
+        self.actor = torch.optim.Adam(actor_params, lr=lr)
+        self.critic = torch.optim.Adam(critic_params, lr=critic_lr)
+
+    @property
+    def param_groups(self) -> list[dict]:
+        return self.actor.param_groups
+
+    def zero_grad(self, set_to_none: bool = True) -> None:
+        self.actor.zero_grad(set_to_none)
+        self.critic.zero_grad(set_to_none)
+
+    def step(self) -> None:
+        self.actor.step()
+        self.critic.step()
+
+    def state_dict(self) -> dict:
+        return {"actor": self.actor.state_dict(), "critic": self.critic.state_dict()}
+
+    def load_state_dict(self, state: dict) -> None:
+        if set(state) != {"actor", "critic"}:
+            raise ValueError("optimizer state: a shared actor-critic Adam's, but this run gives the critic its own "
+                             "(critic_learning_rate); resume with the setting it was saved with")
+        self.actor.load_state_dict(state["actor"])
+        self.critic.load_state_dict(state["critic"])
+
+
 class ExpertPPO(PPO):
-    def __init__(self, *args, **kwargs) -> None:
+    def __init__(self, *args, critic_learning_rate: float | None = None, **kwargs) -> None:
         super().__init__(*args, **kwargs)
+        if critic_learning_rate is not None:
+            actor = list(self.actor.parameters())
+            seen = set(map(id, actor))
+            critic = [p for p in self.critic.parameters() if id(p) not in seen]
+            self.optimizer = CriticApartAdam(actor, critic, self.learning_rate, critic_learning_rate)
         if self.symmetry is not None:
             s = self.symmetry
             self.symmetry = ReusedMeansSymmetry(s.env, s.data_augmentation_func, s.use_data_augmentation,

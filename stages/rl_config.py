@@ -81,6 +81,8 @@ class FinetuneSettings(FrozenModel):
     warmup_iterations: int = Field(50, ge=0)
     warmup_learning_rate: float = Field(1e-3, gt=0)
     warmup_num_learning_epochs: int = Field(5, gt=0)
+    # the critic's own fixed rate after the warm-up; None: it shares the actor's (rsl_rl), schedule included
+    critic_learning_rate: float | None = Field(None, gt=0)
 
     @model_validator(mode="after")
     def _no_symmetry(self) -> FinetuneSettings:
@@ -164,8 +166,11 @@ def finetune_cfg(finetune: FinetuneSettings = FinetuneSettings(), student: Stude
     """
     ppo = finetune.ppo
     actor = _student_actor(student, _gaussian(ppo.init_std), start_model_cfg)
+    algorithm = _ppo_algorithm(ppo, False)
+    if finetune.critic_learning_rate is not None:
+        algorithm["critic_learning_rate"] = finetune.critic_learning_rate
     return _runner(ppo.num_steps_per_env, {"actor": list(STUDENT_OBS), "critic": list(CRITIC_OBS)},
-                   algorithm=_ppo_algorithm(ppo, False), actor=actor, critic=_mlp(ppo.critic_hidden_dims))
+                   algorithm=algorithm, actor=actor, critic=_mlp(ppo.critic_hidden_dims))
 
 
 def _student_actor(student: StudentSettings, distribution: dict[str, Any],
@@ -186,7 +191,8 @@ def critic_warmup(alg: Any, learning_rate: float | None = None,
     """Freeze a PPO algorithm's actor (weights and observation statistics) for critic pre-training.
 
     Actor parameters stop requiring gradients (Adam skips them), its empirical normalizers stop updating, and the
-    learning rate / epochs may be overridden; everything is restored on exit. Run `runner.learn(n)` inside.
+    learning rate / epochs may be overridden (a critic with its own optimizer, `stages.ppo.CriticApartAdam`, takes
+    the warm-up rate too); everything is restored on exit. Run `runner.learn(n)` inside.
     """
     from rsl_rl.modules import EmpiricalNormalization
 
@@ -196,7 +202,10 @@ def critic_warmup(alg: Any, learning_rate: float | None = None,
     norms = [m for m in actor.modules() if isinstance(m, EmpiricalNormalization)]
     untils = [m.until for m in norms]
     lr, epochs = alg.learning_rate, alg.num_learning_epochs
-    group_lrs = [g["lr"] for g in alg.optimizer.param_groups]
+    groups = list(alg.optimizer.param_groups)
+    if hasattr(alg.optimizer, "critic"):
+        groups += alg.optimizer.critic.param_groups
+    group_lrs = [g["lr"] for g in groups]
     try:
         for p in params:
             p.requires_grad_(False)
@@ -204,7 +213,7 @@ def critic_warmup(alg: Any, learning_rate: float | None = None,
             m.until = int(m.count)  # `update` returns early once count >= until
         if learning_rate is not None:
             alg.learning_rate = learning_rate
-            for g in alg.optimizer.param_groups:
+            for g in groups:
                 g["lr"] = learning_rate
         if num_learning_epochs is not None:
             alg.num_learning_epochs = num_learning_epochs
@@ -215,5 +224,5 @@ def critic_warmup(alg: Any, learning_rate: float | None = None,
         for m, u in zip(norms, untils):
             m.until = u
         alg.learning_rate, alg.num_learning_epochs = lr, epochs
-        for g, glr in zip(alg.optimizer.param_groups, group_lrs):
+        for g, glr in zip(groups, group_lrs):
             g["lr"] = glr

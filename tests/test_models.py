@@ -73,9 +73,11 @@ def _build(cfg_entry: dict, env: FakeVecEnv, obs_set: str, groups: list[str]) ->
     return cls(env.get_observations(), {obs_set: groups}, obs_set, env.num_actions, **kwargs)
 
 
-def _finetune_cfg(**ppo) -> dict:
-    ppo = dict(num_steps_per_env=8, num_mini_batches=2, num_learning_epochs=2, learning_rate=1e-3, init_std=0.3) | ppo
-    settings = R.FinetuneSettings(ppo=R.PPOSettings(symmetry=False, schedule="fixed", **ppo, **SMALL_NET))
+def _finetune_cfg(critic_learning_rate: float | None = None, **ppo) -> dict:
+    ppo = dict(num_steps_per_env=8, num_mini_batches=2, num_learning_epochs=2, learning_rate=1e-3, init_std=0.3,
+               schedule="fixed") | ppo
+    settings = R.FinetuneSettings(ppo=R.PPOSettings(symmetry=False, **ppo, **SMALL_NET),
+                                  critic_learning_rate=critic_learning_rate)
     return R.finetune_cfg(settings, SMALL_STUDENT)
 
 
@@ -170,6 +172,30 @@ def test_critic_warmup_leaves_every_actor_parameter_unchanged():
     assert all(p.requires_grad for p in alg.actor.parameters())
     runner.learn(num_learning_iterations=1)  # after warm-up the actor trains again
     assert any(not torch.equal(actor0[k], v) for k, v in alg.actor.state_dict().items())
+
+
+def test_critic_learning_rate_keeps_the_critic_off_the_actors_schedule():
+    env = FakeVecEnv()
+    runner = OnPolicyRunner(env, _finetune_cfg(critic_learning_rate=2e-3, schedule="adaptive", desired_kl=1e-9),
+                            log_dir=None)
+    alg = runner.alg
+    critic_groups = alg.optimizer.critic.param_groups
+    assert {id(p) for g in critic_groups for p in g["params"]} == {id(p) for p in alg.critic.parameters()}
+    with R.critic_warmup(alg, learning_rate=3e-3):
+        assert critic_groups[0]["lr"] == alg.optimizer.param_groups[0]["lr"] == 3e-3
+        runner.learn(num_learning_iterations=1)
+    assert critic_groups[0]["lr"] == 2e-3
+    critic0 = _state(alg.critic)
+    runner.learn(num_learning_iterations=2)
+    # a KL target no step meets: the actor's rate falls towards rsl_rl's floor; the critic's stays, and it learns
+    assert alg.optimizer.param_groups[0]["lr"] < 1e-4 and critic_groups[0]["lr"] == 2e-3
+    assert any(not torch.equal(critic0[k], v) for k, v in alg.critic.state_dict().items())
+    again = OnPolicyRunner(env, _finetune_cfg(critic_learning_rate=2e-3), log_dir=None).alg.optimizer
+    again.load_state_dict(alg.optimizer.state_dict())
+    assert again.critic.param_groups[0]["lr"] == 2e-3 and len(again.critic.state) == len(alg.optimizer.critic.state)
+    shared = OnPolicyRunner(env, _finetune_cfg(), log_dir=None).alg.optimizer
+    with pytest.raises(ValueError, match="critic_learning_rate"):
+        again.load_state_dict(shared.state_dict())
 
 
 def test_expert_ppo_with_symmetry_augmentation_runs():

@@ -99,3 +99,10 @@ def test_finetuning_from_an_expert_is_refused(tmp_path, foundation):
     with pytest.raises(ValueError, match=r"inputs.start mystery@v2 is not a student: .*policy.pt: checkpoint holds "
                                          r"a policy of kind 'expert', expected 'student'"):
         finetune(tmp_path / "b", unlabelled)
+
+
+def test_critic_learning_rate_gives_the_critic_its_own_optimizer(tmp_path, foundation):
+    setup = FinetuneStage(config(critic_learning_rate=2e-3)).prepare(WorkerContext(tmp_path, {"start": foundation}, 1))
+    optimizer = setup.runner.alg.optimizer
+    assert optimizer.critic.param_groups[0]["lr"] == 2e-3 and optimizer.param_groups[0]["lr"] == 1e-4
+    _assert_same_actor(setup.runner.alg.actor.state_dict(), _student(foundation))

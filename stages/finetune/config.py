@@ -30,6 +30,8 @@ class FinetuneConfig(StageConfig):
     init_std: float = Field(_DEFAULT.ppo.init_std, gt=0, description="replaces the loaded action std")
     warmup_learning_rate: float = Field(_DEFAULT.warmup_learning_rate, gt=0)
     warmup_num_learning_epochs: int = Field(_DEFAULT.warmup_num_learning_epochs, gt=0)
+    critic_learning_rate: float | None = Field(
+        None, gt=0, description="the critic's own fixed rate after the warm-up (None: the actor's, schedule included)")
     checkpoint_every: int = Field(10, ge=1)
     ppo: PPOSettings = Field(default_factory=lambda: _DEFAULT.ppo,
                              description="other PPO settings (learning_rate / init_std are the top-level fields)")
@@ -53,7 +55,8 @@ class FinetuneConfig(StageConfig):
         return FinetuneSettings.model_validate({
             "ppo": ppo.model_dump(), "warmup_iterations": self.critic_warmup_iterations,
             "warmup_learning_rate": self.warmup_learning_rate,
-            "warmup_num_learning_epochs": self.warmup_num_learning_epochs})
+            "warmup_num_learning_epochs": self.warmup_num_learning_epochs,
+            "critic_learning_rate": self.critic_learning_rate})
 
     def env_config(self, num_envs: int | None = None) -> EnvConfig:
         return env_config(self.env, terrains=self.terrains, num_envs=num_envs or self.num_envs,
