@@ -315,3 +315,50 @@ def test_process_real_shape_and_range():
     assert set(cfg.real_params()) >= {"max_depth", "min_depth", "blur_ksize", "blur_sigma", "image_hw", "real_crop_px"}
     with pytest.raises(ValueError, match="one \\(h, w\\) depth frame"):
         process_real(np.zeros((2, 3, 4)), cfg)
+
+
+def _kernel_or_skip():
+    from sim.sensors import noise
+
+    if noise.edge_kernel() is None:
+        pytest.skip("no C compiler: the numpy path is the only one")
+    return noise
+
+
+@pytest.mark.parametrize("width", [0, 1, 2, 40])
+@pytest.mark.parametrize("shape", [(16, 32, 48), (3, 1, 5), (2, 4, 1)])
+def test_clip_edges_kernel_equals_the_numpy_steps(width, shape):
+    """The C pass (clip, Sobel mask, dilation, pixel list) against clip_depth + edge_mask, bit for bit."""
+    noise = _kernel_or_skip()
+    cfg = DepthNoiseConfig(edge_width_px=width)
+    rng = np.random.default_rng(3)
+    depth = (rng.random(shape) * 2.6).astype(np.float32)
+    if shape[0] == 16:  # real camera pictures: ground, box edges and sky
+        depth = scene_images().reshape(-1, 32, 48)[:16]
+    depth.flat[:4] = (np.nan, np.inf, -np.inf, 0.05)
+    x, idx = noise.clip_and_edges(depth, cfg)
+    expected = noise.clip_depth(depth, cfg)
+    np.testing.assert_array_equal(x, expected)
+    np.testing.assert_array_equal(idx, np.flatnonzero(noise.edge_mask(expected, cfg)))
+    assert 0 < len(idx) < depth.size or shape[0] != 16
+
+
+def test_noise_kernel_off_or_unbuildable_gives_the_same_noise(monkeypatch, tmp_path):
+    noise = _kernel_or_skip()
+    img = scene_images()
+
+    def noisy():
+        noise.edge_kernel.cache_clear()
+        model = DepthNoiseModel(DepthNoiseConfig(), 4, 4, np.random.default_rng(5))
+        return [model.apply(img) for _ in range(3)]
+
+    with_kernel = noisy()
+    monkeypatch.setenv("PARKOUR_NOISE_KERNEL", "0")
+    assert all(np.array_equal(a, b) for a, b in zip(with_kernel, noisy()))
+    monkeypatch.setenv("PARKOUR_NOISE_KERNEL", "1")
+    monkeypatch.setenv("PARKOUR_CACHE", str(tmp_path))
+    monkeypatch.setenv("CC", "false")  # a compiler that always fails
+    with pytest.warns(UserWarning, match="depth noise kernel unavailable"):
+        without = noisy()
+    assert all(np.array_equal(a, b) for a, b in zip(with_kernel, without)) and list(tmp_path.iterdir()) == []
+    noise.edge_kernel.cache_clear()

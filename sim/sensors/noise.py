@@ -6,17 +6,27 @@ like the paper. Output range: every value is in [min_depth, max_depth] once clip
 values lie in that range keeps them there), so a policy never sees a depth below 0.15 m or above 2 m.
 
 Images are batches (B, H, W); OpenCV filters run once on the batch stacked into one tall image (see `_per_image`).
+Clip and the edge mask, ~40 % of the model's time in numpy, run as one C pass where a compiler is (`depth_edges.c`,
+`clip_and_edges`; `PARKOUR_NOISE_KERNEL=0` keeps numpy).
 """
 
 from __future__ import annotations
 
+import ctypes
 import math
+import os
+import warnings
+from functools import lru_cache
+from pathlib import Path
 
 import cv2
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from sim.sensors import native
 from sim.sensors.perlin import PerlinField
+
+_EDGES_SOURCE = Path(__file__).with_name("depth_edges.c")
 
 class DepthNoiseConfig(BaseModel):
     """Parameters of the five sim steps and of the real-image path (export these with a student policy)."""
@@ -117,10 +127,44 @@ def edge_mask(depth: np.ndarray, cfg: DepthNoiseConfig) -> np.ndarray:
     return edges.astype(bool)
 
 
-def edge_noise(depth: np.ndarray, cfg: DepthNoiseConfig, rng: np.random.Generator) -> np.ndarray:
-    """Step 2: each edge pixel is emptied, replaced by a random neighbour within the radius, or kept."""
+@lru_cache(maxsize=None)
+def edge_kernel():
+    """`clip_edges` of depth_edges.c, or None (warned once) without a compiler or with PARKOUR_NOISE_KERNEL=0."""
+    if os.environ.get("PARKOUR_NOISE_KERNEL", "1") == "0":
+        return None
+    try:
+        f = native.build(_EDGES_SOURCE).clip_edges
+    except Exception as e:  # noqa: BLE001 - any failure means the numpy path, which computes the same
+        warnings.warn(f"depth noise kernel unavailable, using numpy: {native.failure(e)}", stacklevel=2)
+        return None
+    vp, lng, i, f32 = ctypes.c_void_p, ctypes.c_long, ctypes.c_int, ctypes.c_float
+    f.restype, f.argtypes = lng, [vp, vp, lng, i, i, f32, f32, f32, i, vp]
+    return f
+
+
+def clip_and_edges(depth: np.ndarray, cfg: DepthNoiseConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Step 1 and the pixels step 2 acts on: (clipped float32 copy, flat indices of its edge pixels in C order)."""
+    kernel = edge_kernel()
+    if kernel is None:
+        x = clip_depth(depth, cfg)
+        return x, np.flatnonzero(edge_mask(x, cfg))
+    src = np.ascontiguousarray(depth, dtype=np.float32)
+    b, h, w = src.shape
+    dst, idx = np.empty_like(src), np.empty(src.size, np.int64)
+    n = kernel(src.ctypes.data, dst.ctypes.data, b, h, w, cfg.min_depth, cfg.max_depth, 8.0 * cfg.edge_threshold,
+               cfg.edge_width_px, idx.ctypes.data)
+    if n < 0:
+        raise MemoryError("clip_edges: out of memory")
+    return dst, idx[:n]
+
+
+def edge_noise(depth: np.ndarray, cfg: DepthNoiseConfig, rng: np.random.Generator,
+               idx: np.ndarray | None = None) -> np.ndarray:
+    """Step 2: each edge pixel (flat indices `idx`, default `edge_mask`'s) is emptied, replaced by a random
+    neighbour within the radius, or kept."""
     _, h, w = depth.shape
-    idx = np.flatnonzero(edge_mask(depth, cfg))  # flat indices, in the order np.nonzero lists them
+    if idx is None:
+        idx = np.flatnonzero(edge_mask(depth, cfg))  # flat indices, in the order np.nonzero lists them
     src = np.ascontiguousarray(depth).reshape(-1)
     out = src.copy()
     u = rng.random(len(idx))
@@ -251,14 +295,17 @@ class DepthNoiseModel:
         x = np.asarray(flat, dtype=np.float32)
         if record:
             steps["raw"] = x.copy()
-        if cfg.clip:
+        edges = None
+        if cfg.clip and cfg.edge_noise:
+            x, edges = clip_and_edges(x, cfg)
+        elif cfg.clip:
             x = clip_depth(x, cfg)
         else:  # later steps need finite values: missing rays still read as empty
             x = np.where(np.isfinite(x), x, np.float32(cfg.max_depth)).astype(np.float32)
         if record:
             steps["clip"] = x
         if cfg.edge_noise:
-            x = edge_noise(x, cfg, self.rng)
+            x = edge_noise(x, cfg, self.rng, edges)
             if record:
                 steps["edge_noise"] = x
         if cfg.holes:

@@ -5,48 +5,28 @@ a scene without Embree's robust mode cast the student env's rays ~1.9x faster (1
 two threads, docs/results.md). The price of dropping robust mode: about one ray in a million passes through a shared
 edge of two triangles and reads "no hit" (the depth noise model empties thousands of pixels per frame anyway).
 
-The kernel (`embree_packets.c`) is compiled with the system C compiler into `$PARKOUR_CACHE` (default
-`~/.cache/parkour`) under the hash of its source and the machine type, and gets Embree's functions as pointers from
-the libembree4 that embreex ships, so nothing is linked. Without a compiler (or with `PARKOUR_RAY_PACKETS=0`)
-`load()` returns None and the ray caster keeps embreex's single rays.
+The kernel (`embree_packets.c`) is compiled on first use (`sim.sensors.native`) and gets Embree's functions as
+pointers from the libembree4 that embreex ships, so nothing is linked. Without a compiler (or with
+`PARKOUR_RAY_PACKETS=0`) `load()` returns None and the ray caster keeps embreex's single rays.
 """
 
 from __future__ import annotations
 
 import ctypes
 import glob
-import hashlib
 import os
-import platform
-import shutil
-import subprocess
-import tempfile
 import warnings
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
+from sim.sensors import native
+
 _SOURCE = Path(__file__).with_name("embree_packets.c")
 _GEOMETRY_TRIANGLE, _BUFFER_INDEX, _BUFFER_VERTEX = 0, 0, 1
 _FORMAT_UINT3, _FORMAT_FLOAT3 = 0x5003, 0x9003
 _BUILD_QUALITY_MEDIUM = 1
-
-
-def cache_dir() -> Path:
-    return Path(os.environ.get("PARKOUR_CACHE") or Path.home() / ".cache" / "parkour")
-
-
-def _compile(out: Path) -> None:
-    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
-    if cc is None:
-        raise RuntimeError("no C compiler (cc / gcc) on PATH")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=out.parent) as tmp:  # built aside, then moved: never a half-written file
-        built = Path(tmp) / out.name
-        subprocess.run([cc, "-O2", "-shared", "-fPIC", str(_SOURCE), "-o", str(built), "-lm"], check=True,
-                       capture_output=True, timeout=120)
-        os.replace(built, out)
 
 
 @lru_cache(maxsize=None)
@@ -59,14 +39,9 @@ def load() -> "Packets | None":
 
         libs = glob.glob(str(Path(embreex.__file__).parent.parent / "embreex.libs" / "libembree4*"))
         embree = ctypes.CDLL(libs[0]) if libs else ctypes.CDLL("libembree4.so.4")
-        digest = hashlib.sha256(_SOURCE.read_bytes()).hexdigest()[:16]
-        so = cache_dir() / f"embree_packets-{platform.machine()}-{digest}.so"
-        if not so.exists():
-            _compile(so)
-        return Packets(embree, ctypes.CDLL(str(so)))
+        return Packets(embree, native.build(_SOURCE))
     except Exception as e:  # noqa: BLE001 - any failure means the single-ray path, which is always correct
-        detail = e.stderr.decode(errors="replace").strip()[:200] if isinstance(e, subprocess.CalledProcessError) else e
-        warnings.warn(f"ray packets unavailable, casting single rays (embreex): {detail}", stacklevel=2)
+        warnings.warn(f"ray packets unavailable, casting single rays (embreex): {native.failure(e)}", stacklevel=2)
         return None
 
 
