@@ -10,6 +10,20 @@ name_prefix: lt_
 executor: local
 
 defaults:
+  distill:  # session 7's continuation of lt_distill6 (distill6_det): 128 envs, sigma 0.2, half the envs noise-free
+    num_envs: 128
+    action_noise_std: 0.2
+    deterministic_fraction: 0.5
+    checkpoint_every: 25
+    iterations: 150
+    terrains: {walk: 1.0, climb: 1.0, jump: 1.0}
+    env:
+      pd_stiffness: 150.0
+      pd_damping: 4.0
+      joint_velocity_termination: false
+      termination_tilt_deg: 70.0
+      num_rows: 10
+      difficulty_ranges: {climb: [0.0, 0.3], jump: [0.0, 0.2], parkour_line: [0.0, 0.3]}
   finetune:  # session 7's recipe: the experts' reward, KL-adaptive steps from 1e-4, sigma 0.15
     num_envs: 128
     critic_warmup_iterations: 15
@@ -41,6 +55,9 @@ defaults:
     max_envs: 64
 
 stages:
+  walk_start: {kind: import, config: {path: ../checkpoints/lt_expert_walk_tuned}}
+  climb_start: {kind: import, config: {path: ../checkpoints/lt_expert_climb}}
+  jump6_start: {kind: import, config: {path: ../checkpoints/lt_expert_jump6}}
   distill6_det_start: {kind: import, config: {path: ../checkpoints/lt_distill6_det}}
 
   finetune_shared:  # the control: one optimizer, the critic's steps follow the actor's schedule
@@ -50,7 +67,58 @@ stages:
     kind: finetune
     inputs: {start: "${distill6_det_start}"}
     config: {critic_learning_rate: 1.0e-3}
+  # both arms lost their training success the same way (0.4 -> 0.0 over PPO iterations 45-120, rows 1.5 -> 0.6):
+  # not the critic. Is it the actor's updates at all? The same run with the actor frozen throughout (warm-up only)
+  finetune_frozen:
+    kind: finetune
+    inputs: {start: "${distill6_det_start}"}
+    config: {critic_warmup_iterations: 135, iterations: 0}
+  # Both collapsed policies time out 2.9 m short with a good heading: PPO slowed them down. Their torque-limit penalty
+  # is ~2x the experts' at the same scale (-0.1 to -0.23 per step at 0.1-0.37 of its weight, against the velocity
+  # reward's 0.02-0.03); under only_positive the step's total then clips to 0, and walking slower earns more than
+  # walking fast. The same fine-tuning without the motion penalties (scale 0, kept there: no fade), the task terms,
+  # the velocity shaping and the unclipped don't-wait / stand-at-target as before
+  finetune_task_only:
+    kind: finetune
+    inputs: {start: "${distill6_det_start}"}
+    config:
+      env: &task_only
+        pd_stiffness: 150.0
+        pd_damping: 4.0
+        joint_velocity_termination: false
+        termination_tilt_deg: 70.0
+        num_rows: 10
+        difficulty_ranges: {climb: [0.0, 0.3], jump: [0.0, 0.2], parkour_line: [0.0, 0.3], climb_down_stones: [0.0, 0.3]}
+        initial_max_row: 4
+        rewards:
+          only_positive: true
+          unclipped: [termination, dont_wait, stand_at_target]
+          exploration_fade_success: null
+          penalty_start_scale: 0.0
+          weights: {velocity_to_target: 3.0, termination: 0.0}
+  evaluate_reward:
+    kind: evaluate
+    inputs: {policies: ["${distill6_det_start}", "${finetune_shared}", "${finetune_task_only}"]}
+    config: {terrains: [walk, climb, jump, parkour_line, tables]}
   evaluate_critic:
     kind: evaluate
     inputs: {policies: ["${distill6_det_start}", "${finetune_shared}", "${finetune_critic}"]}
     config: {terrains: [walk, climb, jump, parkour_line, tables]}
+
+  # The student does not jump (0-3 % with its mean, session 7), with the depth noise off too (0 %, 64 roll-outs,
+  # scripts/episode_ends.py with DepthNoiseConfig's noise steps off). No camera sees the ground under the belly: the
+  # hind legs must take off on an edge the front cameras saw ~0.75 s (~37 steps) earlier. DAgger's truncated BPTT
+  # (gradient_length 8 = 0.16 s) gives the LSTM no gradient across that span. The same continuation as session 7's
+  # distill6_det2 (jump 3.1 % after 300 iterations at gradient_length 8), with BPTT over 24 and over 48 steps:
+  distill_bptt24:
+    kind: distill
+    inputs: {experts: ["${walk_start}", "${climb_start}", "${jump6_start}"], start: "${distill6_det_start}"}
+    config: {distill: {learning_rate: 5.0e-4, gradient_length: 24}}
+  distill_bptt48:
+    kind: distill
+    inputs: {experts: ["${walk_start}", "${climb_start}", "${jump6_start}"], start: "${distill6_det_start}"}
+    config: {distill: {learning_rate: 5.0e-4, num_steps_per_env: 48, gradient_length: 48}}
+  evaluate_bptt:
+    kind: evaluate
+    inputs: {policies: ["${jump6_start}", "${distill6_det_start}", "${distill_bptt24}", "${distill_bptt48}"]}
+    config: {terrains: [jump, climb, walk, tables, parkour_line]}
