@@ -88,7 +88,8 @@ stages:
         joint_velocity_termination: false
         termination_tilt_deg: 70.0
         num_rows: 10
-        difficulty_ranges: {climb: [0.0, 0.3], jump: [0.0, 0.2], parkour_line: [0.0, 0.3], climb_down_stones: [0.0, 0.3]}
+        difficulty_ranges:
+          {climb: [0.0, 0.3], jump: [0.0, 0.2], parkour_line: [0.0, 0.3], climb_down_stones: [0.0, 0.3]}
         initial_max_row: 4
         rewards:
           only_positive: true
@@ -122,3 +123,42 @@ stages:
     kind: evaluate
     inputs: {policies: ["${jump6_start}", "${distill6_det_start}", "${distill_bptt24}", "${distill_bptt48}"]}
     config: {terrains: [jump, climb, walk, tables, parkour_line]}
+
+  # It collapsed the same way (0.44 -> 0.00): neither the critic nor the reward. With the actor frozen it held, so the
+  # actor's updates do it, at one rate whatever they optimize: diffusion. 768-sample mini-batches make PPO's gradient
+  # mostly noise, and Adam takes a full lr-sized step on every weight whatever the gradient's size: ~1e-5 x sqrt(900
+  # steps) x momentum ~ 1-2e-3 per weight when the collapse began. A pull back towards the start weights after each
+  # step (anchor_pull) bounds that random walk (~lr / sqrt(2 x pull)) but lets a consistent gradient go lr / pull
+  finetune_anchor2:
+    kind: finetune
+    inputs: {start: "${distill6_det_start}"}
+    config: {anchor_pull: 0.002}
+  finetune_anchor5:
+    kind: finetune
+    inputs: {start: "${distill6_det_start}"}
+    config: {anchor_pull: 0.005}
+  evaluate_anchor:
+    kind: evaluate
+    inputs: {policies: ["${distill6_det_start}", "${finetune_shared}", "${finetune_anchor2}", "${finetune_anchor5}"]}
+    config: {terrains: [walk, climb, jump, parkour_line, tables]}
+
+  # Repeated fine-tuning on climb down on stones with the task-only reward, from the task-only fine-tuned student
+  # (the paper starts it from the fine-tuned policy), with the old terrains in the mix and on the new terrain alone
+  finetune_stones_mix:
+    kind: finetune
+    inputs: {start: "${finetune_task_only}"}
+    config:
+      terrains: {walk: 0.2, climb: 0.2, jump: 0.1, parkour_line: 0.1, climb_down_stones: 0.4}
+      env: *task_only
+  finetune_stones_alone:
+    kind: finetune
+    inputs: {start: "${finetune_task_only}"}
+    config:
+      terrains: {climb_down_stones: 1.0}
+      env: *task_only
+  evaluate_stones:
+    kind: evaluate
+    inputs: {policies: ["${distill6_det_start}", "${finetune_task_only}", "${finetune_stones_mix}",
+                        "${finetune_stones_alone}"]}
+    config: {terrains: [climb_down_stones, walk, climb, jump, parkour_line, tables],
+             terrain_difficulty: {climb: 0.1, jump: 0.1, parkour_line: 0.1, tables: 0.15, climb_down_stones: 0.1}}

@@ -9,6 +9,11 @@ distribution instead: the same loss, one actor forward and backward less per min
 `critic_learning_rate` gives the critic its own Adam at a fixed rate (`CriticApartAdam`): rsl_rl steps actor and
 critic with one optimizer, so a KL-adaptive schedule that must take the student's steps down to 1e-5 takes a fresh
 critic's with them (fine-tuning, docs/results.md).
+
+`anchor_pull` draws the actor back towards the weights it started from after every optimizer step (decoupled, as
+AdamW's decay, but towards the start instead of 0: L2-SP, Li et al. 2018). At laptop batch sizes PPO's gradient is
+mostly noise, and Adam turns noise into full-size steps: the fine-tuned student diffused away from its distilled
+weights at the same rate under every reward (docs/results.md, session 8).
 """
 
 from __future__ import annotations
@@ -63,14 +68,31 @@ class CriticApartAdam:
 
 
 class ExpertPPO(PPO):
-    def __init__(self, *args, critic_learning_rate: float | None = None, **kwargs) -> None:
+    def __init__(self, *args, critic_learning_rate: float | None = None, anchor_pull: float = 0.0, **kwargs) -> None:
         super().__init__(*args, **kwargs)
+        self.anchor_pull = anchor_pull
+        self._anchor: list[tuple[torch.Tensor, torch.Tensor]] = []  # (actor parameter, its start value)
         if critic_learning_rate is not None:
             actor = list(self.actor.parameters())
             seen = set(map(id, actor))
             critic = [p for p in self.critic.parameters() if id(p) not in seen]
             self.optimizer = CriticApartAdam(actor, critic, self.learning_rate, critic_learning_rate)
+        if anchor_pull:
+            getattr(self.optimizer, "actor", self.optimizer).register_step_post_hook(lambda *_: self._pull())
         if self.symmetry is not None:
             s = self.symmetry
             self.symmetry = ReusedMeansSymmetry(s.env, s.data_augmentation_func, s.use_data_augmentation,
                                                 s.use_mirror_loss, s.mirror_loss_coeff)
+
+    def set_anchor(self, start: nn.Module) -> None:
+        """Pull the actor towards `start`'s weights (a module shaped like the actor; its action std is not pulled)."""
+        if not self.anchor_pull:
+            return
+        ref = dict(start.named_parameters())
+        self._anchor = [(p, ref[n].detach().clone()) for n, p in self.actor.named_parameters()
+                        if not n.startswith("distribution.")]
+
+    @torch.no_grad()
+    def _pull(self) -> None:
+        for p, p0 in self._anchor:
+            p.lerp_(p0, self.anchor_pull)

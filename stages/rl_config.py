@@ -83,6 +83,8 @@ class FinetuneSettings(FrozenModel):
     warmup_num_learning_epochs: int = Field(5, gt=0)
     # the critic's own fixed rate after the warm-up; None: it shares the actor's (rsl_rl), schedule included
     critic_learning_rate: float | None = Field(None, gt=0)
+    # after each optimizer step the actor moves this fraction of the way back to its start weights (stages.ppo)
+    anchor_pull: float = Field(0.0, ge=0, le=1)
 
     @model_validator(mode="after")
     def _no_symmetry(self) -> FinetuneSettings:
@@ -169,6 +171,8 @@ def finetune_cfg(finetune: FinetuneSettings = FinetuneSettings(), student: Stude
     algorithm = _ppo_algorithm(ppo, False)
     if finetune.critic_learning_rate is not None:
         algorithm["critic_learning_rate"] = finetune.critic_learning_rate
+    if finetune.anchor_pull:
+        algorithm["anchor_pull"] = finetune.anchor_pull
     return _runner(ppo.num_steps_per_env, {"actor": list(STUDENT_OBS), "critic": list(CRITIC_OBS)},
                    algorithm=algorithm, actor=actor, critic=_mlp(ppo.critic_hidden_dims))
 

@@ -73,11 +73,11 @@ def _build(cfg_entry: dict, env: FakeVecEnv, obs_set: str, groups: list[str]) ->
     return cls(env.get_observations(), {obs_set: groups}, obs_set, env.num_actions, **kwargs)
 
 
-def _finetune_cfg(critic_learning_rate: float | None = None, **ppo) -> dict:
+def _finetune_cfg(critic_learning_rate: float | None = None, anchor_pull: float = 0.0, **ppo) -> dict:
     ppo = dict(num_steps_per_env=8, num_mini_batches=2, num_learning_epochs=2, learning_rate=1e-3, init_std=0.3,
                schedule="fixed") | ppo
     settings = R.FinetuneSettings(ppo=R.PPOSettings(symmetry=False, **ppo, **SMALL_NET),
-                                  critic_learning_rate=critic_learning_rate)
+                                  critic_learning_rate=critic_learning_rate, anchor_pull=anchor_pull)
     return R.finetune_cfg(settings, SMALL_STUDENT)
 
 
@@ -196,6 +196,24 @@ def test_critic_learning_rate_keeps_the_critic_off_the_actors_schedule():
     shared = OnPolicyRunner(env, _finetune_cfg(), log_dir=None).alg.optimizer
     with pytest.raises(ValueError, match="critic_learning_rate"):
         again.load_state_dict(shared.state_dict())
+
+
+@pytest.mark.parametrize("critic_learning_rate", [None, 2e-3])
+def test_anchor_pull_draws_the_actor_back_to_its_start(critic_learning_rate):
+    moved = {}
+    for pull in (0.0, 0.5, 1.0):
+        torch.manual_seed(0)
+        runner = OnPolicyRunner(FakeVecEnv(), _finetune_cfg(critic_learning_rate, anchor_pull=pull), log_dir=None)
+        alg = runner.alg
+        start = copy.deepcopy(alg.actor)
+        alg.set_anchor(start)
+        critic0 = _state(alg.critic)
+        runner.learn(num_learning_iterations=2)
+        ref = dict(start.named_parameters())
+        moved[pull] = max(float((p - ref[n]).abs().max()) for n, p in alg.actor.named_parameters()
+                          if not n.startswith("distribution."))
+        assert any(not torch.equal(critic0[k], v) for k, v in alg.critic.state_dict().items())  # not pulled
+    assert moved[1.0] == 0.0 and 0.0 < moved[0.5] < moved[0.0]
 
 
 def test_expert_ppo_with_symmetry_augmentation_runs():

@@ -32,6 +32,8 @@ class FinetuneConfig(StageConfig):
     warmup_num_learning_epochs: int = Field(_DEFAULT.warmup_num_learning_epochs, gt=0)
     critic_learning_rate: float | None = Field(
         None, gt=0, description="the critic's own fixed rate after the warm-up (None: the actor's, schedule included)")
+    anchor_pull: float = Field(_DEFAULT.anchor_pull, ge=0, le=1,
+                               description="per optimizer step, the share of the way the actor moves back to the start")
     checkpoint_every: int = Field(10, ge=1)
     ppo: PPOSettings = Field(default_factory=lambda: _DEFAULT.ppo,
                              description="other PPO settings (learning_rate / init_std are the top-level fields)")
@@ -56,7 +58,7 @@ class FinetuneConfig(StageConfig):
             "ppo": ppo.model_dump(), "warmup_iterations": self.critic_warmup_iterations,
             "warmup_learning_rate": self.warmup_learning_rate,
             "warmup_num_learning_epochs": self.warmup_num_learning_epochs,
-            "critic_learning_rate": self.critic_learning_rate})
+            "critic_learning_rate": self.critic_learning_rate, "anchor_pull": self.anchor_pull})
 
     def env_config(self, num_envs: int | None = None) -> EnvConfig:
         return env_config(self.env, terrains=self.terrains, num_envs=num_envs or self.num_envs,

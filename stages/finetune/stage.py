@@ -8,6 +8,7 @@ checkpoint's infos carry the phase, so a resumed run knows where it is.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -68,8 +69,13 @@ class FinetuneStage(Stage):
         checkpoint = ctx.checkpoint_path()
         phase = stored_phase(checkpoint)
         curves = resume(runner, checkpoint, env)
+        actor = getattr(alg, "_raw_actor", alg.actor)
         if phase is None:  # fresh start: the student's weights exactly, with the fine-tuning init std
-            load_student_weights(getattr(alg, "_raw_actor", alg.actor), start_ckpt, source=start_path)
+            load_student_weights(actor, start_ckpt, source=start_path)
+        if settings.anchor_pull:  # the start student's weights, also when resuming
+            anchor = copy.deepcopy(actor)
+            load_student_weights(anchor, start_ckpt, source=start_path)
+            alg.set_anchor(anchor)
         infos = policy_infos("student", train_cfg["actor"], STUDENT_OBS, obs, tuple(cfg.terrains),
                              actuation=env.actuation)
         return Setup(start, env, runner, train_cfg, settings, infos, checkpoint, phase, curves)
