@@ -106,3 +106,15 @@ def test_critic_learning_rate_gives_the_critic_its_own_optimizer(tmp_path, found
     optimizer = setup.runner.alg.optimizer
     assert optimizer.critic.param_groups[0]["lr"] == 2e-3 and optimizer.param_groups[0]["lr"] == 1e-4
     _assert_same_actor(setup.runner.alg.actor.state_dict(), _student(foundation))
+
+
+def test_anchor_is_the_start_student_also_when_resuming(tmp_path, foundation):
+    finetune(tmp_path, foundation, anchor_pull=0.01)  # leaves its checkpoint: PPO moved the actor
+    setup = FinetuneStage(config(anchor_pull=0.01)).prepare(WorkerContext(tmp_path, {"start": foundation}, 1))
+    alg, student = setup.runner.alg, _student(foundation)
+    assert setup.phase == "ppo"
+    names = {id(p): n for n, p in alg.actor.named_parameters()}
+    assert len(alg._anchor) == len(names) - 1  # every weight but the action std
+    for p, p0 in alg._anchor:
+        assert torch.equal(p0, student[names[id(p)]])
+    assert any(not torch.equal(p, p0) for p, p0 in alg._anchor)  # the resumed actor is not the start
