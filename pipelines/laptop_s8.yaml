@@ -99,7 +99,7 @@ stages:
           weights: {velocity_to_target: 3.0, termination: 0.0}
   evaluate_reward:
     kind: evaluate
-    inputs: {policies: ["${distill6_det_start}", "${finetune_shared}", "${finetune_task_only}"]}
+    inputs: {policies: ["${finetune_task_only}"]}  # the others: evaluate_critic
     config: {terrains: [walk, climb, jump, parkour_line, tables]}
   evaluate_critic:
     kind: evaluate
@@ -162,3 +162,28 @@ stages:
                         "${finetune_stones_alone}"]}
     config: {terrains: [climb_down_stones, walk, climb, jump, parkour_line, tables],
              terrain_difficulty: {climb: 0.1, jump: 0.1, parkour_line: 0.1, tables: 0.15, climb_down_stones: 0.1}}
+
+  # The anchors did not stop it (both collapsed, pull 0.002 some 15 iterations later): the direction is systematic,
+  # not a random walk. Is it the student (recurrent CNN actor, fresh critic) or the recipe? The walk expert (MLP,
+  # its own trained critic) under the same PPO settings on walk, beside the student on walk alone
+  expert_walk_recipe:
+    kind: expert
+    inputs: {init_from: "${walk_start}"}
+    config:
+      terrains: {walk: 1.0}
+      num_envs: 128
+      iterations: 135
+      init_from_std: 0.15
+      checkpoint_every: 25
+      eval_episodes: 0
+      env: *task_only
+      ppo: {learning_rate: 1.0e-4, schedule: adaptive, desired_kl: 0.01, entropy_coef: 0.001, symmetry: false,
+            init_std: 0.15}
+  finetune_walk_only:
+    kind: finetune
+    inputs: {start: "${distill6_det_start}"}
+    config: {terrains: {walk: 1.0}, env: *task_only}
+  evaluate_recipe:
+    kind: evaluate
+    inputs: {policies: ["${walk_start}", "${expert_walk_recipe}", "${finetune_walk_only}"]}
+    config: {terrains: [walk]}
