@@ -178,7 +178,7 @@ stages:
       eval_episodes: 0
       env: *task_only
       ppo: {learning_rate: 1.0e-4, schedule: adaptive, desired_kl: 0.01, entropy_coef: 0.001, symmetry: false,
-            init_std: 0.15}
+            init_std: 0.15, actor_hidden_dims: [256, 128, 64], critic_hidden_dims: [256, 128, 64]}
   finetune_walk_only:
     kind: finetune
     inputs: {start: "${distill6_det_start}"}

@@ -8,12 +8,9 @@ distribution instead: the same loss, one actor forward and backward less per min
 
 `critic_learning_rate` gives the critic its own Adam at a fixed rate (`CriticApartAdam`): rsl_rl steps actor and
 critic with one optimizer, so a KL-adaptive schedule that must take the student's steps down to 1e-5 takes a fresh
-critic's with them (fine-tuning, docs/results.md).
-
-`anchor_pull` draws the actor back towards the weights it started from after every optimizer step (decoupled, as
-AdamW's decay, but towards the start instead of 0: L2-SP, Li et al. 2018). At laptop batch sizes PPO's gradient is
-mostly noise, and Adam turns noise into full-size steps: the fine-tuned student diffused away from its distilled
-weights at the same rate under every reward (docs/results.md, session 8).
+critic's with them. `anchor_pull` draws the actor back towards the weights it started from after every optimizer
+step (decoupled, as AdamW's decay, but towards the start instead of 0: L2-SP, Li et al. 2018), which bounds a random
+walk of noisy steps. Neither stopped the student's collapse in laptop-scale fine-tuning (docs/results.md, session 8).
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ like the paper. Output range: every value is in [min_depth, max_depth] once clip
 values lie in that range keeps them there), so a policy never sees a depth below 0.15 m or above 2 m.
 
 Images are batches (B, H, W); OpenCV filters run once on the batch stacked into one tall image (see `_per_image`).
-Clip and the edge mask, ~40 % of the model's time in numpy, run as one C pass where a compiler is (`depth_edges.c`,
+Clip and the edge mask, ~45 % of the model's time in numpy, run as one C pass where a compiler is (`depth_edges.c`,
 `clip_and_edges`; `PARKOUR_NOISE_KERNEL=0` keeps numpy).
 """
 
@@ -27,6 +27,7 @@ from sim.sensors import native
 from sim.sensors.perlin import PerlinField
 
 _EDGES_SOURCE = Path(__file__).with_name("depth_edges.c")
+
 
 class DepthNoiseConfig(BaseModel):
     """Parameters of the five sim steps and of the real-image path (export these with a student policy)."""
