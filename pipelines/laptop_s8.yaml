@@ -187,3 +187,15 @@ stages:
     kind: evaluate
     inputs: {policies: ["${walk_start}", "${expert_walk_recipe}", "${finetune_walk_only}"]}
     config: {terrains: [walk]}
+
+  # The recipe improved the walk expert (62.5 -> 76.6 % on walk) and held the student on walk alone (51.6 -> 54.7 %,
+  # rows 1.5 -> 2.55): the collapse is the student's on the mix. The student fails jump (~2 %): is it the jump tiles?
+  # The task-only mix without jump
+  finetune_mix_nojump:
+    kind: finetune
+    inputs: {start: "${distill6_det_start}"}
+    config: {terrains: {walk: 0.4, climb: 0.35, parkour_line: 0.25}, env: *task_only}
+  evaluate_nojump:
+    kind: evaluate
+    inputs: {policies: ["${finetune_mix_nojump}"]}  # the start and the other fine-tunings: evaluate_critic / _anchor
+    config: {terrains: [walk, climb, jump, parkour_line, tables]}
