@@ -210,7 +210,7 @@ def test_anchor_pull_draws_the_actor_back_to_its_start(critic_learning_rate):
         critic0 = _state(alg.critic)
         runner.learn(num_learning_iterations=2)
         ref = dict(start.named_parameters())
-        moved[pull] = max(float((p - ref[n]).abs().max()) for n, p in alg.actor.named_parameters()
+        moved[pull] = max(float((p - ref[n]).detach().abs().max()) for n, p in alg.actor.named_parameters()
                           if not n.startswith("distribution."))
         assert any(not torch.equal(critic0[k], v) for k, v in alg.critic.state_dict().items())  # not pulled
     assert moved[1.0] == 0.0 and 0.0 < moved[0.5] < moved[0.0]
