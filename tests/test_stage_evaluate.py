@@ -204,7 +204,7 @@ def test_sampled_actions_come_from_the_policys_gaussian_and_its_seed(expert_dir)
     draws = [art.build(obs, sample_seed=s)(obs) for s in (1, 1, 2)]
     assert torch.equal(draws[0], draws[1]) and not torch.equal(draws[0], draws[2])
     std = art.build(obs).model.distribution.std_param.detach()
-    z = (draws[0] - mean) / std  # standard normal, one draw per env and joint
+    z = ((draws[0] - mean) / std).detach()  # standard normal, one draw per env and joint
     assert abs(float(z.mean())) < 0.15 and abs(float(z.std()) - 1.0) < 0.1
 
     from orchestrator.cli import app
