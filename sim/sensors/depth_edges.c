@@ -15,7 +15,7 @@ long clip_edges(const float *restrict src, float *restrict dst, long b, int h, i
                 int width, long *restrict idx) {
   long n = 0, hw = (long)h * w, pw = w + 2;
   float *restrict pad = malloc(sizeof(float) * (h + 2) * pw);
-  unsigned char *edge = malloc(2 * hw + 8), *tmp = edge + hw;
+  unsigned char *edge = malloc(2 * hw), *tmp = edge + hw;
   if (!pad || !edge) { free(pad); free(edge); return -1; }
   for (long i = 0; i < b; i++) {
     const float *s = src + i * hw;
@@ -65,7 +65,7 @@ long clip_edges(const float *restrict src, float *restrict dst, long b, int h, i
         for (int j = 0; j < h; j++)
           for (int c = 0; c < w; c++) edge[r * w + c] |= tmp[j * w + c];
     for (long k = 0; k < hw; k += 8) { /* skip empty runs eight pixels at a time */
-      unsigned long long any = 0;
+      unsigned char any = 0;
       for (int j = 0; j < 8 && k + j < hw; j++) any |= edge[k + j];
       if (!any) continue;
       for (int j = 0; j < 8 && k + j < hw; j++)

@@ -2,8 +2,7 @@
 
 Each kernel is built into `$PARKOUR_CACHE` (default `~/.cache/parkour`) under the hash of its source, the flags and
 the machine type, built aside and then moved, so concurrent workers and an interrupted build never load a
-half-written file.
-Callers fall back to their numpy / embreex path when `build` raises (no compiler) or the kernel is switched off.
+half-written file. Callers fall back to their numpy / embreex path when `build` raises (no compiler) or the kernel is switched off.
 """
 
 from __future__ import annotations
