@@ -199,3 +199,16 @@ stages:
     kind: evaluate
     inputs: {policies: ["${finetune_mix_nojump}"]}  # the start and the other fine-tunings: evaluate_critic / _anchor
     config: {terrains: [walk, climb, jump, parkour_line, tables]}
+
+  # Fewer, larger PPO steps: finetune_task_only's mix and reward with one mini-batch of all 3072 samples and two
+  # epochs (2 optimizer steps an iteration instead of 16)
+  finetune_big_steps:
+    kind: finetune
+    inputs: {start: "${distill6_det_start}"}
+    config:
+      env: *task_only
+      ppo: {schedule: adaptive, desired_kl: 0.01, num_mini_batches: 1, num_learning_epochs: 2}
+  evaluate_big_steps:
+    kind: evaluate
+    inputs: {policies: ["${finetune_big_steps}"]}  # the start and the other fine-tunings: evaluate_critic / _anchor
+    config: {terrains: [walk, climb, jump, parkour_line, tables]}
