@@ -44,6 +44,15 @@ def test_init_from_loads_the_expert_and_can_reset_its_std(tmp_path):
     actor = load_checkpoint(out.path / "policy.pt")["actor_state_dict"]
     torch.testing.assert_close(actor["mlp.0.weight"], start_actor["mlp.0.weight"])
 
+    # another network size: one line naming the tensor and the field, before torch's list of every mismatch
+    inputs = {"init_from": InputArtifact("expert_walk", 1, "expert", start, ("walk",))}  # with its critic
+    for field in ("actor_hidden_dims", "critic_hidden_dims"):
+        other = dict(cfg, ppo={**cfg["ppo"], field: [8]})
+        with pytest.raises(ValueError, match=rf"init_from expert_walk@v1 \(.*policy.pt\): its {field[:-12]} has "
+                                             rf"mlp.0.weight of shape \(16, \d+\), this stage builds \(8, \d+\): "
+                                             rf"set ppo.{field} to the start's"):
+            ExpertStage(ExpertConfig(**other)).run(WorkerContext(tmp_path / field, inputs, 1))
+
 
 def test_an_expert_that_also_reads_the_scan_starts_from_one_that_does_not(tmp_path):
     from sim.env import ParkourEnv

@@ -118,3 +118,18 @@ def test_anchor_is_the_start_student_also_when_resuming(tmp_path, foundation):
     for p, p0 in alg._anchor:
         assert torch.equal(p0, student[names[id(p)]])
     assert any(not torch.equal(p, p0) for p, p0 in alg._anchor)  # the resumed actor is not the start
+
+
+def test_frozen_parts_stay_as_distilled_while_the_rest_learns(tmp_path, foundation):
+    finetune(tmp_path, foundation, frozen=["memory", "mlp", "obs_normalizer"])  # crashes after PPO (checkpoint left)
+    out = finetune(tmp_path, foundation, frozen=["memory", "mlp", "obs_normalizer"], iterations=3)  # resumes frozen
+    actor, student = load_checkpoint(out.path / POLICY_FILE)["actor_state_dict"], _student(foundation)
+    for k in student:
+        if k.startswith(("memory.", "mlp.", "obs_normalizer.")):
+            assert torch.equal(actor[k], student[k]), k
+    assert any(not torch.equal(actor[k], student[k]) for k in student if k.startswith("encoder."))
+
+
+def test_freezing_an_unknown_part_is_refused_by_name():
+    with pytest.raises(ValueError, match=r"frozen: \['lstm'\] are not parts of the student; choose from"):
+        config(frozen=["lstm"])

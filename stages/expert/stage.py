@@ -60,7 +60,11 @@ class ExpertStage(Stage):
             ckpt = {**ckpt, "actor_state_dict": widen_inputs(ckpt["actor_state_dict"], info["obs_groups"], actor_obs,
                                                              obs, f"init_from {start.ref}")}
         # a policy-only checkpoint (`registry pack --policy-only`) has no critic: this one then starts fresh
-        runner.alg.load(ckpt, {"actor": True, "critic": "critic_state_dict" in ckpt}, strict=True)
+        with_critic = "critic_state_dict" in ckpt
+        for part, field in (("actor", "actor_hidden_dims"), ("critic", "critic_hidden_dims"))[:1 + with_critic]:
+            _same_shapes(ckpt[f"{part}_state_dict"], getattr(runner.alg, part).state_dict(),
+                         f"init_from {start.ref} ({path}): its {part}", f"ppo.{field}")
+        runner.alg.load(ckpt, {"actor": True, "critic": with_critic}, strict=True)
         if std is not None:
             dist = runner.alg.get_policy().distribution
             with torch.no_grad():  # scalar std parameterisation (rsl_rl's default GaussianDistribution)
@@ -80,3 +84,11 @@ class ExpertStage(Stage):
             metrics[f"success_row{row}"] = rate
         metrics["success"] = float(np.mean(list(metrics.values())))
         return metrics
+
+
+def _same_shapes(theirs: dict, ours: dict, what: str, field: str) -> None:
+    """One line naming the first tensor whose shape differs (torch's load lists every one of them)."""
+    for name, tensor in ours.items():
+        if name in theirs and theirs[name].shape != tensor.shape:
+            raise ValueError(f"{what} has {name} of shape {tuple(theirs[name].shape)}, this stage builds "
+                             f"{tuple(tensor.shape)}: set {field} to the start's")

@@ -14,6 +14,7 @@ from stages.settings import PPOSettings, env_config
 
 FINETUNE_ENV_OBS = tuple(dict.fromkeys(STUDENT_OBS + CRITIC_OBS + (TERRAIN_GROUP,)))
 _DEFAULT = FinetuneSettings()
+STUDENT_PARTS = ("encoder", "memory", "mlp", "obs_normalizer")  # stages.models.StudentModel's top-level modules
 
 
 class FinetuneConfig(StageConfig):
@@ -34,6 +35,10 @@ class FinetuneConfig(StageConfig):
         None, gt=0, description="the critic's own fixed rate after the warm-up (None: the actor's, schedule included)")
     anchor_pull: float = Field(_DEFAULT.anchor_pull, ge=0, le=1,
                                description="per optimizer step, the share of the way the actor moves back to the start")
+    # Parts of the student PPO leaves as distilled (top-level modules: encoder, memory, mlp, obs_normalizer). In the
+    # collapsed session-8 fine-tunings the depth encoder's share of the update alone raised walk / climb / parkour
+    # line, while the memory's or the head's share alone broke walking (docs/results.md, session 9).
+    frozen: tuple[str, ...] = Field((), description="student modules kept fixed (weights, normalizer statistics)")
     checkpoint_every: int = Field(10, ge=1)
     ppo: PPOSettings = Field(default_factory=lambda: _DEFAULT.ppo,
                              description="other PPO settings (learning_rate / init_std are the top-level fields)")
@@ -45,6 +50,13 @@ class FinetuneConfig(StageConfig):
     def _over_finetune_defaults(cls, v: Any) -> Any:
         # a partial `ppo:` block overrides the fine-tuning defaults (fixed schedule, no symmetry), not PPOSettings'
         return {**_DEFAULT.ppo.model_dump(), **v} if isinstance(v, dict) else v
+
+    @field_validator("frozen")
+    @classmethod
+    def _known_parts(cls, v: tuple[str, ...]) -> tuple[str, ...]:
+        if unknown := [m for m in v if m not in STUDENT_PARTS]:
+            raise ValueError(f"frozen: {unknown} are not parts of the student; choose from {list(STUDENT_PARTS)}")
+        return tuple(dict.fromkeys(v))
 
     @model_validator(mode="after")
     def _valid(self) -> "FinetuneConfig":

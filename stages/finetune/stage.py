@@ -44,6 +44,21 @@ class Setup:
     curves: list[dict]
 
 
+def freeze(actor: torch.nn.Module, parts: tuple[str, ...]) -> None:
+    """Keep the named top-level modules of the student as they are: no gradient steps, no normalizer updates."""
+    from rsl_rl.modules import EmpiricalNormalization
+
+    for name in parts:
+        module = getattr(actor, name, None)
+        if not isinstance(module, torch.nn.Module):
+            raise ValueError(f"finetune: frozen: the student has no module {name!r}")
+        for p in module.parameters():
+            p.requires_grad_(False)
+        for m in module.modules():
+            if isinstance(m, EmpiricalNormalization):
+                m.until = int(m.count)  # `update` returns early once count >= until
+
+
 class FinetuneStage(Stage):
     kind = "finetune"
     Config = FinetuneConfig
@@ -72,6 +87,7 @@ class FinetuneStage(Stage):
         actor = getattr(alg, "_raw_actor", alg.actor)
         if phase is None:  # fresh start: the student's weights exactly, with the fine-tuning init std
             load_student_weights(actor, start_ckpt, source=start_path)
+        freeze(actor, cfg.frozen)  # not in the checkpoint: applied on every start, resumes included
         if settings.anchor_pull:  # the start student's weights, also when resuming
             anchor = copy.deepcopy(actor)
             load_student_weights(anchor, start_ckpt, source=start_path)
@@ -86,7 +102,8 @@ class FinetuneStage(Stage):
         env, runner, alg, infos, curves = s.env, s.runner, s.runner.alg, s.infos, s.curves
         ctx.log_params({"terrains": ",".join(f"{k}:{v}" for k, v in cfg.terrains.items()), "start": s.start.ref,
                         "num_envs": cfg.num_envs, "critic_warmup_iterations": cfg.critic_warmup_iterations,
-                        "iterations": cfg.iterations, "learning_rate": cfg.learning_rate, "init_std": cfg.init_std})
+                        "iterations": cfg.iterations, "learning_rate": cfg.learning_rate, "init_std": cfg.init_std,
+                        "frozen": ",".join(cfg.frozen) or "-"})
 
         warmup = cfg.critic_warmup_iterations
         common = dict(checkpoint_every=cfg.checkpoint_every)
