@@ -88,3 +88,55 @@ stages:
     kind: evaluate
     inputs: {policies: ["${distill6_det_start}", "${finetune_encoder}", "${finetune_encoder_task}"]}
     config: {terrains: [walk, climb, jump, parkour_line, tables]}
+
+  # Both collapsed as before (training success 0.4 -> 0.06 / 0.08 from PPO iteration ~60-90), the encoder learning
+  # alone. In every arm training success first rose (encoder_task, PPO iterations 15-75: walk 0.35 -> 0.59, climb
+  # 0.59 -> 0.86) and then fell. Stop while it is up: 45 PPO iterations, whole actor and encoder only
+  finetune_task_short:
+    kind: finetune
+    inputs: {start: "${distill6_det_start}"}
+    config: {iterations: 45, env: *task_only}
+  finetune_encoder_task_short:
+    kind: finetune
+    inputs: {start: "${distill6_det_start}"}
+    config: {iterations: 45, frozen: [memory, mlp], env: *task_only}
+  evaluate_short:
+    kind: evaluate
+    inputs: {policies: ["${distill6_det_start}", "${finetune_task_short}", "${finetune_encoder_task_short}"]}
+    config: {terrains: [walk, climb, jump, parkour_line, tables]}
+
+  # At 45 PPO iterations the mean action is already lost (climb 47 -> 5 / 17 %, tables 94 -> 6 / 5 %), while the
+  # sampled one holds (`parkour evaluate ... --sampled`, difficulty 0.1: encoder-only climb 80 %, tables 92 %): PPO
+  # at sigma 0.15 teaches the student to rely on its noise, as the laptop walk expert once did. A smaller sigma
+  finetune_std05:
+    kind: finetune
+    inputs: {start: "${distill6_det_start}"}
+    config: {init_std: 0.05, env: *task_only}
+  finetune_std10:
+    kind: finetune
+    inputs: {start: "${distill6_det_start}"}
+    config: {init_std: 0.1, env: *task_only}
+  evaluate_std:
+    kind: evaluate
+    inputs: {policies: ["${distill6_det_start}", "${finetune_std10}", "${finetune_std05}"]}
+    config: {terrains: [walk, climb, jump, parkour_line, tables]}
+
+  # sigma 0.1 kept the student on the mix (evaluate_std). The paper's repeated fine-tuning from it: climb down on
+  # stones (no expert, never seen) in the old mix and alone, the same recipe
+  finetune_stones_mix:
+    kind: finetune
+    inputs: {start: "${finetune_std10}"}
+    config:
+      init_std: 0.1
+      terrains: {walk: 0.2, climb: 0.2, jump: 0.1, parkour_line: 0.1, climb_down_stones: 0.4}
+      env: *task_only
+  finetune_stones_alone:
+    kind: finetune
+    inputs: {start: "${finetune_std10}"}
+    config: {init_std: 0.1, terrains: {climb_down_stones: 1.0}, env: *task_only}
+  evaluate_stones:
+    kind: evaluate
+    inputs: {policies: ["${distill6_det_start}", "${finetune_std10}", "${finetune_stones_mix}",
+                        "${finetune_stones_alone}"]}
+    config: {terrains: [climb_down_stones, walk, climb, jump, parkour_line, tables],
+             terrain_difficulty: {climb: 0.1, jump: 0.1, parkour_line: 0.1, tables: 0.15, climb_down_stones: 0.1}}
