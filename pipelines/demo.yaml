@@ -64,7 +64,7 @@ stages:
       critic_warmup_iterations: 5
       iterations: 15
       learning_rate: 1.0e-4
-      init_std: 0.15
+      init_std: 0.1  # at 0.15 the student learns to rely on its noise: the mean action lost climb (laptop_s9.yaml)
       # KL-adaptive (rsl_rl's schedule): a walk student at 66 % fell to 38 % in 80 iterations at a fixed 1e-4 and to
       # 52 % with this, which sat at its 1e-5 floor throughout (laptop_s6.yaml: finetune_walk2, finetune_walk3)
       ppo: {schedule: adaptive, desired_kl: 0.01}

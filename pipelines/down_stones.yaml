@@ -48,7 +48,7 @@ stages:
       critic_warmup_iterations: 100
       iterations: 1500
       learning_rate: 1.0e-4
-      init_std: 0.3
+      init_std: 0.1  # at 0.15 the laptop student came to rely on its noise (docs/results.md, session 9)
 
   evaluate:  # Table 3: experts, foundation and fine-tuned policy on seen, fine-tuning and unseen terrains
     kind: evaluate
@@ -74,7 +74,7 @@ stages:
       critic_warmup_iterations: 100
       iterations: 1500
       learning_rate: 0.0001
-      init_std: 0.3
+      init_std: 0.1
   evaluate_climb_down_stones:
     kind: evaluate
     inputs:

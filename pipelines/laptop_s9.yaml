@@ -140,3 +140,18 @@ stages:
                         "${finetune_stones_alone}"]}
     config: {terrains: [climb_down_stones, walk, climb, jump, parkour_line, tables],
              terrain_difficulty: {climb: 0.1, jump: 0.1, parkour_line: 0.1, tables: 0.15, climb_down_stones: 0.1}}
+
+  # sigma 0.1 raised walk, the parkour line and tables (unseen) but lost climb (47 -> 5 %; its training success
+  # 0.89 -> 0.34 while walk's rose). Climb at a larger share of the mix, and the motor part (memory, head) kept
+  finetune_std10_climb:
+    kind: finetune
+    inputs: {start: "${distill6_det_start}"}
+    config: {init_std: 0.1, terrains: {walk: 0.2, climb: 0.4, jump: 0.2, parkour_line: 0.2}, env: *task_only}
+  finetune_std10_encoder:
+    kind: finetune
+    inputs: {start: "${distill6_det_start}"}
+    config: {init_std: 0.1, frozen: [memory, mlp], env: *task_only}
+  evaluate_climb:
+    kind: evaluate
+    inputs: {policies: ["${finetune_std10}", "${finetune_std10_climb}", "${finetune_std10_encoder}"]}
+    config: {terrains: [walk, climb, jump, parkour_line, tables]}
