@@ -44,6 +44,9 @@ stages:
   # session 7: lt_distill6 (session 6, walk + climb + jump6) distilled 150 iterations more, half of the envs acting
   # with the student's mean (laptop_s7.yaml): climbs with its mean action (50 % on climb @ 0.1, lt_distill6: 2-5 %)
   laptop_student: {kind: import, config: {path: ../checkpoints/lt_distill6_det}}
+  # session 9: laptop_student fine-tuned 15 + 120 iterations at sigma 0.1 on walk, climb, jump and the parkour line
+  # (laptop_s9.yaml): walk 52 -> 78 %, parkour line 34 -> 44 %, tables 94 -> 97 %, climb 47 -> 5 %
+  laptop_student_finetuned: {kind: import, config: {path: ../checkpoints/lt_finetune_std10}}
 
   distill:
     kind: distill
@@ -74,7 +77,7 @@ stages:
     inputs:
       policies: ["${expert_walk}", "${expert_climb}", "${expert_jump}", "${expert_stones}", "${expert_tables}",
                  "${distill}", "${finetune}", "${laptop_finetune}", "${laptop_walk_student}",
-                 "${laptop_student}"]
+                 "${laptop_student}", "${laptop_student_finetuned}"]
     config:
       terrains: [walk, climb, jump, stepping_stones, tables, parkour_line]
       difficulty: 0.3
