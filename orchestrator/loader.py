@@ -62,10 +62,13 @@ def _validation_error(doc: YamlDoc, err: ValidationError, prefix: tuple, data: A
     return PipelineError(msg, doc.file, doc.line(full), dotted(full_field))
 
 
-def _merge(base: dict, over: dict) -> dict:
+def _merge(base: dict, over: dict, replaced: tuple[str, ...] = ()) -> dict:
+    """`over` merged into `base`, nested dicts key by key, except the top-level keys in `replaced`: those take
+    `over`'s value whole."""
     out = dict(base)
     for k, v in over.items():
-        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+        merge = isinstance(v, dict) and isinstance(out.get(k), dict) and k not in replaced
+        out[k] = _merge(out[k], v) if merge else v
     return out
 
 
@@ -123,7 +126,8 @@ def _stage(doc: YamlDoc, spec: PipelineSpec, sid: str) -> Stage:
     try:
         # relative paths in a config (an imported checkpoint) are read from the pipeline file's directory
         base_dir = Path(doc.file).parent if Path(doc.file).is_file() else Path.cwd()
-        config = cls.model_validate(_merge(defaults, s.config), context={"base_dir": base_dir})
+        config = cls.model_validate(_merge(defaults, s.config, getattr(cls, "REPLACED", ())),
+                                    context={"base_dir": base_dir})
     except ValidationError as err:
         first = err.errors()[0]["loc"]
         if first and first[0] not in s.config and first[0] in defaults:

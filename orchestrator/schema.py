@@ -4,7 +4,7 @@
 name: full                        # optional, default: the file's stem (also the MLflow experiment)
 name_prefix: ""                   # registered model names are name_prefix + stage id unless a stage sets `name`
 executor: local                   # or {kind: ray, address: ...} / {kind: local, max_workers: 2, threads: 2}
-defaults:                         # per stage kind, merged under each stage's config
+defaults:                         # per stage kind, merged under each stage's config (its `terrains` replace)
   expert: {num_envs: 4096}
 stages:
   expert_climb: {kind: expert, config: {terrains: {climb: 1.0}}}

@@ -28,6 +28,9 @@ class StageConfig(BaseModel):
     # Inputs the stage accepts, checked when a pipeline loads: name -> "one" (exactly one artifact), "many" (a list of
     # one or more) or "optional" (zero or one). None accepts any inputs (the stage checks them at run time).
     INPUTS: ClassVar[dict[str, str] | None] = None
+    # Fields a stage's own value replaces whole instead of being merged into the pipeline defaults' value: a terrain
+    # mix of {climb_down_stones: 1.0} under defaults of {walk: 0.3, ...} means that terrain alone, not one more.
+    REPLACED: ClassVar[tuple[str, ...]] = ()
 
     seed: int = 0
 

@@ -154,6 +154,26 @@ def test_a_merged_mapping_can_be_overridden(tmp_path):
     assert p.stages["b"].config.value == 5.0 and p.stages["b"].config.steps == 3
 
 
+def test_a_stage_terrain_mix_replaces_the_defaults_mix_while_env_merges(tmp_path):
+    p = load_pipeline(write(tmp_path, """\
+        defaults:
+          finetune:
+            terrains: {walk: 0.3, climb: 0.7}
+            env: {num_rows: 4, difficulty_ranges: {climb: [0.0, 0.3]}}
+        stages:
+          alone:
+            kind: finetune
+            inputs: {start: "student@v1"}
+            config: {terrains: {climb_down_stones: 1.0}, env: {difficulty_ranges: {walk: [0.0, 0.5]}}}
+          mix:
+            kind: finetune
+            inputs: {start: "student@v1"}
+        """))
+    alone, mix = p.stages["alone"].config, p.stages["mix"].config
+    assert alone.terrains == {"climb_down_stones": 1.0} and mix.terrains == {"walk": 0.3, "climb": 0.7}
+    assert alone.env == {"num_rows": 4, "difficulty_ranges": {"climb": [0.0, 0.3], "walk": [0.0, 0.5]}}
+
+
 @pytest.mark.parametrize("case", sorted(BAD))
 def test_bad_pipeline_is_one_line_with_file_line_and_field(tmp_path, case):
     text, line, expected = BAD[case]

@@ -21,6 +21,7 @@ class DistillConfig(StageConfig):
 
     # `start`: continue distilling a student (a foundation or fine-tuned artifact) instead of a fresh one
     INPUTS = {"experts": "many", "start": "optional"}
+    REPLACED = ("terrains",)
 
     terrains: dict[str, float] | None = Field(
         None, description="terrain mix of the world; default: every expert's terrains, equal fractions")

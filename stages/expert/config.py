@@ -17,6 +17,8 @@ EXPERT_ENV_OBS = tuple(dict.fromkeys(EXPERT_OBS + CRITIC_OBS + ("terrain_id",)))
 class ExpertConfig(StageConfig):
     """PPO on one terrain (or a mix) with elevation-map perception: the paper's expert skill training."""
 
+    REPLACED = ("terrains",)
+
     terrains: dict[str, float] = Field(default_factory=lambda: {"walk": 1.0})
     num_envs: int = Field(256, ge=1)
     iterations: int = Field(300, ge=1)

@@ -21,6 +21,7 @@ class FinetuneConfig(StageConfig):
     """RL fine-tuning of a student: critic warm-up with the actor frozen, then PPO at a fixed, low learning rate."""
 
     INPUTS = {"start": "one"}
+    REPLACED = ("terrains",)
 
     terrains: dict[str, float] = Field(default_factory=lambda: {"walk": 1.0},
                                        description="terrain mix, e.g. the previous terrains plus a new one at 0.03")
