@@ -70,9 +70,9 @@ class DistillSettings(FrozenModel):
         return self
 
 
-# sigma 0.1: at 0.15 PPO taught the laptop student to rely on its noise (sampled actions kept climbing, the mean lost
-# it: docs/results.md, session 9)
-_FINETUNE_PPO = PPOSettings(learning_rate=1e-4, schedule="fixed", init_std=0.1, entropy_coef=0.001, symmetry=False)
+# init_std: the pipelines set 0.1 (at 0.15 PPO taught the laptop student to rely on its noise: sampled actions kept
+# climbing, the mean lost it; docs/results.md, session 9)
+_FINETUNE_PPO = PPOSettings(learning_rate=1e-4, schedule="fixed", init_std=0.2, entropy_coef=0.001, symmetry=False)
 
 
 class FinetuneSettings(FrozenModel):
