@@ -36,9 +36,9 @@ class FinetuneConfig(StageConfig):
         None, gt=0, description="the critic's own fixed rate after the warm-up (None: the actor's, schedule included)")
     anchor_pull: float = Field(_DEFAULT.anchor_pull, ge=0, le=1,
                                description="per optimizer step, the share of the way the actor moves back to the start")
-    # Parts of the student PPO leaves as distilled (top-level modules: encoder, memory, mlp, obs_normalizer). In the
-    # collapsed session-8 fine-tunings the depth encoder's share of the update alone raised walk / climb / parkour
-    # line, while the memory's or the head's share alone broke walking (docs/results.md, session 9).
+    # Parts of the student PPO leaves as distilled (top-level modules: encoder, memory, mlp, obs_normalizer). In a
+    # collapsed fine-tuning the encoder's share of the update alone raised walk, climb and the parkour line, the
+    # memory's or the head's alone broke walking; the encoder learning alone collapsed all the same (session 9).
     frozen: tuple[str, ...] = Field((), description="student modules kept fixed (weights, normalizer statistics)")
     checkpoint_every: int = Field(10, ge=1)
     ppo: PPOSettings = Field(default_factory=lambda: _DEFAULT.ppo,
