@@ -179,6 +179,7 @@ stages:
       env: *task_only
       ppo: {learning_rate: 1.0e-4, schedule: adaptive, desired_kl: 0.01, entropy_coef: 0.001, symmetry: false,
             init_std: 0.15, actor_hidden_dims: [256, 128, 64], critic_hidden_dims: [256, 128, 64]}
+  # ran as walk 1.0 + the defaults' mix (the loader merged terrain mixes until session 9); now walk alone
   finetune_walk_only:
     kind: finetune
     inputs: {start: "${distill6_det_start}"}
@@ -191,6 +192,7 @@ stages:
   # The recipe improved the walk expert (62.5 -> 76.6 % on walk) and held the student on walk alone (51.6 -> 54.7 %,
   # rows 1.5 -> 2.55): the collapse is the student's on the mix. The student fails jump (~2 %): is it the jump tiles?
   # The task-only mix without jump
+  # ran with the defaults' jump 0.25 merged in (see finetune_walk_only); now without jump
   finetune_mix_nojump:
     kind: finetune
     inputs: {start: "${distill6_det_start}"}

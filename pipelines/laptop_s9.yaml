@@ -130,6 +130,7 @@ stages:
       init_std: 0.1
       terrains: {walk: 0.2, climb: 0.2, jump: 0.1, parkour_line: 0.1, climb_down_stones: 0.4}
       env: *task_only
+  # v1 of this stage ran with the defaults' mix merged in (a loader bug, fixed: a stage's terrains now replace them)
   finetune_stones_alone:
     kind: finetune
     inputs: {start: "${finetune_std10}"}
@@ -151,6 +152,8 @@ stages:
     kind: finetune
     inputs: {start: "${distill6_det_start}"}
     config: {init_std: 0.1, frozen: [memory, mlp], env: *task_only}
+  # not run as a stage: the two fine-tunings above were registered under keys from a moment when the code default
+  # std was 0.1; evaluated with `parkour evaluate` instead (docs/results.md, session 9)
   evaluate_climb:
     kind: evaluate
     inputs: {policies: ["${finetune_std10}", "${finetune_std10_climb}", "${finetune_std10_encoder}"]}
