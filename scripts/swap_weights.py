@@ -6,11 +6,10 @@ usage: python scripts/swap_weights.py A_DIR B_DIR TERRAIN DIFFICULTY ENVS PREFIX
 """
 import sys
 
-import torch
-
 from sim.env import ParkourEnv
 from stages.evaluate.config import EvaluateConfig
 from stages.evaluate.policy import read_policy, trained_env
+from stages.evaluate.rollout import success_rate
 
 a_dir, b_dir, terrain, difficulty, n = sys.argv[1], sys.argv[2], sys.argv[3], float(sys.argv[4]), int(sys.argv[5])
 a, b = read_policy(a_dir), read_policy(b_dir)
@@ -23,18 +22,7 @@ cfg = EvaluateConfig(terrains=[terrain], difficulty=difficulty, episodes=n, num_
 def success(state: dict) -> float:
     env = ParkourEnv(cfg.env_config(terrain, a.env_obs_groups()))
     a.state_dict = state
-    policy = a.build(env.get_observations())
-    obs, won, ended = env.reset(), torch.zeros(n, dtype=torch.bool), torch.zeros(n, dtype=torch.bool)
-    with torch.inference_mode():
-        while not ended.all():
-            obs, _, dones, extras = env.step(policy(obs))
-            policy.reset(dones)
-            end = extras["episode_end"]
-            ids = torch.as_tensor(end["ids"], dtype=torch.long)
-            first = ~ended[ids]
-            won[ids[first]] = torch.as_tensor(end["success"], dtype=torch.bool)[first]
-            ended[ids] = True
-    return float(won.float().mean())
+    return success_rate(a.build(env.get_observations()), env, n)[0]
 
 
 start = dict(a.state_dict)
