@@ -191,6 +191,18 @@ def _student_actor(student: StudentSettings, distribution: dict[str, Any],
     return {**start_model_cfg, "distribution_cfg": distribution}
 
 
+def hold(module: Any) -> None:
+    """Stop a module learning: its parameters get no gradients (Adam skips them) and its empirical normalizers stop
+    updating. `critic_warmup` holds the actor for a while; fine-tuning's `frozen` holds parts of it throughout."""
+    from rsl_rl.modules import EmpiricalNormalization
+
+    for p in module.parameters():
+        p.requires_grad_(False)
+    for m in module.modules():
+        if isinstance(m, EmpiricalNormalization):
+            m.until = int(m.count)  # `update` returns early once count >= until
+
+
 @contextmanager
 def critic_warmup(alg: Any, learning_rate: float | None = None,
                   num_learning_epochs: int | None = None) -> Iterator[None]:
@@ -213,10 +225,7 @@ def critic_warmup(alg: Any, learning_rate: float | None = None,
         groups += alg.optimizer.critic.param_groups
     group_lrs = [g["lr"] for g in groups]
     try:
-        for p in params:
-            p.requires_grad_(False)
-        for m in norms:
-            m.until = int(m.count)  # `update` returns early once count >= until
+        hold(actor)
         if learning_rate is not None:
             alg.learning_rate = learning_rate
             for g in groups:

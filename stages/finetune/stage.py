@@ -21,7 +21,7 @@ from stages.base import InputArtifact, Stage, StageContext, StageOutput
 from stages.finetune.config import FinetuneConfig
 from stages.models_io import (check_layout, load_checkpoint, load_student_weights, policy_infos, read_student_start,
                                student_start)
-from stages.rl_config import critic_warmup, finetune_cfg
+from stages.rl_config import critic_warmup, finetune_cfg, hold
 from stages.training import recent_means, resume, run_iterations
 
 WARMUP, PPO = "critic_warmup", "ppo"
@@ -46,17 +46,11 @@ class Setup:
 
 def freeze(actor: torch.nn.Module, parts: tuple[str, ...]) -> None:
     """Keep the named top-level modules of the student as they are: no gradient steps, no normalizer updates."""
-    from rsl_rl.modules import EmpiricalNormalization
-
     for name in parts:
         module = getattr(actor, name, None)
         if not isinstance(module, torch.nn.Module):
             raise ValueError(f"finetune: frozen: the student has no module {name!r}")
-        for p in module.parameters():
-            p.requires_grad_(False)
-        for m in module.modules():
-            if isinstance(m, EmpiricalNormalization):
-                m.until = int(m.count)  # `update` returns early once count >= until
+        hold(module)
 
 
 class FinetuneStage(Stage):
