@@ -39,7 +39,9 @@ with torch.inference_mode():
             ended[i] = True
             dist = float(np.linalg.norm(prev.base_pos[i, :2] - target[i, :2]))
             dpsi = float(abs(wrap_angle(mat_yaw(prev.rot[i:i + 1])[0] - heading_star[i])))
-            rows.append((bool(extras["time_outs"][i]), bool(won), dist, dpsi, steps[i] * env.dt))
+            r, c = env.world.locate(prev.base_pos[i, :2])
+            local_x = float(prev.base_pos[i, 0] - env.world.origin(int(r), int(c))[0])
+            rows.append((bool(extras["time_outs"][i]), bool(won), dist, dpsi, steps[i] * env.dt, local_x))
 t = np.array(rows, dtype=float)
 fell, won = t[:, 0] == 0, t[:, 1] == 1
 close = (t[:, 0] == 1) & ~won & (t[:, 2] < 0.25)
@@ -50,3 +52,7 @@ far = ~fell & ~won & ~close
 if far.any():
     print(f"  timeout-far distance: median {np.median(t[far, 2]):.2f} m, quartiles {np.percentile(t[far, 2], [25, 75]).round(2)}")
 print(f"  heading error at timeouts: median {np.median(t[~fell, 3]) if (~fell).any() else 0:.2f} rad")
+if fell.any():  # where along the course (tile x, the course runs along +x from the spawn at -2.75 m)
+    edges = np.arange(-3.0, 3.5, 0.5)
+    counts, _ = np.histogram(t[fell, 5], edges)
+    print("  falls by tile x: " + "  ".join(f"{a:+.1f}..{a + 0.5:+.1f}: {k}" for a, k in zip(edges, counts) if k))

@@ -63,7 +63,7 @@ def test_pack_then_import_keeps_the_lineage_and_feeds_a_later_stage(tmp_path, st
           evaluate:
             kind: evaluate
             inputs: {policies: ["${climb}"]}
-            config: {terrains: [walk], episodes: 2, num_envs: 2, env: {num_cols: 1}}
+            config: {terrains: [walk], episodes: 2, num_envs: 2, tiles: 1}
         """)
     monkeypatch.chdir(tmp_path)
     report = Engine(load_pipeline(pipeline), Registry()).run()

@@ -115,8 +115,11 @@ def test_config_refuses_bad_input():
         EvaluateConfig(terrains=["walk"], env={"rewards": {"weights": {"torque": -1.0}}})
     with pytest.raises(ValueError):
         EvaluateConfig(terrains=["walk"], difficulty=1.5)
+    with pytest.raises(ValueError, match="env.num_cols: the evaluate stage sets it from `tiles`"):
+        EvaluateConfig(terrains=["walk"], env={"num_cols": 2})
     cfg = EvaluateConfig(terrains=["walk"], difficulty=0.7).env_config("walk", ("proprio",))
     assert cfg.num_rows == 1 and cfg.difficulty_range == (0.7, 0.7) and not cfg.curriculum
+    assert cfg.num_cols == 4 and EvaluateConfig(terrains=["walk"], tiles=2).env_config("walk", ()).num_cols == 2
     assert set(cfg.rewards.weights.values()) == {0.0}  # S_L only: no reward term is computed
     # envs per policy never exceed the roll-outs; policies that do not fit in max_envs take turns
     small = EvaluateConfig(terrains=["walk"], episodes=8, num_envs=64, max_envs=20)
@@ -236,6 +239,21 @@ def test_policies_side_by_side_act_on_their_own_slices(stand_here):
     # recurrent resets: each policy gets the done mask of its own slice only
     assert all(d.shape == (4,) for d in stand.resets + flail.resets)
     assert flail.resets[len(flail.batches)].all() and not torch.stack(stand.resets[1:len(flail.batches) + 1]).any()
+
+
+def test_each_policy_spreads_over_tiles_that_differ():
+    """The roll-outs of a cell cover several random draws of the terrain, the same ones for every policy."""
+    import numpy as np
+
+    from stages.evaluate.runner import make_env, same_tiles_per_slice
+
+    cfg = EvaluateConfig(terrains=["walk"], difficulty=0.9, episodes=6, num_envs=6, tiles=3)
+    env = make_env(cfg.env_config("walk", ("proprio", "command"), 12, 1))
+    same_tiles_per_slice(env, 2)
+    slices = env.curriculum.cols.reshape(2, 6)
+    assert (slices[0] == slices[1]).all() and set(slices[0]) == {0, 1, 2}
+    heights = [env.world.tile(0, c).heights for c in range(3)]
+    assert not np.array_equal(heights[0], heights[1]) and not np.array_equal(heights[1], heights[2])
 
 
 def test_reseed_in_place_repeats_every_draw(stand_here):

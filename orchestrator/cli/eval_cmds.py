@@ -46,6 +46,8 @@ def evaluate_cmd(refs: list[str] = typer.Argument(..., help="Policies: name@v3, 
                  episodes: int = typer.Option(1000, "--episodes", help="Roll-outs per policy and terrain."),
                  num_envs: int = typer.Option(64, "--num-envs", help="Envs per policy (policies that read the same "
                                               "observations share one simulation)."),
+                 tiles: int = typer.Option(4, "--tiles", help="Random tiles of each terrain the roll-outs spread "
+                                           "over."),
                  seed: int = typer.Option(0, "--seed"),
                  env: list[str] = typer.Option([], "--env", help="EnvConfig override KEY=VALUE (repeat), e.g. "
                                                "joint_velocity_termination=false; PD gains and terminations default to "
@@ -65,7 +67,7 @@ def evaluate_cmd(refs: list[str] = typer.Argument(..., help="Policies: name@v3, 
     inputs = [_input(r) for r in refs]
     try:
         cfg = EvaluateConfig(terrains=list(terrain), difficulty=difficulty, episodes=episodes, num_envs=num_envs,
-                             seed=seed, env={**trained_env([i.path for i in inputs]), **_overrides(env)},
+                             tiles=tiles, seed=seed, env={**trained_env([i.path for i in inputs]), **_overrides(env)},
                              actions="sampled" if sampled else "mean")
     except ValidationError as e:
         err = e.errors()[0]

@@ -22,12 +22,15 @@ class EvaluateConfig(StageConfig):
     # a stage does not evaluate, so a pipeline's defaults can hold every terrain's
     terrain_difficulty: dict[str, Annotated[float, Field(ge=0.0, le=1.0)]] = Field(default_factory=dict)
     episodes: int = Field(1000, ge=1, description="roll-outs per (policy, terrain)")
+    # Each tile is one random draw of its terrain (the walk course runs stairs-first or ramp-first, stones and gaps
+    # move); a single tile's four lanes made every roll-out of a cell replay the same course.
+    tiles: int = Field(4, ge=1, description="tiles of each terrain at its difficulty, the envs spread over them")
     num_envs: int = Field(64, ge=1, description="envs per policy (capped at `episodes`): its slice of a shared env")
     max_envs: int = Field(1024, ge=1, description="most envs in one simulation; policies that read the same "
                           "observations share one, in turns when their slices do not fit together; = num_envs: one "
                           "policy per turn, cells independent of the other policies (stages.evaluate.runner)")
     workers: int = Field(2, ge=1, description="simulations stepped at once (threads sharing the stage's cores)")
-    env: dict[str, Any] = Field(default_factory=dict, description="EnvConfig overrides (num_cols, noise, ...)")
+    env: dict[str, Any] = Field(default_factory=dict, description="EnvConfig overrides (noise, terminations, ...)")
     # the paper's success rates are of the deterministic policy; "sampled" draws from its Gaussian instead (seeded),
     # the check for a policy that relies on its exploration noise (docs/results.md: 94 % sampled, 0 % mean)
     actions: Literal["mean", "sampled"] = "mean"
@@ -44,6 +47,8 @@ class EvaluateConfig(StageConfig):
 
     @model_validator(mode="after")
     def _valid_env(self) -> "EvaluateConfig":
+        if "num_cols" in self.env:
+            raise ValueError("env.num_cols: the evaluate stage sets it from `tiles`")
         owned = sorted({"num_rows", "difficulty_range", "difficulty_ranges", "curriculum", "initial_max_row",
                         "rewards"} & set(self.env))
         if owned:
@@ -63,11 +68,11 @@ class EvaluateConfig(StageConfig):
 
     def env_config(self, terrain: str, obs_groups: tuple[str, ...], num_envs: int | None = None,
                    nthread: int | None = None) -> EnvConfig:
-        """One terrain, one row at the evaluation difficulty, curriculum off (several columns for tile variety);
+        """One terrain, one row of `tiles` columns at the evaluation difficulty, curriculum off;
         `num_envs` defaults to one policy's slice, `nthread` (unless `env.nthread` is set) to MuJoCo's default."""
         d = self.difficulty_of(terrain)
         # S_L is all an evaluation reads: no reward term is computed (zero weights are skipped)
-        overrides = {**self.env, "num_rows": 1, "difficulty_range": (d, d), "curriculum": False,
+        overrides = {**self.env, "num_rows": 1, "num_cols": self.tiles, "difficulty_range": (d, d), "curriculum": False,
                      "initial_max_row": 0, "rewards": {"weights": dict.fromkeys(PAPER_REWARDS, 0.0)}}
         if nthread is not None and "nthread" not in self.env:
             overrides["nthread"] = nthread
