@@ -62,6 +62,9 @@ stages:
     threads: 1
     inputs: {init_from: "${walk_start}"}
     config: {ppo: {desired_kl: 0.16}}
+  # stopped at iteration 285: the larger steps (learning rate 7e-5 -> 1.1e-3) grew the std 0.20 -> 0.42 and training
+  # success fell 0.20 -> 0.003 from iteration 200
+  #
   # Its falls (0.75, iteration 400) come at the start of the course at 0.8 m/s, the exploration term's target speed,
   # with knee / shank contact in 23 % of the last second's steps: the same continuation with the exploration term
   # asking for 0.6 m/s (the course still fits t*: 5.5 m in 9.2 s of 10)
@@ -70,7 +73,52 @@ stages:
     threads: 1
     inputs: {init_from: "${walk_start}"}
     config: {env: {rewards: {target_speed: 0.6}}}
-  evaluate_upper:
+  # stopped at iteration 408: rows 0.60 (expert_walk_upper: 1.17 at 400), std 0.20 -> 0.29
+  #
+  # expert_walk_upper's mean reward terms per step over its last 100 iterations: velocity_to_target +0.015, the two
+  # tracking terms +0.03, torque_limit -0.21, joint_velocity_limit -0.088 (the committed walk expert's: -0.001 and
+  # -0.005 at the start of its training, -0.073 and -0.077 at its end, as penalty_start_scale's ramp brought them in,
+  # while its training success fell 0.79 -> 0.47). With only_positive, a step they push below 0 says nothing about
+  # progress. At std 0.2 the action noise alone jitters the joint targets by ~0.1 rad a step: 15 N m of PD demand
+  # at 150 N m/rad and ~5 rad/s. The same continuation with both limit penalties at 1/10 of Table 2's weight
+  expert_walk_upper_limits:
+    kind: expert
+    threads: 1
+    inputs: {init_from: "${walk_start}"}
+    config:
+      env:
+        rewards: {weights: {velocity_to_target: 3.0, termination: 0.0, torque_limit: -0.02, joint_velocity_limit: -0.1}}
+  # Faster up the curriculum than expert_walk_upper (rows 0.85 against 0.50 at iteration 150), then the same
+  # plateau (rows 1.1-1.2 from iteration 200, training success 0.47 -> 0.35); stopped at iteration 414.
+  # With the curriculum the robots stay on rows 0-2 of the upper range and rarely meet 0.9. The same continuation
+  # with the rows drawn uniformly and kept (curriculum off): robots spread evenly over difficulty 0.5-1.0 (stairs of
+  # 0.125-0.2 m)
+  expert_walk_upper_uniform:
+    kind: expert
+    threads: 1
+    inputs: {init_from: "${walk_start}"}
+    config:
+      iterations: 400
+      env:
+        curriculum: false
+        rewards: {weights: {velocity_to_target: 3.0, termination: 0.0, torque_limit: -0.02, joint_velocity_limit: -0.1}}
+  #
+  # Item 1 from scratch with the same change: laptop.yaml's walk expert recipe on the whole walk range, 600 iterations (~20 min on 2
+  # idle cores at session 2's 3.9k steps/s)
+  expert_walk_scratch_limits:
+    kind: expert
+    threads: 1
+    config:
+      iterations: 600
+      env:
+        difficulty_ranges: {walk: [0.0, 1.0]}
+        rewards: {weights: {velocity_to_target: 3.0, termination: 0.0, torque_limit: -0.02, joint_velocity_limit: -0.1}}
+  # the stopped runs' checkpoints were evaluated from copies with `parkour evaluate` (docs/results.md)
+  evaluate_walk_top:
     kind: evaluate
-    inputs: {policies: ["${walk_start}", "${expert_walk_upper}", "${expert_walk_upper_term}"]}
+    inputs: {policies: ["${walk_start}", "${expert_walk_upper_uniform}", "${expert_walk_scratch_limits}"]}
     config: {terrains: [walk], difficulty: 0.9, episodes: 1000, num_envs: 250}
+  evaluate_walk_range:
+    kind: evaluate
+    inputs: {policies: ["${walk_start}", "${expert_walk_upper_uniform}", "${expert_walk_scratch_limits}"]}
+    config: {terrains: [walk], difficulty: 0.3, episodes: 128, num_envs: 128}
