@@ -113,6 +113,28 @@ stages:
       env:
         difficulty_ranges: {walk: [0.0, 1.0]}
         rewards: {weights: {velocity_to_target: 3.0, termination: 0.0, torque_limit: -0.02, joint_velocity_limit: -0.1}}
+  # The limit penalties on the whole walk range, where the pipelines' walk expert works: the committed walk expert
+  # continued 250 iterations as laptop.yaml trains it, and with the two penalties at 1/10
+  expert_walk_full:
+    kind: expert
+    threads: 1
+    inputs: {init_from: "${walk_start}"}
+    config:
+      iterations: 250
+      env: {difficulty_ranges: {walk: [0.0, 1.0]}}
+  expert_walk_full_limits:
+    kind: expert
+    threads: 1
+    inputs: {init_from: "${walk_start}"}
+    config:
+      iterations: 250
+      env:
+        difficulty_ranges: {walk: [0.0, 1.0]}
+        rewards: {weights: {velocity_to_target: 3.0, termination: 0.0, torque_limit: -0.02, joint_velocity_limit: -0.1}}
+  evaluate_walk_full:
+    kind: evaluate
+    inputs: {policies: ["${walk_start}", "${expert_walk_full}", "${expert_walk_full_limits}"]}
+    config: {terrains: [walk], difficulty: 0.3, episodes: 128, num_envs: 128}
   # the stopped runs' checkpoints were evaluated from copies with `parkour evaluate` (docs/results.md)
   evaluate_walk_top:
     kind: evaluate
