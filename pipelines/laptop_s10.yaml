@@ -52,7 +52,7 @@ stages:
     inputs: {init_from: "${walk_start}"}
     config:
       env:
-        rewards: {weights: {velocity_to_target: 3.0, termination: -250.0}}
+        rewards: {weights: {termination: -250.0}}
   # stopped at iteration 400 (a snapshot there: 21.9 / 3.1 / 0 % at 0.6 / 0.75 / 0.9 against expert_walk_upper's
   # 51.6 / 34.4 / 3.1 %): the penalty slowed the curriculum (rows 0.61 against 0.96 by iteration 300)
   # The adaptive step held the learning rate at 2e-5 - 8e-5: at std 0.2 KL 0.04 is a small change of the mean.
@@ -87,7 +87,7 @@ stages:
     inputs: {init_from: "${walk_start}"}
     config:
       env:
-        rewards: {weights: {velocity_to_target: 3.0, termination: 0.0, torque_limit: -0.02, joint_velocity_limit: -0.1}}
+        rewards: &light_limits {weights: {torque_limit: -0.02, joint_velocity_limit: -0.1}}
   # Faster up the curriculum than expert_walk_upper (rows 0.85 against 0.50 at iteration 150), then the same
   # plateau (rows 1.1-1.2 from iteration 200, training success 0.47 -> 0.35); stopped at iteration 414.
   # With the curriculum the robots stay on rows 0-2 of the upper range and rarely meet 0.9. The same continuation
@@ -101,7 +101,7 @@ stages:
       iterations: 400
       env:
         curriculum: false
-        rewards: {weights: {velocity_to_target: 3.0, termination: 0.0, torque_limit: -0.02, joint_velocity_limit: -0.1}}
+        rewards: *light_limits
   #
   # Item 1 from scratch with the same change: laptop.yaml's walk expert recipe on the whole walk range, 600 iterations (~20 min on 2
   # idle cores at session 2's 3.9k steps/s)
@@ -112,7 +112,7 @@ stages:
       iterations: 600
       env:
         difficulty_ranges: {walk: [0.0, 1.0]}
-        rewards: {weights: {velocity_to_target: 3.0, termination: 0.0, torque_limit: -0.02, joint_velocity_limit: -0.1}}
+        rewards: *light_limits
   # The limit penalties on the whole walk range, where the pipelines' walk expert works: the committed walk expert
   # continued 250 iterations as laptop.yaml trains it, and with the two penalties at 1/10
   expert_walk_full:
@@ -130,7 +130,7 @@ stages:
       iterations: 250
       env:
         difficulty_ranges: {walk: [0.0, 1.0]}
-        rewards: {weights: {velocity_to_target: 3.0, termination: 0.0, torque_limit: -0.02, joint_velocity_limit: -0.1}}
+        rewards: *light_limits
   evaluate_walk_full:
     kind: evaluate
     inputs: {policies: ["${walk_start}", "${expert_walk_full}", "${expert_walk_full_limits}"]}
