@@ -109,6 +109,7 @@ class Canvas:
                     self.h[region & self.rect(x0, x1, y0, y1)] = z
                     continue
                 x0, x1, y0, y1 = max(x0, x_span[0]), min(x1, x_span[1]), max(y0, -half), min(y1, half)
-                if x1 > x0 and y1 > y0:  # clipped to the pit and the tile
+                # clipped to the pit and the tile; none where the region leaves no pit (under a platform)
+                if x1 > x0 and y1 > y0 and (region & self.rect(x0, x1, y0, y1)).any():
                     boxes.append(Box(center=(float(x0 + x1) / 2, float(y0 + y1) / 2, float(z - pit) / 2),
                                      half=(float(x1 - x0) / 2, float(y1 - y0) / 2, float(z + pit) / 2)))

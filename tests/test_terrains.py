@@ -183,6 +183,21 @@ def test_stepping_stones_gaps_are_the_difficultys_including_the_first_and_last()
         assert min(widest) <= gap + 2 * RESOLUTION, (d, min(widest))
 
 
+def test_climb_down_stones_are_boxes_around_the_platform():
+    # drawn into the height field, its 5-8 cm gaps were V grooves that held the feet (as stepping stones' once did)
+    tile = _tile("climb_down_stones", 0.1, seed=2)
+    pit = float(tile.heights.min())
+    assert pit == pytest.approx(-0.55) and {round(b.bottom, 6) for b in tile.boxes} == {round(pit, 6)}
+    cols = (_x_profile(tile, 0.0)[int(round((-1.4 + TILE_SIZE / 2) / RESOLUTION)):
+                                  int(round((1.7 + TILE_SIZE / 2) / RESOLUTION))])
+    assert cols.max() > -0.01 and tile.heights[int(round((0.5 + TILE_SIZE / 2) / RESOLUTION))].max() == pit
+    for b in tile.boxes:  # none buried whole under the platform (x -3.6 .. -1.6, |y| <= 3.2, 0.25 m high)
+        x0, x1 = b.center[0] - b.half[0], b.center[0] + b.half[0]
+        y0, y1 = b.center[1] - b.half[1], b.center[1] + b.half[1]
+        assert not (x0 >= -3.6 and x1 <= -1.6 and y0 >= -3.2 and y1 <= 3.2), (x0, x1, y0, y1)
+    assert tile.spawns[0].position[2] == pytest.approx(0.25)
+
+
 def test_catalogue_lists_the_paper_sets():
     sets = {i.name: i.set for i in list_terrains()}
     assert all(sets[n] == "expert" for n in EXPERT)
