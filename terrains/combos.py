@@ -64,7 +64,7 @@ def climb_down_stones(difficulty: float, rng: np.random.Generator,
     c = Canvas()
     platform = c.rect(*cfg.platform_x, -cfg.platform_half_y, cfg.platform_half_y)
     span = (-c.size / 2, cfg.stones_end_x)
-    stones: list = []  # boxes, as in stepping_stones: a height field's gaps are V grooves that trap the feet
+    stones: list = []  # boxes: a height field's gaps are V grooves that trap the feet (Canvas.stones)
     c.stones(c.rect(*span) & ~platform, span, lerp(cfg.stone_range, d), lerp(cfg.gap_range, d),
              lerp(cfg.pit_depth_range, d), rng, height_jitter=lerp(cfg.height_jitter_range, d), boxes=stones)
     height = lerp(cfg.platform_height_range, d)

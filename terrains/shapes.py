@@ -74,24 +74,23 @@ class Canvas:
         self.h += noise * np.clip(edge / taper, 0.0, 1.0)
 
     def stones(self, region: np.ndarray, x_span: tuple[float, float], stone: float, gap: float, pit: float,
-               rng: np.random.Generator, top: float = 0.0, height_jitter: float = 0.0,
-               pos_jitter: float = 0.0, boxes: list[Box] | None = None) -> None:
-        """Sink `region` to -pit, then raise square stones (side at least `stone`, spaced by `gap`) back to about
-        `top`: drawn into the height samples, or appended to `boxes` (vertical sides) when a list is given.
+               rng: np.random.Generator, boxes: list[Box], top: float = 0.0, height_jitter: float = 0.0,
+               pos_jitter: float = 0.0) -> None:
+        """Sink `region` to -pit, then stand square stones (side at least `stone`, spaced by `gap`) on the pit floor
+        up to about `top`, appended to `boxes`; none where `region` leaves no pit.
 
         The rows of stones fill x_span with exactly one `gap` before the first row and after the last: the stones
         widen to take up what is left over (left to the end gaps, it made 0.33 m trenches at difficulty 0 that
         the walk expert fell into). The grid is centred in y; stone heights and positions jitter uniformly.
 
         Why boxes: a height field has no vertical sides, so a gap of one cell (5 cm) is a V groove 10 cm wide at the
-        top, which swallows a 6 cm foot 20 cm deep and holds it (the walk expert got stuck at the first gap at
-        difficulty 0). Between box stones a foot narrower than the gap falls in, a wider one is carried. Box stones
+        top, which swallows a 6 cm foot 20 cm deep and holds it (the walk expert got stuck at the first gap of
+        stepping stones at difficulty 0, the student at climb down on stones'). Between box stones a foot narrower than the gap falls in, a wider one is carried. Box stones
         start and end at the ground samples that bound the pit, so the pit's own one-cell edge ramp is no wider gap.
         """
         self.h[region] = -pit
-        if boxes is not None:
-            inside = self.g[(self.g >= x_span[0]) & (self.g <= x_span[1])]
-            x_span = (inside[0] - self.res, inside[-1] + self.res)
+        inside = self.g[(self.g >= x_span[0]) & (self.g <= x_span[1])]
+        x_span = (inside[0] - self.res, inside[-1] + self.res)
         length = x_span[1] - x_span[0]
         nx = max(1, int((length - gap) // (stone + gap)))
         stone = max(stone, (length - (nx + 1) * gap) / nx)
@@ -105,9 +104,6 @@ class Canvas:
                 jx, jy = rng.uniform(-pos_jitter, pos_jitter, 2)
                 z = top + rng.uniform(-height_jitter, height_jitter)
                 x0, x1, y0, y1 = x + jx - stone / 2, x + jx + stone / 2, y + jy - stone / 2, y + jy + stone / 2
-                if boxes is None:
-                    self.h[region & self.rect(x0, x1, y0, y1)] = z
-                    continue
                 x0, x1, y0, y1 = max(x0, x_span[0]), min(x1, x_span[1]), max(y0, -half), min(y1, half)
                 # clipped to the pit and the tile; none where the region leaves no pit (under a platform)
                 if x1 > x0 and y1 > y0 and (region & self.rect(x0, x1, y0, y1)).any():

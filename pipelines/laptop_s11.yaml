@@ -1,0 +1,60 @@
+# Session 11 of issue 5: repeated fine-tuning on climb down on stones, on the terrain as it should have been. Its
+# stones were drawn into the height field, so every 5-8 cm gap was a V groove that held the feet (the bug that
+# stepping stones had until session 5); now they are boxes. The student fine-tuned at sigma 0.1 scored 1.6 % on the
+# old terrain at difficulty 0, 31 % on the new one (scripts/episode_ends.py, 64 roll-outs). Session 9's two arms
+# again, the same recipe, from the same student: the new terrain in the old mix, and alone. Results in
+# docs/results.md ("Session 11").
+name: laptop_s11
+name_prefix: lt_
+executor: local
+
+defaults:
+  finetune:  # laptop_s9's finetune_std10 recipe
+    num_envs: 128
+    critic_warmup_iterations: 15
+    iterations: 120
+    learning_rate: 1.0e-4
+    init_std: 0.1
+    ppo: {schedule: adaptive, desired_kl: 0.01}
+    env:
+      pd_stiffness: 150.0
+      pd_damping: 4.0
+      joint_velocity_termination: false
+      termination_tilt_deg: 70.0
+      num_rows: 10
+      difficulty_ranges: {climb: [0.0, 0.3], jump: [0.0, 0.2], parkour_line: [0.0, 0.3], climb_down_stones: [0.0, 0.3]}
+      initial_max_row: 4
+      rewards:
+        only_positive: true
+        unclipped: [termination, dont_wait, stand_at_target]
+        exploration_fade_success: null
+        penalty_start_scale: 0.0
+        weights: {velocity_to_target: 3.0, termination: 0.0}
+  evaluate:
+    env: {pd_stiffness: 150.0, pd_damping: 4.0, joint_velocity_termination: false, termination_tilt_deg: 70.0}
+    difficulty: 0.3
+    terrain_difficulty: {climb: 0.1, jump: 0.1, parkour_line: 0.1, tables: 0.15, stepping_stones: 0.0}
+    episodes: 64
+    num_envs: 64
+    max_envs: 64
+
+stages:
+  distill6_det_start: {kind: import, config: {path: ../checkpoints/lt_distill6_det}}
+  finetune_std10_start: {kind: import, config: {path: ../checkpoints/lt_finetune_std10}}
+
+  finetune_stones_mix:
+    kind: finetune
+    threads: 1  # the two arms side by side
+    inputs: {start: "${finetune_std10_start}"}
+    config: {terrains: {walk: 0.2, climb: 0.2, jump: 0.1, parkour_line: 0.1, climb_down_stones: 0.4}}
+  finetune_stones_alone:
+    kind: finetune
+    threads: 1  # the two arms side by side
+    inputs: {start: "${finetune_std10_start}"}
+    config: {terrains: {climb_down_stones: 1.0}}
+  evaluate_stones:
+    kind: evaluate
+    inputs: {policies: ["${distill6_det_start}", "${finetune_std10_start}", "${finetune_stones_mix}",
+                        "${finetune_stones_alone}"]}
+    config: {terrains: [climb_down_stones, walk, climb, jump, parkour_line, tables, stepping_stones],
+             terrain_difficulty: {climb_down_stones: 0.0}}
