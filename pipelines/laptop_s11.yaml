@@ -58,3 +58,22 @@ stages:
                         "${finetune_stones_alone}"]}
     config: {terrains: [climb_down_stones, walk, climb, jump, parkour_line, tables, stepping_stones],
              terrain_difficulty: {climb_down_stones: 0.0}}
+
+  # The new terrain alone, 120 iterations more from where it stopped; and jump alone from the sigma 0.1 student:
+  # does RL teach the student the jump (1.6 % at difficulty 0.1) when it is all it trains on? At the gap the student
+  # steps into it and drops to a crouch (base 0.5 -> 0.2 m) it does not get up from; the jump expert does not.
+  finetune_stones_alone_more:
+    kind: finetune
+    threads: 1
+    inputs: {start: "${finetune_stones_alone}"}
+    config: {terrains: {climb_down_stones: 1.0}}
+  finetune_jump_alone:
+    kind: finetune
+    threads: 1
+    inputs: {start: "${finetune_std10_start}"}
+    config: {terrains: {jump: 1.0}}
+  evaluate_more:
+    kind: evaluate
+    inputs: {policies: ["${finetune_stones_alone_more}", "${finetune_jump_alone}"]}
+    config: {terrains: [climb_down_stones, walk, climb, jump, parkour_line, tables, stepping_stones],
+             terrain_difficulty: {climb_down_stones: 0.0}}

@@ -52,7 +52,8 @@ far = ~fell & ~won & ~close
 if far.any():
     print(f"  timeout-far distance: median {np.median(t[far, 2]):.2f} m, quartiles {np.percentile(t[far, 2], [25, 75]).round(2)}")
 print(f"  heading error at timeouts: median {np.median(t[~fell, 3]) if (~fell).any() else 0:.2f} rad")
-if fell.any():  # where along the course (tile x, the course runs along +x from the spawn at -2.75 m)
-    edges = np.arange(-3.0, 3.5, 0.5)
-    counts, _ = np.histogram(t[fell, 5], edges)
-    print("  falls by tile x: " + "  ".join(f"{a:+.1f}..{a + 0.5:+.1f}: {k}" for a, k in zip(edges, counts) if k))
+edges = np.arange(-3.0, 3.5, 0.5)
+for label, which in (("falls", fell), ("far timeouts", far)):  # where along the course (tile x, from -2.75 m)
+    if which.any():
+        counts, _ = np.histogram(t[which, 5], edges)
+        print(f"  {label} by tile x: " + "  ".join(f"{a:+.1f}..{a + 0.5:+.1f}: {k}" for a, k in zip(edges, counts) if k))
