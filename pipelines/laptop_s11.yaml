@@ -30,6 +30,33 @@ defaults:
         exploration_fade_success: null
         penalty_start_scale: 0.0
         weights: {velocity_to_target: 3.0, termination: 0.0}
+  expert:  # laptop_s10's (laptop.yaml's expert block), on the new terrain
+    num_envs: 256
+    iterations: 400
+    init_from_std: 0.2
+    checkpoint_every: 25
+    eval_episodes: 0
+    terrains: {climb_down_stones: 1.0}
+    env:
+      num_rows: 10
+      pd_stiffness: 150.0
+      pd_damping: 4.0
+      joint_velocity_termination: false
+      termination_tilt_deg: 70.0
+      difficulty_ranges: {climb_down_stones: [0.0, 0.3]}
+      rewards:
+        only_positive: true
+        unclipped: [termination, dont_wait, stand_at_target]
+        exploration_fade_success: 1.0
+        penalty_start_scale: 0.1
+        weights: {velocity_to_target: 3.0, termination: 0.0}
+    ppo:
+      init_std: 0.5
+      desired_kl: 0.04
+      entropy_coef: 0.001
+      num_learning_epochs: 4
+      actor_hidden_dims: [256, 128, 64]
+      critic_hidden_dims: [256, 128, 64]
   evaluate:
     env: {pd_stiffness: 150.0, pd_damping: 4.0, joint_velocity_termination: false, termination_tilt_deg: 70.0}
     difficulty: 0.3
@@ -58,6 +85,8 @@ stages:
                         "${finetune_stones_alone}"]}
     config: {terrains: [climb_down_stones, walk, climb, jump, parkour_line, tables, stepping_stones],
              terrain_difficulty: {climb_down_stones: 0.0}}
+  # climb down on stones @ 0 (128 roll-outs): std10 26.6, mix 6.2, alone 25.0 %; the mix lost walk (62 -> 9 %) and
+  # tables (94 -> 5 %), alone kept walk (75 %) and lost tables (39 %)
 
   # The new terrain alone, 120 iterations more from where it stopped; and jump alone from the sigma 0.1 student:
   # does RL teach the student the jump (1.6 % at difficulty 0.1) when it is all it trains on? At the gap the student
@@ -77,3 +106,22 @@ stages:
     inputs: {policies: ["${finetune_stones_alone_more}", "${finetune_jump_alone}"]}
     config: {terrains: [climb_down_stones, walk, climb, jump, parkour_line, tables, stepping_stones],
              terrain_difficulty: {climb_down_stones: 0.0}}
+  # stones_alone_more: climb down on stones 39.1 % (128 roll-outs), walk 58, tables 95 %. jump_alone: jump 0 %,
+  # training success 0.21 -> 0.07 as the curriculum sank to row 0, every other terrain lost (walk 16 %)
+  # 240 more on the new terrain alone
+  finetune_stones_alone_long:
+    kind: finetune
+    inputs: {start: "${finetune_stones_alone_more}"}
+    config: {terrains: {climb_down_stones: 1.0}, iterations: 240}
+  evaluate_long:
+    kind: evaluate
+    inputs: {policies: ["${finetune_stones_alone_long}"]}
+    config: {terrains: [climb_down_stones, walk, climb, jump, parkour_line, tables, stepping_stones],
+             terrain_difficulty: {climb_down_stones: 0.0}}
+
+  # Is the terrain learnt with the expert's perception? The walk expert, PPO on the new terrain alone (an
+  # expert the paper does not train: a diagnostic of the terrain, not a step of repeated fine-tuning)
+  walk_start: {kind: import, config: {path: ../checkpoints/lt_expert_walk_tuned}}
+  expert_down_stones:
+    kind: expert
+    inputs: {init_from: "${walk_start}"}
