@@ -41,7 +41,8 @@ with torch.inference_mode():
             dpsi = float(abs(wrap_angle(mat_yaw(prev.rot[i:i + 1])[0] - heading_star[i])))
             r, c = env.world.locate(prev.base_pos[i, :2])
             local_x = float(prev.base_pos[i, 0] - env.world.origin(int(r), int(c))[0])
-            rows.append((bool(extras["time_outs"][i]), bool(won), dist, dpsi, steps[i] * env.dt, local_x))
+            height = float(prev.base_pos[i, 2] - env.world.heights(prev.base_pos[i:i + 1, :2])[0])
+            rows.append((bool(extras["time_outs"][i]), bool(won), dist, dpsi, steps[i] * env.dt, local_x, height))
 t = np.array(rows, dtype=float)
 fell, won = t[:, 0] == 0, t[:, 1] == 1
 close = (t[:, 0] == 1) & ~won & (t[:, 2] < 0.25)
@@ -50,7 +51,8 @@ print(f"  success {won.mean():.1%}  fell {fell.mean():.1%} (mean at {t[fell, 4].
       f"timeout close but heading off {close.mean():.1%}  timeout far {(~fell & ~won & ~close).mean():.1%}")
 far = ~fell & ~won & ~close
 if far.any():
-    print(f"  timeout-far distance: median {np.median(t[far, 2]):.2f} m, quartiles {np.percentile(t[far, 2], [25, 75]).round(2)}")
+    print(f"  timeout-far distance: median {np.median(t[far, 2]):.2f} m, quartiles {np.percentile(t[far, 2], [25, 75]).round(2)}; "
+          f"base above the ground {np.median(t[far, 6]):.2f} m (standing ~0.5)")
 print(f"  heading error at timeouts: median {np.median(t[~fell, 3]) if (~fell).any() else 0:.2f} rad")
 edges = np.arange(-3.0, 3.5, 0.5)
 for label, which in (("falls", fell), ("far timeouts", far)):  # where along the course (tile x, from -2.75 m)
