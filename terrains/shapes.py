@@ -84,9 +84,10 @@ class Canvas:
         the walk expert fell into). The grid is centred in y; stone heights and positions jitter uniformly.
 
         Why boxes: a height field has no vertical sides, so a gap of one cell (5 cm) is a V groove 10 cm wide at the
-        top, which swallows a 6 cm foot 20 cm deep and holds it (the walk expert got stuck at the first gap of
-        stepping stones at difficulty 0, the student at climb down on stones'). Between box stones a foot narrower than the gap falls in, a wider one is carried. Box stones
-        start and end at the ground samples that bound the pit, so the pit's own one-cell edge ramp is no wider gap.
+        top, which swallows a 6 cm foot 20 cm deep and holds it (the walk expert got stuck at stepping stones' first
+        gap at difficulty 0; the student scored 1.6 % on climb down on stones at 0, 31 % on box stones). Between box
+        stones a foot narrower than the gap falls in, a wider one is carried. Box stones start and end at the ground
+        samples that bound the pit, so the pit's own one-cell edge ramp is no wider gap.
         """
         self.h[region] = -pit
         inside = self.g[(self.g >= x_span[0]) & (self.g <= x_span[1])]

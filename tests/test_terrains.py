@@ -188,9 +188,9 @@ def test_climb_down_stones_are_boxes_around_the_platform():
     tile = _tile("climb_down_stones", 0.1, seed=2)
     pit = float(tile.heights.min())
     assert pit == pytest.approx(-0.55) and {round(b.bottom, 6) for b in tile.boxes} == {round(pit, 6)}
-    cols = (_x_profile(tile, 0.0)[int(round((-1.4 + TILE_SIZE / 2) / RESOLUTION)):
-                                  int(round((1.7 + TILE_SIZE / 2) / RESOLUTION))])
-    assert cols.max() > -0.01 and tile.heights[int(round((0.5 + TILE_SIZE / 2) / RESOLUTION))].max() == pit
+    ix = lambda x: int(round((x + TILE_SIZE / 2) / RESOLUTION))  # noqa: E731
+    # the stones are in the top surface along the course, and not in the height field (a row across it: all pit)
+    assert _x_profile(tile, 0.0)[ix(-1.4):ix(1.7)].max() > -0.01 and tile.heights[ix(0.5)].max() == pit
     for b in tile.boxes:  # none buried whole under the platform (x -3.6 .. -1.6, |y| <= 3.2, 0.25 m high)
         x0, x1 = b.center[0] - b.half[0], b.center[0] + b.half[0]
         y0, y1 = b.center[1] - b.half[1], b.center[1] + b.half[1]
