@@ -99,6 +99,8 @@ def run_task(task: StageTask) -> TaskResult:
             raise TypeError(f"{task.stage_path}.run() returned {type(output).__name__}, not StageOutput")
         if not Path(output.path).is_dir():
             raise FileNotFoundError(f"stage output directory {output.path} does not exist")
+        # torch's reductions split by thread: a rerun reproduces these files bit for bit only at this count
+        output.metadata.setdefault("num_threads", task.num_threads)
         return TaskResult(task.stage_id, True, output=output, digest=dir_digest(output.path),
                           seconds=time.monotonic() - start)
     except BaseException as e:  # noqa: BLE001 — reported to the driver, which decides

@@ -125,3 +125,50 @@ stages:
   expert_down_stones:
     kind: expert
     inputs: {init_from: "${walk_start}"}
+  # 0 -> 40.6 % on climb down on stones @ 0 (128 roll-outs) in 400 iterations (16 min), training success still
+  # rising (0.31 in the last 50); 400 more
+  expert_down_stones_more:
+    kind: expert
+    inputs: {init_from: "${expert_down_stones}"}
+  # 800 iterations (26 min): 60.2 % @ 0 (128 roll-outs), 1.6 % @ 0.1 (gaps wider than a foot); walk @ 0.1 81 -> 6 %
+
+  # The mix lost the old skills faster than the new terrain alone, against the paper: both arms again, seed 1
+  # (session 12)
+  finetune_stones_mix_seed1:
+    kind: finetune
+    threads: 1
+    inputs: {start: "${finetune_std10_start}"}
+    config: {seed: 1, terrains: {walk: 0.2, climb: 0.2, jump: 0.1, parkour_line: 0.1, climb_down_stones: 0.4}}
+  finetune_stones_alone_seed1:
+    kind: finetune
+    threads: 1
+    inputs: {start: "${finetune_std10_start}"}
+    config: {seed: 1, terrains: {climb_down_stones: 1.0}}
+  evaluate_seed1:
+    kind: evaluate
+    inputs: {policies: ["${finetune_stones_mix_seed1}", "${finetune_stones_alone_seed1}"]}
+    config: {terrains: [climb_down_stones, walk, climb, jump, parkour_line, tables, stepping_stones],
+             terrain_difficulty: {climb_down_stones: 0.0}}
+  # seed 1 (64 roll-outs): the mix new 31, walk 22, tables 6 %; alone new 50, walk 58, tables 56 %: as seed 0
+
+  # Is it the mix, or the two terrains in it that the student fails on (climb 6 %, jump 0 %)? The new terrain with
+  # the old terrains the student does (session 12)
+  finetune_stones_mix_able:
+    kind: finetune
+    threads: 1
+    inputs: {start: "${finetune_std10_start}"}
+    config: &mix_able
+      terrains: {walk: 0.2, tables: 0.15, stepping_stones: 0.15, parkour_line: 0.1, climb_down_stones: 0.4}
+      env: {difficulty_ranges: {tables: [0.0, 0.3], stepping_stones: [0.0, 0.1]}}
+  finetune_stones_mix_able_seed1:
+    kind: finetune
+    threads: 1
+    inputs: {start: "${finetune_std10_start}"}
+    config: {<<: *mix_able, seed: 1}
+  evaluate_able:
+    kind: evaluate
+    inputs: {policies: ["${finetune_stones_mix_able}", "${finetune_stones_mix_able_seed1}"]}
+    config: {terrains: [climb_down_stones, walk, climb, jump, parkour_line, tables, stepping_stones],
+             terrain_difficulty: {climb_down_stones: 0.0}}
+  # 64 roll-outs, seeds 0 / 1: new terrain 28 / 6 % (128: 9 / 10), walk 11 / 75, tables 22 / 0, stepping stones
+  # 6 / 11 %: the old skills go as in the first mix (mean over the six old terrains 8 / 17 %, alone 28 / 33 %)

@@ -131,6 +131,25 @@ def test_stage_run_standalone_registers_and_caches(tmp_path, store_home):
     assert err.exit_code == 2 and err.stderr.startswith(f"error: {bad}:2: steps: Input should be a valid integer")
 
 
+def test_each_artifact_records_the_threads_it_was_built_with(tmp_path, store_home):
+    """torch's reductions differ between thread counts: the count a rerun must match is on the record."""
+    from typer.testing import CliRunner
+
+    from orchestrator.cli import app
+
+    path = write(tmp_path, """\
+        executor: {kind: local, threads: 2}
+        stages:
+          one: {kind: t_expert, threads: 1, config: {value: 1}}
+          two: {kind: t_expert, threads: 2, config: {value: 2}}
+        """)
+    assert run(path).ok
+    reg = Registry()
+    assert [reg.resolve(n).metadata["num_threads"] for n in ("one", "two")] == [1, 2]
+    shown = CliRunner().invoke(app, ["registry", "show", "two"])
+    assert shown.exit_code == 0 and "threads: 2 (a rerun at another count" in shown.output
+
+
 def test_failed_stage_keeps_the_others_and_is_reported(tmp_path, store_home):
     text = """\
         stages:

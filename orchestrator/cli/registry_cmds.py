@@ -68,6 +68,8 @@ def show_cmd(ref: str = _REF, as_json: bool = _JSON) -> None:
             ("stage", f"{rec.stage_id} ({rec.stage_kind}) in {rec.pipeline}"),
             ("terrains", ", ".join(rec.terrains) or "-"), ("parents", ", ".join(rec.parents) or "-"),
             ("mlflow", f"model {rec.model_id}, run {rec.run_id}")]
+    if rec.metadata.get("num_threads"):
+        rows.append(("threads", f"{rec.metadata['num_threads']} (a rerun at another count draws other floats)"))
     if rec.metadata.get("imported_from"):
         rows.append(("imported", f"{rec.metadata['imported_from']} (was {rec.metadata.get('origin') or '?'})"))
     for label, value in rows:
