@@ -118,6 +118,8 @@ stages:
     inputs: {policies: ["${finetune_stones_alone_long}"]}
     config: {terrains: [climb_down_stones, walk, climb, jump, parkour_line, tables, stepping_stones],
              terrain_difficulty: {climb_down_stones: 0.0}}
+  # session 11: new terrain 33.6 % (128 roll-outs), walk 31 %; session 12's reruns at 1 and 2 threads collapsed
+  # (training success 0.25 -> 0.06, new terrain 3-13 %): one draw from a wide spread
 
   # Is the terrain learnt with the expert's perception? The walk expert, PPO on the new terrain alone (an
   # expert the paper does not train: a diagnostic of the terrain, not a step of repeated fine-tuning)
