@@ -60,7 +60,9 @@ defaults:
   evaluate:
     env: {pd_stiffness: 150.0, pd_damping: 4.0, joint_velocity_termination: false, termination_tilt_deg: 70.0}
     difficulty: 0.3
-    terrain_difficulty: {climb: 0.1, jump: 0.1, parkour_line: 0.1, tables: 0.15, stepping_stones: 0.0}
+    terrains: [climb_down_stones, walk, climb, jump, parkour_line, tables, stepping_stones]
+    terrain_difficulty: {climb: 0.1, jump: 0.1, parkour_line: 0.1, tables: 0.15, stepping_stones: 0.0,
+                         climb_down_stones: 0.0}
     episodes: 64
     num_envs: 64
     max_envs: 64
@@ -73,7 +75,7 @@ stages:
     kind: finetune
     threads: 1  # the two arms side by side
     inputs: {start: "${finetune_std10_start}"}
-    config: {terrains: {walk: 0.2, climb: 0.2, jump: 0.1, parkour_line: 0.1, climb_down_stones: 0.4}}
+    config: &mix {terrains: {walk: 0.2, climb: 0.2, jump: 0.1, parkour_line: 0.1, climb_down_stones: 0.4}}
   finetune_stones_alone:
     kind: finetune
     threads: 1  # the two arms side by side
@@ -83,8 +85,6 @@ stages:
     kind: evaluate
     inputs: {policies: ["${distill6_det_start}", "${finetune_std10_start}", "${finetune_stones_mix}",
                         "${finetune_stones_alone}"]}
-    config: {terrains: [climb_down_stones, walk, climb, jump, parkour_line, tables, stepping_stones],
-             terrain_difficulty: {climb_down_stones: 0.0}}
   # climb down on stones @ 0 (128 roll-outs): std10 26.6, mix 6.2, alone 25.0 %; the mix lost walk (62 -> 9 %) and
   # tables (94 -> 5 %), alone kept walk (75 %) and lost tables (39 %)
 
@@ -104,8 +104,6 @@ stages:
   evaluate_more:
     kind: evaluate
     inputs: {policies: ["${finetune_stones_alone_more}", "${finetune_jump_alone}"]}
-    config: {terrains: [climb_down_stones, walk, climb, jump, parkour_line, tables, stepping_stones],
-             terrain_difficulty: {climb_down_stones: 0.0}}
   # stones_alone_more: climb down on stones 39.1 % (128 roll-outs), walk 58, tables 95 %. jump_alone: jump 0 %,
   # training success 0.21 -> 0.07 as the curriculum sank to row 0, every other terrain lost (walk 16 %)
   # 240 more on the new terrain alone
@@ -116,8 +114,6 @@ stages:
   evaluate_long:
     kind: evaluate
     inputs: {policies: ["${finetune_stones_alone_long}"]}
-    config: {terrains: [climb_down_stones, walk, climb, jump, parkour_line, tables, stepping_stones],
-             terrain_difficulty: {climb_down_stones: 0.0}}
   # session 11: new terrain 33.6 % (128 roll-outs), walk 31 %; session 12's reruns at 1 and 2 threads collapsed
   # (training success 0.25 -> 0.06, new terrain 3-13 %): one draw from a wide spread
 
@@ -140,7 +136,7 @@ stages:
     kind: finetune
     threads: 1
     inputs: {start: "${finetune_std10_start}"}
-    config: {seed: 1, terrains: {walk: 0.2, climb: 0.2, jump: 0.1, parkour_line: 0.1, climb_down_stones: 0.4}}
+    config: {<<: *mix, seed: 1}
   finetune_stones_alone_seed1:
     kind: finetune
     threads: 1
@@ -149,8 +145,6 @@ stages:
   evaluate_seed1:
     kind: evaluate
     inputs: {policies: ["${finetune_stones_mix_seed1}", "${finetune_stones_alone_seed1}"]}
-    config: {terrains: [climb_down_stones, walk, climb, jump, parkour_line, tables, stepping_stones],
-             terrain_difficulty: {climb_down_stones: 0.0}}
   # seed 1 (64 roll-outs): the mix new 31, walk 22, tables 6 %; alone new 50, walk 58, tables 56 %: as seed 0
 
   # Is it the mix, or the two terrains in it that the student fails on (climb 6 %, jump 0 %)? The new terrain with
@@ -170,7 +164,5 @@ stages:
   evaluate_able:
     kind: evaluate
     inputs: {policies: ["${finetune_stones_mix_able}", "${finetune_stones_mix_able_seed1}"]}
-    config: {terrains: [climb_down_stones, walk, climb, jump, parkour_line, tables, stepping_stones],
-             terrain_difficulty: {climb_down_stones: 0.0}}
   # 64 roll-outs, seeds 0 / 1: new terrain 28 / 6 % (128: 9 / 10), walk 11 / 75, tables 22 / 0, stepping stones
   # 6 / 11 %: the old skills go as in the first mix (mean over the six old terrains 8 / 17 %, alone 28 / 33 %)

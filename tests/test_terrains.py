@@ -130,8 +130,13 @@ def test_unknown_terrain_lists_available_names():
     assert "'lava'" in msg and all(n in msg for n in NAMES) and "\n" not in msg
 
 
+def _cell(v: float) -> int:
+    """The grid index of tile coordinate v (x or y)."""
+    return int(round((v + TILE_SIZE / 2) / RESOLUTION))
+
+
 def _x_profile(tile, y: float = 0.0) -> np.ndarray:
-    return top_surface(tile)[:, int(round((y + TILE_SIZE / 2) / RESOLUTION))]
+    return top_surface(tile)[:, _cell(y)]
 
 
 def test_obstacles_scale_with_difficulty():
@@ -156,7 +161,7 @@ def test_obstacles_scale_with_difficulty():
     assert w0.max() < w1.max() and (w0 > 0.1).sum() < (w1 > 0.1).sum()
     # beams: narrower; stepping stones: less stone area
     def beam_width(t):
-        row = top_surface(t)[int(round(TILE_SIZE / 2 / RESOLUTION))]  # x = 0, along y
+        row = top_surface(t)[_cell(0.0)]  # x = 0, along y
         return (row > -0.2).sum() * RESOLUTION
     assert beam_width(measure("beams", 0.0)) > 2 * beam_width(measure("beams", 1.0))
     def stone_fraction(t):
@@ -188,9 +193,8 @@ def test_climb_down_stones_are_boxes_around_the_platform():
     tile = _tile("climb_down_stones", 0.1, seed=2)
     pit = float(tile.heights.min())
     assert pit == pytest.approx(-0.55) and {round(b.bottom, 6) for b in tile.boxes} == {round(pit, 6)}
-    ix = lambda x: int(round((x + TILE_SIZE / 2) / RESOLUTION))  # noqa: E731
     # the stones are in the top surface along the course, and not in the height field (a row across it: all pit)
-    assert _x_profile(tile, 0.0)[ix(-1.4):ix(1.7)].max() > -0.01 and tile.heights[ix(0.5)].max() == pit
+    assert _x_profile(tile, 0.0)[_cell(-1.4):_cell(1.7)].max() > -0.01 and tile.heights[_cell(0.5)].max() == pit
     for b in tile.boxes:  # none buried whole under the platform (x -3.6 .. -1.6, |y| <= 3.2, 0.25 m high)
         x0, x1 = b.center[0] - b.half[0], b.center[0] + b.half[0]
         y0, y1 = b.center[1] - b.half[1], b.center[1] + b.half[1]
