@@ -103,6 +103,10 @@ class BatchBackend:
         self._expected_time[ids] = self._time[ids]
 
     # --- observation ---
+    def qpos(self, i: int) -> np.ndarray:
+        """Env i's generalized positions (a copy): what a renderer needs to draw it."""
+        return self._qpos[i].copy()
+
     def state(self) -> State:
         q, v, sd = self._qpos, self._qvel, self._sensordata
         idx = self.index

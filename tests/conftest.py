@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import pytest
 
+from sim.render import use_headless_gl
+
+use_headless_gl()  # before any test module imports mujoco (tests/test_video.py renders)
+
 
 @pytest.fixture
 def one_torch_thread():

@@ -122,6 +122,55 @@ def _pipeline_artifacts(pipeline: str) -> tuple[list[tuple[str, str, Path]], str
     return [(r.name, r.kind, Path(r.path)) for r in sorted(newest.values(), key=lambda r: r.created)], name
 
 
+def video_cmd(ref: str = typer.Argument(..., help="Policy: name@v3, name@alias, a bare name or a dir."),
+              terrain: str = typer.Option(..., "--terrain"),
+              difficulty: float = typer.Option(0.9, "--difficulty", min=0.0, max=1.0),
+              out: Path = typer.Option(..., "--out", help=".mp4: the video; .png or .jpg: a contact sheet of --frames frames."),
+              env_index: int = typer.Option(0, "--env-index", help="Which env's robot to follow."),
+              num_envs: int = typer.Option(4, "--num-envs", min=1),
+              tiles: int = typer.Option(4, "--tiles", min=1),
+              seed: int = typer.Option(0, "--seed"),
+              view: str = typer.Option("three-quarter", "--view", help="side, behind or three-quarter."),
+              frames: int = typer.Option(12, "--frames", min=1, help="Frames in a contact sheet."),
+              width: int = typer.Option(480, "--width", min=16),
+              height: int = typer.Option(360, "--height", min=16),
+              max_seconds: float = typer.Option(30.0, "--max-seconds", min=0.1),
+              env: list[str] = typer.Option([], "--env", help="EnvConfig override KEY=VALUE (repeat).")) -> None:
+    """Render one env's first episode (the evaluation's env: what a success-rate cell counts) with MuJoCo's
+    renderer; headless machines use EGL unless MUJOCO_GL says otherwise."""
+    import os
+
+    from sim.render import VIEWS  # sim/__init__ sets MUJOCO_GL before anything imports mujoco
+
+    if out.suffix not in (".mp4", ".png", ".jpg"):
+        fail(f"--out {out}: expected a .mp4 (video), .png or .jpg (contact sheet) file")
+    if view not in VIEWS:
+        fail(f"--view {view!r}: expected one of {', '.join(VIEWS)}")
+    import cv2
+    import numpy as np
+
+    from sim.render import contact_sheet, write_video
+    from stages.evaluate.video import record
+
+    path = _input(ref).path
+    try:
+        rec = record(path, terrain, difficulty, env_overrides=_overrides(env), env_index=env_index, num_envs=num_envs,
+                     tiles=tiles, seed=seed, max_seconds=max_seconds, size=(width, height), view=VIEWS[view])
+    except (ValueError, KeyError, FileNotFoundError, RuntimeError) as e:
+        fail(f"video: {e}", 1)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.stem}.partial{out.suffix}")  # nothing half-written under the real name
+    if out.suffix == ".mp4":
+        write_video(rec.frames, str(tmp), rec.fps)
+    else:
+        picks = np.unique(np.linspace(0, len(rec.frames) - 1, frames).round().astype(int))
+        cv2.imwrite(str(tmp), contact_sheet([rec.frames[k] for k in picks], min(4, len(picks)))[:, :, ::-1])
+    os.replace(tmp, out)
+    typer.echo(f"{out}: {rec.outcome} after {rec.seconds:.1f} s, {rec.distance:.2f} m from the target "
+               f"({len(rec.frames)} frames)")
+
+
 def register_top_level(root: typer.Typer) -> None:
     root.command("evaluate")(evaluate_cmd)
     root.command("report")(report_cmd)
+    root.command("video")(video_cmd)

@@ -1,0 +1,57 @@
+# Session 13 of issue 5: the walk expert at difficulty 0.9 again. `parkour video` shows the committed walk expert
+# wedging its front legs at the first 0.185 m stair; without the roughness it still falls there (69 %), with the
+# stairs at 0.05 m and the roughness at 0.9 it crosses but too slowly (77 % time out 0.9 m short). The walk expert
+# is mostly a velocity tracker: `velocity_to_target` pays every step, and with gamma 0.99 (a horizon of ~2 s) a fall
+# costs only the next ~2 s of it. Two continuations of it on the upper half of the walk range, side by side at one
+# thread each: session 10's `expert_walk_upper` again (the baseline on this machine), and the same with gamma 0.995.
+# Results in docs/results.md ("Session 13").
+name: laptop_s13
+name_prefix: lt_
+executor: local
+
+defaults:
+  expert:  # laptop.yaml's expert block
+    num_envs: 256
+    iterations: 400
+    init_from_std: 0.2
+    checkpoint_every: 25
+    eval_episodes: 0
+    terrains: {walk: 1.0}
+    env:
+      num_rows: 10
+      pd_stiffness: 150.0
+      pd_damping: 4.0
+      joint_velocity_termination: false
+      termination_tilt_deg: 70.0
+      difficulty_ranges: {walk: [0.5, 1.0]}
+      rewards:
+        only_positive: true
+        unclipped: [termination, dont_wait, stand_at_target]
+        exploration_fade_success: 1.0
+        penalty_start_scale: 0.1
+        weights: {velocity_to_target: 3.0, termination: 0.0}
+    ppo:
+      init_std: 0.5
+      desired_kl: 0.04
+      entropy_coef: 0.001
+      num_learning_epochs: 4
+      actor_hidden_dims: [256, 128, 64]
+      critic_hidden_dims: [256, 128, 64]
+  evaluate:
+    env: {pd_stiffness: 150.0, pd_damping: 4.0, joint_velocity_termination: false, termination_tilt_deg: 70.0}
+
+stages:
+  walk_start: {kind: import, config: {path: ../checkpoints/lt_expert_walk_tuned}}
+  expert_walk_upper:
+    kind: expert
+    threads: 1
+    inputs: {init_from: "${walk_start}"}
+  expert_walk_upper_gamma:
+    kind: expert
+    threads: 1
+    inputs: {init_from: "${walk_start}"}
+    config: {ppo: {gamma: 0.995}}
+  evaluate_walk_upper:
+    kind: evaluate
+    inputs: {policies: ["${walk_start}", "${expert_walk_upper}", "${expert_walk_upper_gamma}"]}
+    config: {terrains: [walk], difficulty: 0.9, episodes: 128, num_envs: 128}

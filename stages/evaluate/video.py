@@ -1,0 +1,74 @@
+"""Watch a policy: one env's first episode on a terrain, rendered frame by frame (`parkour video`).
+
+The env is the evaluation's (one row at the difficulty, `tiles` random tiles, the policy's PD gains and
+terminations), so what the video shows is what a success-rate cell counts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+@dataclass
+class Recording:
+    frames: list[np.ndarray] = field(default_factory=list)
+    outcome: str = "running"  # success, fell, timeout (far from the target or misaligned), or cut (max_seconds)
+    seconds: float = 0.0
+    distance: float = float("nan")  # to the target at the end, m
+    fps: float = 0.0
+
+
+def record(artifact_dir: str | Path, terrain: str, difficulty: float, *, env_overrides: dict[str, Any] | None = None,
+           env_index: int = 0, num_envs: int = 4, tiles: int = 4, seed: int = 0, every: int = 2,
+           max_seconds: float = 30.0, size: tuple[int, int] = (480, 360), view=None) -> Recording:
+    """Frames of env `env_index` (its robot, every `every`-th policy step) until its first episode ends."""
+    import torch
+
+    from sim.env import ParkourEnv
+    from sim.math import mat_yaw, wrap_angle
+    from sim.render import Recorder, View, caption
+    from stages.evaluate.config import EvaluateConfig
+    from stages.evaluate.policy import read_policy, trained_env
+
+    if not 0 <= env_index < num_envs:
+        raise ValueError(f"env index {env_index} is outside the {num_envs} envs")
+    art = read_policy(artifact_dir)
+    cfg = EvaluateConfig(terrains=[terrain], difficulty=difficulty, episodes=num_envs, num_envs=num_envs, tiles=tiles,
+                         seed=seed, env={**trained_env([artifact_dir]), "nthread": 1, **(env_overrides or {})})
+    env = ParkourEnv(cfg.env_config(terrain, art.env_obs_groups()))
+    policy = art.build(env.get_observations(), str(artifact_dir), getattr(env, "actuation", None))
+    recorder = Recorder(env.backend.model, *size, view=view or View())
+    rec = Recording(fps=1.0 / (env.dt * every))
+    obs = env.reset()
+    i = env_index
+    try:
+        with torch.inference_mode():
+            for step in range(int(max_seconds / env.dt)):
+                if step % every == 0:
+                    t = step * env.dt
+                    img = recorder.frame(env.backend.qpos(i))
+                    rec.frames.append(caption(img, f"{art.name}  {terrain} @ {difficulty:g}  t {t:4.1f} s"))
+                prev, target, psi = env._state, env.target_pos[i].copy(), env.target_heading[i]
+                obs, _, dones, extras = env.step(policy(obs))
+                if hasattr(policy, "reset"):
+                    policy.reset(dones)
+                end = extras["episode_end"]
+                if i in list(end["ids"]):
+                    won = bool(np.asarray(end["success"])[list(end["ids"]).index(i)])
+                    rec.outcome = "success" if won else ("timeout" if bool(extras["time_outs"][i]) else "fell")
+                    rec.seconds = (step + 1) * env.dt
+                    rec.distance = float(np.linalg.norm(prev.base_pos[i, :2] - target[:2]))
+                    heading_error = abs(float(wrap_angle(mat_yaw(prev.rot[i:i + 1])[0] - psi)))
+                    rec.frames.append(caption(rec.frames[-1], f"{rec.outcome}: {rec.distance:.2f} m, "
+                                                              f"{heading_error:.2f} rad from the target", 1))
+                    break
+            else:
+                rec.outcome, rec.seconds = "cut", max_seconds
+                rec.distance = float(np.linalg.norm(env._state.base_pos[i, :2] - env.target_pos[i, :2]))
+    finally:
+        recorder.close()
+    return rec
