@@ -51,6 +51,23 @@ stages:
     threads: 1
     inputs: {init_from: "${walk_start}"}
     config: {ppo: {gamma: 0.995}}
+  # gamma 0.995: 7.8 % at 0.9 against 5.5 % (128 roll-outs, within the noise), and lower at 0.3 / 0.6 (34 / 42 %
+  # against 56 / 55 %). Does walk at 0.9 grow with more of the same? The baseline, and the same with the limit
+  # penalties at 1/10 (session 10's fastest up the rows), run 1000 iterations; snapshots of their checkpoints at
+  # 400 and 700 iterations (scripts/snapshot.py) are evaluated beside the finished runs.
+  expert_walk_upper_long:
+    kind: expert
+    threads: 1
+    inputs: {init_from: "${walk_start}"}
+    config: {iterations: 1000}
+  expert_walk_upper_limits_long:
+    kind: expert
+    threads: 1
+    inputs: {init_from: "${walk_start}"}
+    config:
+      iterations: 1000
+      env:
+        rewards: {weights: {torque_limit: -0.02, joint_velocity_limit: -0.1}}
   evaluate_walk_upper:
     kind: evaluate
     inputs: {policies: ["${walk_start}", "${expert_walk_upper}", "${expert_walk_upper_gamma}"]}

@@ -152,20 +152,25 @@ def video_cmd(ref: str = typer.Argument(..., help="Policy: name@v3, name@alias, 
     from sim.render import contact_sheet, write_video
     from stages.evaluate.video import record
 
-    path = _input(ref).path
+    policy = _input(ref)
     try:
-        rec = record(path, terrain, difficulty, env_overrides=_overrides(env), env_index=env_index, num_envs=num_envs,
+        rec = record(policy.path, terrain, difficulty, name=f"{policy.name}@v{policy.version}" if policy.version else "",
+                     env_overrides=_overrides(env), env_index=env_index, num_envs=num_envs,
                      tiles=tiles, seed=seed, max_seconds=max_seconds, size=(width, height), view=VIEWS[view])
     except (ValueError, KeyError, FileNotFoundError, RuntimeError) as e:
         fail(f"video: {e}", 1)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.stem}.partial{out.suffix}")  # nothing half-written under the real name
-    if out.suffix == ".mp4":
-        write_video(rec.frames, str(tmp), rec.fps)
-    else:
-        picks = np.unique(np.linspace(0, len(rec.frames) - 1, frames).round().astype(int))
-        cv2.imwrite(str(tmp), contact_sheet([rec.frames[k] for k in picks], min(4, len(picks)))[:, :, ::-1])
-    os.replace(tmp, out)
+    try:
+        if out.suffix == ".mp4":
+            write_video(rec.frames, str(tmp), rec.fps)
+        else:
+            picks = np.unique(np.linspace(0, len(rec.frames) - 1, frames).round().astype(int))
+            cv2.imwrite(str(tmp), contact_sheet([rec.frames[k] for k in picks], min(4, len(picks)))[:, :, ::-1])
+        os.replace(tmp, out)
+    except (OSError, RuntimeError) as e:
+        tmp.unlink(missing_ok=True)
+        fail(f"video: {e}", 1)
     typer.echo(f"{out}: {rec.outcome} after {rec.seconds:.1f} s, {rec.distance:.2f} m from the target "
                f"({len(rec.frames)} frames)")
 

@@ -22,10 +22,12 @@ class Recording:
     fps: float = 0.0
 
 
-def record(artifact_dir: str | Path, terrain: str, difficulty: float, *, env_overrides: dict[str, Any] | None = None,
+def record(artifact_dir: str | Path, terrain: str, difficulty: float, *, name: str = "",
+           env_overrides: dict[str, Any] | None = None,
            env_index: int = 0, num_envs: int = 4, tiles: int = 4, seed: int = 0, every: int = 2,
            max_seconds: float = 30.0, size: tuple[int, int] = (480, 360), view=None) -> Recording:
-    """Frames of env `env_index` (its robot, every `every`-th policy step) until its first episode ends."""
+    """Frames of env `env_index` (its robot, every `every`-th policy step) until its first episode ends; `name`
+    labels the frames (default: the policy's own name, else its directory's)."""
     import torch
 
     from sim.env import ParkourEnv
@@ -36,7 +38,7 @@ def record(artifact_dir: str | Path, terrain: str, difficulty: float, *, env_ove
 
     if not 0 <= env_index < num_envs:
         raise ValueError(f"env index {env_index} is outside the {num_envs} envs")
-    art = read_policy(artifact_dir)
+    art = read_policy(artifact_dir, name)
     cfg = EvaluateConfig(terrains=[terrain], difficulty=difficulty, episodes=num_envs, num_envs=num_envs, tiles=tiles,
                          seed=seed, env={**trained_env([artifact_dir]), "nthread": 1, **(env_overrides or {})})
     env = ParkourEnv(cfg.env_config(terrain, art.env_obs_groups()))
