@@ -72,3 +72,10 @@ stages:
     kind: evaluate
     inputs: {policies: ["${walk_start}", "${expert_walk_upper}", "${expert_walk_upper_gamma}"]}
     config: {terrains: [walk], difficulty: 0.9, episodes: 128, num_envs: 128}
+  # walk at 0.3 / 0.6 / 0.75 / 0.9 after 400, 700, 1000 iterations (128 roll-outs; 0.9 at 1000 over 1000): plain
+  # 56 / 55 / 24 / 5.5, 23 / 31 / 21 / 4.7, 62 / 24 / 16 / 4.5; light limits 66 / 40 / 23 / 5.5, 77 / 45 / 29 / 9.4,
+  # 76 / 62 / 28 / 8.5. The rows peak at 1.2-1.3 by iteration 300-500 and slip back to 0.75-0.94 in both.
+  evaluate_walk_long:  # item 1's measure: difficulty 0.9 over 1000 roll-outs
+    kind: evaluate
+    inputs: {policies: ["${expert_walk_upper_long}", "${expert_walk_upper_limits_long}"]}
+    config: {terrains: [walk], difficulty: 0.9, episodes: 1000, num_envs: 250}

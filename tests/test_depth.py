@@ -362,3 +362,21 @@ def test_noise_kernel_off_or_unbuildable_gives_the_same_noise(monkeypatch, tmp_p
         without = noisy()
     assert all(np.array_equal(a, b) for a, b in zip(with_kernel, without)) and list(tmp_path.iterdir()) == []
     noise.edge_kernel.cache_clear()
+
+
+def test_cli_depth_demo_at_a_spawn_and_in_front_of_a_gap(tmp_path):
+    from typer.testing import CliRunner
+
+    from orchestrator.cli import app
+
+    runner = CliRunner()
+    pictures = []
+    for extra in ([], ["--x", "-0.55"]):  # seed 0's jump gap at 0.1 spans x 0.05-0.20
+        out = tmp_path / f"depth{len(pictures)}.png"
+        res = runner.invoke(app, ["sim", "depth-demo", "--terrain", "jump", "--difficulty", "0.1", "--out", str(out),
+                                  *extra])
+        assert res.exit_code == 0, res.output
+        pictures.append(out.read_bytes())
+    assert pictures[0] != pictures[1] and all(len(p) > 10_000 for p in pictures)
+    res = runner.invoke(app, ["sim", "depth-demo", "--terrain", "no_such", "--out", str(tmp_path / "x.png")])
+    assert res.exit_code == 1 and "no_such" in res.output and not (tmp_path / "x.png").exists()

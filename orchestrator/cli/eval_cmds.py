@@ -125,7 +125,8 @@ def _pipeline_artifacts(pipeline: str) -> tuple[list[tuple[str, str, Path]], str
 def video_cmd(ref: str = typer.Argument(..., help="Policy: name@v3, name@alias, a bare name or a dir."),
               terrain: str = typer.Option(..., "--terrain"),
               difficulty: float = typer.Option(0.9, "--difficulty", min=0.0, max=1.0),
-              out: Path = typer.Option(..., "--out", help=".mp4: the video; .png or .jpg: a contact sheet of --frames frames."),
+              out: Path = typer.Option(..., "--out", help=".mp4: the video; .png or .jpg: a contact sheet of "
+                                       "--frames frames."),
               env_index: int = typer.Option(0, "--env-index", help="Which env's robot to follow."),
               num_envs: int = typer.Option(4, "--num-envs", min=1),
               tiles: int = typer.Option(4, "--tiles", min=1),
@@ -153,10 +154,11 @@ def video_cmd(ref: str = typer.Argument(..., help="Policy: name@v3, name@alias, 
     from stages.evaluate.video import record
 
     policy = _input(ref)
+    label = f"{policy.name}@v{policy.version}" if policy.version else ""  # a plain directory: the policy's own name
     try:
-        rec = record(policy.path, terrain, difficulty, name=f"{policy.name}@v{policy.version}" if policy.version else "",
-                     env_overrides=_overrides(env), env_index=env_index, num_envs=num_envs,
-                     tiles=tiles, seed=seed, max_seconds=max_seconds, size=(width, height), view=VIEWS[view])
+        rec = record(policy.path, terrain, difficulty, name=label, env_overrides=_overrides(env), env_index=env_index,
+                     num_envs=num_envs, tiles=tiles, seed=seed, max_seconds=max_seconds, size=(width, height),
+                     view=VIEWS[view])
     except (ValueError, KeyError, FileNotFoundError, RuntimeError) as e:
         fail(f"video: {e}", 1)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Optional
+
 import typer
 
 app = typer.Typer(no_args_is_help=True)
@@ -58,26 +60,35 @@ def save_demo_figure(steps: dict, camera_names: list[str], out: str, title: str,
 def depth_demo(terrain: str = typer.Option(..., "--terrain", help="Catalogue terrain name."),
                difficulty: float = typer.Option(0.5, "--difficulty", min=0.0, max=1.0),
                seed: int = typer.Option(0, "--seed"),
+               x: Optional[float] = typer.Option(None, "--x", help="Tile x of the base (m), on the first spawn's "
+                                                 "lane; default: the spawn (the course starts 0.75 m ahead)."),
                out: str = typer.Option(..., "--out", help="PNG file to write.")) -> None:
-    """Render the four depth cameras at the tile's first spawn: raw, then after each noise-model step."""
+    """Render the four depth cameras at the tile's first spawn (or at --x on its lane, facing +x): raw, then after
+    each noise-model step."""
     import numpy as np
 
     from sim.sensors.depth import ANYMAL_D_MOUNTS, DepthCameras, yaw_quat
     from sim.sensors.noise import DepthNoiseConfig, DepthNoiseModel
     from sim.sensors.raycast import RayCaster
-    from terrains.mesh import tile_mesh
+    from terrains.mesh import surface_at, tile_mesh
 
     tile = _tile(terrain, difficulty, np.random.default_rng(seed))
     caster = RayCaster(tile_mesh(tile))
     spawn = tile.spawns[0]
     pos = np.array([spawn.position]) + np.array([0.0, 0.0, BASE_HEIGHT])
-    quat = yaw_quat(np.array([spawn.yaw]))
+    yaw = spawn.yaw
+    if x is not None:
+        xy = np.array([[x, spawn.position[1]]])
+        pos = np.c_[xy, surface_at(tile.heights, tile.boxes, xy, tile.size, tile.resolution) + BASE_HEIGHT]
+        yaw = 0.0
+    quat = yaw_quat(np.array([yaw]))
     cams = DepthCameras(caster, ANYMAL_D_MOUNTS)
     cfg = DepthNoiseConfig()
     noise = DepthNoiseModel(cfg, 1, cams.num_cams, np.random.default_rng(seed))
     steps = noise.steps(cams.render(pos, quat))
     save_demo_figure(steps, [m.name for m in cams.mounts], out,
-                     f"{terrain} @ difficulty {difficulty:g}, seed {seed}", cfg.max_depth)
+                     f"{terrain} @ difficulty {difficulty:g}, seed {seed}" + (f", base at x {x:g} m" if x is not None
+                                                                               else ""), cfg.max_depth)
     typer.echo(out)
 
 
