@@ -77,9 +77,10 @@ def caption(img: np.ndarray, text: str, line: int = 0) -> np.ndarray:
     """Black text on a white halo, readable over sky and ground; `line` counts down from the top."""
     import cv2
 
-    out, at = img.copy(), (8, 20 + 18 * line)
-    cv2.putText(out, text, at, cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 2, cv2.LINE_AA)
-    cv2.putText(out, text, at, cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
+    scale = 0.5 * min(1.0, img.shape[1] / 560)  # a long policy name still fits a small frame
+    out, at = img.copy(), (6, int((20 + 18 * line) * scale / 0.5))
+    cv2.putText(out, text, at, cv2.FONT_HERSHEY_SIMPLEX, scale, (255, 255, 255), 2, cv2.LINE_AA)
+    cv2.putText(out, text, at, cv2.FONT_HERSHEY_SIMPLEX, scale, (0, 0, 0), 1, cv2.LINE_AA)
     return out
 
 
