@@ -79,3 +79,28 @@ stages:
     kind: evaluate
     inputs: {policies: ["${expert_walk_upper_long}", "${expert_walk_upper_limits_long}"]}
     config: {terrains: [walk], difficulty: 0.9, episodes: 1000, num_envs: 250}
+  # The best of them (light limits, 1000 it) climbs the stairs with its front legs and hangs there pitched up until
+  # it tips backwards: the hind legs never push it up. Its feet_force term (-1e-5 x the squared force above the
+  # threshold) reads -0.021 a step over its last 100 iterations, as much as track_position earns (+0.021): a hard
+  # push costs. 300 more iterations of it as it was trained, and the same with feet_force at 1/10.
+  expert_walk_more:
+    kind: expert
+    threads: 1
+    inputs: {init_from: "${expert_walk_upper_limits_long}"}
+    config:
+      iterations: 300
+      env:
+        rewards: {weights: {torque_limit: -0.02, joint_velocity_limit: -0.1}}
+  expert_walk_more_feet:
+    kind: expert
+    threads: 1
+    inputs: {init_from: "${expert_walk_upper_limits_long}"}
+    config:
+      iterations: 300
+      env:
+        rewards: {weights: {torque_limit: -0.02, joint_velocity_limit: -0.1, feet_force: -1.0e-6}}
+  # walk at 0.9 over 256 (evaluate_walk_more): start 7.8, more 10.5, more_feet 9.8 %; rows 2.66 / 1.93 at the end
+  evaluate_walk_more:
+    kind: evaluate
+    inputs: {policies: ["${expert_walk_upper_limits_long}", "${expert_walk_more}", "${expert_walk_more_feet}"]}
+    config: {terrains: [walk], difficulty: 0.9, episodes: 256, num_envs: 256, max_envs: 256}
