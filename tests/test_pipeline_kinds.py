@@ -45,11 +45,13 @@ class CountStage(Stage):
             if self.config.fail_at is not None and step == self.config.fail_at:
                 raise RuntimeError(f"planned failure at step {step}")
             time.sleep(self.config.sleep)
+            # metrics before the checkpoint, as stages/training.py does: a kill between the two then re-logs a
+            # step on resume (the last value wins) instead of losing it
+            ctx.log_metrics({"reward": step * self.config.value, "steps_per_s": 1.0}, step=step)
+            ctx.progress(step + 1, self.config.steps, reward=step * self.config.value)
             tmp = ckpt.with_suffix(".tmp")  # atomic: a kill mid-write must not leave a torn checkpoint
             tmp.write_text(json.dumps({"step": step + 1}))
             os.replace(tmp, ckpt)
-            ctx.log_metrics({"reward": step * self.config.value, "steps_per_s": 1.0}, step=step)
-            ctx.progress(step + 1, self.config.steps, reward=step * self.config.value)
         ctx.log_params({"threads": ctx.num_threads})
         value = self.combine(ctx)
         (ctx.output_dir / "policy.json").write_text(json.dumps({"value": value, "steps": self.config.steps}))
