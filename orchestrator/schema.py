@@ -47,7 +47,8 @@ class StageSpec(BaseModel):
     config: dict[str, Any] = Field(default_factory=dict)
     inputs: dict[str, str | list[str]] = Field(default_factory=dict)
     name: str | None = Field(None, pattern=r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$")  # registered model name
-    threads: int | None = Field(None, ge=1)  # fixed thread budget (results depend on it); default: a fair share of what is free
+    # fixed thread budget (torch's sums, so the floats, depend on it); default: a fair share of what is free
+    threads: int | None = Field(None, ge=1)
 
 
 class PipelineSpec(BaseModel):

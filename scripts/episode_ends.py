@@ -10,20 +10,14 @@ import numpy as np
 import torch
 import yaml
 
-from sim.env import ParkourEnv
 from sim.math import mat_yaw, wrap_angle
-from stages.evaluate.config import EvaluateConfig
-from stages.evaluate.policy import read_policy, trained_env
+from stages.evaluate.video import single_policy_env
 
-art = read_policy(sys.argv[1])
 terrain, difficulty = sys.argv[2], float(sys.argv[3])
 n = int(sys.argv[4]) if len(sys.argv) > 4 else 64
 overrides = {k: yaml.safe_load(v) for k, v in (a.split("=", 1) for a in sys.argv[5:])}
 # the evaluation's env (one row, no curriculum, no rewards) under what the policy was trained with
-cfg = EvaluateConfig(terrains=[terrain], difficulty=difficulty, episodes=n, num_envs=n,
-                     env={**trained_env([sys.argv[1]]), "nthread": 1, **overrides})
-env = ParkourEnv(cfg.env_config(terrain, art.env_obs_groups()))
-policy = art.build(env.get_observations())
+art, env, policy = single_policy_env(sys.argv[1], terrain, difficulty, n, overrides=overrides)
 obs, ended = env.reset(), np.zeros(n, bool)
 rows = []  # (timed out, success, final distance, heading error, time) of each env's first episode
 with torch.inference_mode():

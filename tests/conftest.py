@@ -4,9 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from sim.render import use_headless_gl
-
-use_headless_gl()  # before any test module imports mujoco (tests/test_video.py renders)
+import sim  # noqa: F401  (sim/__init__ picks EGL before any test module imports mujoco: tests/test_video.py renders)
 
 
 @pytest.fixture

@@ -22,6 +22,22 @@ class Recording:
     fps: float = 0.0
 
 
+def single_policy_env(artifact_dir: str | Path, terrain: str, difficulty: float, num_envs: int, *, name: str = "",
+                      tiles: int = 4, seed: int = 0, overrides: dict[str, Any] | None = None):
+    """(artifact, env, policy) for watching one policy outside the evaluate stage (here and in
+    scripts/episode_ends.py): the evaluation's env for one terrain (one row at `difficulty`, `tiles` tiles, no
+    rewards) under the policy's PD gains and terminations, one MuJoCo thread, `overrides` on top."""
+    from sim.env import ParkourEnv
+    from stages.evaluate.config import EvaluateConfig
+    from stages.evaluate.policy import read_policy, trained_env
+
+    art = read_policy(artifact_dir, name)
+    cfg = EvaluateConfig(terrains=[terrain], difficulty=difficulty, episodes=num_envs, num_envs=num_envs, tiles=tiles,
+                         seed=seed, env={**trained_env([artifact_dir]), "nthread": 1, **(overrides or {})})
+    env = ParkourEnv(cfg.env_config(terrain, art.env_obs_groups()))
+    return art, env, art.build(env.get_observations(), str(artifact_dir), getattr(env, "actuation", None))
+
+
 def record(artifact_dir: str | Path, terrain: str, difficulty: float, *, name: str = "",
            env_overrides: dict[str, Any] | None = None,
            env_index: int = 0, num_envs: int = 4, tiles: int = 4, seed: int = 0, every: int = 2,
@@ -30,19 +46,13 @@ def record(artifact_dir: str | Path, terrain: str, difficulty: float, *, name: s
     labels the frames (default: the policy's own name, else its directory's)."""
     import torch
 
-    from sim.env import ParkourEnv
     from sim.math import mat_yaw, wrap_angle
     from sim.render import Recorder, View, caption
-    from stages.evaluate.config import EvaluateConfig
-    from stages.evaluate.policy import read_policy, trained_env
 
     if not 0 <= env_index < num_envs:
         raise ValueError(f"env index {env_index} is outside the {num_envs} envs")
-    art = read_policy(artifact_dir, name)
-    cfg = EvaluateConfig(terrains=[terrain], difficulty=difficulty, episodes=num_envs, num_envs=num_envs, tiles=tiles,
-                         seed=seed, env={**trained_env([artifact_dir]), "nthread": 1, **(env_overrides or {})})
-    env = ParkourEnv(cfg.env_config(terrain, art.env_obs_groups()))
-    policy = art.build(env.get_observations(), str(artifact_dir), getattr(env, "actuation", None))
+    art, env, policy = single_policy_env(artifact_dir, terrain, difficulty, num_envs, name=name, tiles=tiles,
+                                         seed=seed, overrides=env_overrides)
     recorder = Recorder(env.backend.model, *size, view=view or View())
     rec = Recording(fps=1.0 / (env.dt * every))
     obs = env.reset()
@@ -58,9 +68,9 @@ def record(artifact_dir: str | Path, terrain: str, difficulty: float, *, name: s
                 obs, _, dones, extras = env.step(policy(obs))
                 if hasattr(policy, "reset"):
                     policy.reset(dones)
-                end = extras["episode_end"]
-                if i in list(end["ids"]):
-                    won = bool(np.asarray(end["success"])[list(end["ids"]).index(i)])
+                ended = list(extras["episode_end"]["ids"])
+                if i in ended:
+                    won = bool(np.asarray(extras["episode_end"]["success"])[ended.index(i)])
                     rec.outcome = "success" if won else ("timeout" if bool(extras["time_outs"][i]) else "fell")
                     rec.seconds = (step + 1) * env.dt
                     rec.distance = float(np.linalg.norm(prev.base_pos[i, :2] - target[:2]))
