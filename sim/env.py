@@ -165,13 +165,13 @@ class ParkourEnv(VecEnv):
                 scan = LidarScan(caster)
             if "depth" in groups:
                 from sim.sensors.depth import CameraMount, DepthCameras
-                from sim.sensors.noise import DepthNoiseConfig, DepthNoiseModel
+                from sim.sensors.noise import DepthNoiseModel
                 from sim.sensors.stream import DepthStream
 
                 mounts = [CameraMount(name=c.name, position=c.position, pitch_deg=c.pitch_deg, yaw_deg=c.yaw_deg)
                           for c in self.robot.cameras]
                 cams = DepthCameras(caster, mounts)
-                noise = DepthNoiseModel(DepthNoiseConfig(), self.num_envs, len(mounts), self.rng)
+                noise = DepthNoiseModel(self.cfg.depth_noise, self.num_envs, len(mounts), self.rng)
                 depth = DepthStream(cams, noise, self.num_envs, policy_dt=self.dt, rate_hz=self.cfg.depth_rate_hz,
                                     delay_range_s=self.cfg.randomization.camera_delay_range_s, rng=self.rng)
         self.depth = depth

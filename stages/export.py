@@ -19,7 +19,7 @@ from typing import Any
 import torch
 from tensordict import TensorDict
 
-from stages.evaluate.policy import PolicyArtifact, read_policy
+from stages.evaluate.policy import PolicyArtifact, read_policy, stage_env
 
 FORMATS = {"torchscript": ".pt", "onnx": ".onnx"}
 ONNX_OPSET = 18
@@ -75,10 +75,12 @@ def export_info(artifact: PolicyArtifact, fmt: str, policy_file: Path) -> dict[s
             "source": str(artifact.path), "obs_groups": list(info["obs_groups"]), "obs_layout": info["obs_layout"],
             "layout_hash": info["layout_hash"], "num_actions": 12, "input": "obs groups concatenated in order",
             "output": "joint position actions (deterministic mean)"}
-    if info["kind"] == "student":
-        from sim.sensors.noise import DepthNoiseConfig
+    if info["kind"] == "student" and "depth" in info["obs_groups"]:
+        from sim.config import DepthNoiseConfig
 
-        meta["depth_preprocessing"] = DepthNoiseConfig().real_params()
+        # the clip and blur the student was trained with (its stage's `env.depth_noise`), for the real images
+        noise = DepthNoiseConfig(**stage_env(artifact.path).get("depth_noise", {}))
+        meta["depth_preprocessing"] = noise.real_params()
     return meta
 
 

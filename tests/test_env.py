@@ -42,6 +42,15 @@ def test_experts_do_not_pay_for_depth():
     assert env.depth is None and set(env.get_observations().keys()) == set(EXPERT_OBS)
 
 
+def test_the_depth_noise_model_is_the_env_configs():
+    cfg = EnvConfig(num_envs=2, num_rows=1, obs_groups=STUDENT_OBS, nthread=1,
+                    depth_noise={"max_depth": 1.0, "holes": False, "edge_noise": False})
+    depth = ParkourEnv(cfg).get_observations()["depth"]
+    assert depth.max() <= 1.0 + 1e-6 and (depth > 0.99).any()  # the far plane at 1 m instead of the default 2 m
+    with pytest.raises(ValidationError, match="blur_ksize must be odd"):
+        EnvConfig(depth_noise={"blur_ksize": 4})
+
+
 def _rollout(seed: int, steps: int = 10) -> list[np.ndarray]:
     env = ParkourEnv(EnvConfig(num_envs=4, terrains={"walk": 1.0, "jump": 1.0}, num_rows=2, seed=seed, nthread=1))
     gen = torch.Generator().manual_seed(1)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -179,6 +180,15 @@ def test_student_export_json_describes_inputs_state_and_depth_preprocessing(foun
     assert [o["name"] for o in meta["outputs"]] == ["actions", "h_out", "c_out"]
     # what the robot needs to reproduce sim.sensors.noise.process_real, in JSON form
     assert meta["depth_preprocessing"] == json.loads(json.dumps(DepthNoiseConfig().real_params()))
+
+    # a student trained with another blur exports that blur (its stage's env.depth_noise)
+    other = tmp_path / "other"
+    shutil.copytree(foundation.path, other)
+    config = json.loads((other / "config.json").read_text())
+    config["stage"]["env"] = {**(config["stage"].get("env") or {}), "depth_noise": {"blur_sigma": 0.5}}
+    (other / "config.json").write_text(json.dumps(config))
+    export_policy(other, "torchscript", tmp_path / "ts_other")
+    assert json.loads((tmp_path / "ts_other" / "export.json").read_text())["depth_preprocessing"]["blur_sigma"] == 0.5
 
 
 def test_cli_registry_export_of_a_foundation(foundation, store_home, tmp_path):

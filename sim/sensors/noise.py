@@ -21,68 +21,12 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from sim.config import DepthNoiseConfig  # noqa: F401  (an EnvConfig field; importable from here too)
 from sim.sensors import native
 from sim.sensors.perlin import PerlinField
 
 _EDGES_SOURCE = Path(__file__).with_name("depth_edges.c")
-
-
-class DepthNoiseConfig(BaseModel):
-    """Parameters of the five sim steps and of the real-image path (export these with a student policy)."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    # 1) clip: depth beyond max_depth, below min_depth (too close for stereo) or missing reads max_depth
-    clip: bool = True
-    min_depth: float = Field(0.15, ge=0.0)
-    max_depth: float = Field(2.0, gt=0.0)
-    # 2) edge noise around depth discontinuities
-    edge_noise: bool = True
-    edge_threshold: float = Field(0.15, gt=0.0)  # m per pixel of Sobel gradient magnitude (Sobel / 8)
-    edge_width_px: int = Field(1, ge=0)  # edge mask dilated by this many pixels
-    edge_empty_prob: float = Field(0.35, ge=0.0, le=1.0)  # edge pixel -> empty
-    edge_shuffle_prob: float = Field(0.35, ge=0.0, le=1.0)  # edge pixel -> copy of a random neighbour
-    edge_shuffle_radius_px: int = Field(1, ge=1)
-    # 3) holes where slowly evolving Perlin noise exceeds a threshold (in sigmas, drawn per env/camera at reset)
-    holes: bool = True
-    hole_cell_px: float = Field(8.0, gt=0.0)  # Perlin lattice spacing: size of a hole blob
-    hole_speed: float = Field(0.03, ge=0.0)  # lattice time units per frame (15 Hz -> a new pattern every ~2 s)
-    hole_threshold_range: tuple[float, float] = (1.3, 3.0)  # 1.3 sigma ~ 10 % of pixels, 3 sigma ~ none
-    # 4) stereo blind spot: leftmost k columns empty, k drawn per env/camera at reset
-    blind_spot: bool = True
-    blind_spot_cols_range: tuple[int, int] = (1, 5)
-    # 5) Gaussian blur, the same kernel for sim and real images
-    blur: bool = True
-    blur_ksize: int = Field(3, ge=1)
-    blur_sigma: float = Field(1.0, gt=0.0)
-    # real-image path: downsample to image_hw plus the crop, then crop (top, bottom, left, right) pixels away
-    image_hw: tuple[int, int] = (32, 48)
-    real_crop_px: tuple[int, int, int, int] = (0, 0, 0, 0)
-
-    @model_validator(mode="after")
-    def _check(self) -> "DepthNoiseConfig":
-        if self.min_depth >= self.max_depth:
-            raise ValueError(f"min_depth ({self.min_depth}) must be < max_depth ({self.max_depth})")
-        if self.edge_empty_prob + self.edge_shuffle_prob > 1.0:
-            raise ValueError("edge_empty_prob + edge_shuffle_prob must be <= 1")
-        for name in ("hole_threshold_range", "blind_spot_cols_range"):
-            lo, hi = getattr(self, name)
-            if lo > hi:
-                raise ValueError(f"{name}: low {lo} > high {hi}")
-        if self.blind_spot_cols_range[0] < 0 or self.blind_spot_cols_range[1] > self.image_hw[1]:
-            raise ValueError(f"blind_spot_cols_range must lie in [0, {self.image_hw[1]}]")
-        if self.blur_ksize % 2 == 0:
-            raise ValueError(f"blur_ksize must be odd, got {self.blur_ksize}")
-        if min(self.image_hw) < 1 or min(self.real_crop_px) < 0:
-            raise ValueError("image_hw must be positive and real_crop_px non-negative")
-        return self
-
-    def real_params(self) -> dict:
-        """What a deployment needs to reproduce `process_real` (export alongside the policy)."""
-        return self.model_dump(include={"min_depth", "max_depth", "clip", "blur", "blur_ksize", "blur_sigma",
-                                        "image_hw", "real_crop_px"})
 
 
 # ---- stateless steps on (B, H, W) float32 batches ------------------------------------------------------------------

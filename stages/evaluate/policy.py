@@ -76,7 +76,7 @@ def read_policy(artifact_dir: str | Path, name: str = "") -> PolicyArtifact:
 TERMINATIONS = ("joint_velocity_termination", "termination_tilt_deg")
 
 
-def _stage_env(path: Path) -> dict[str, Any]:
+def stage_env(path: Path) -> dict[str, Any]:
     """The env overrides a policy's stage config recorded (config.json), {} when there is none."""
     try:
         return dict(json.loads((Path(path) / "config.json").read_text())["stage"].get("env") or {})
@@ -91,7 +91,7 @@ def trained_env(artifact_dirs: list[str | Path]) -> dict[str, Any]:
     act = [read_policy(d).info.get("actuation") or {} for d in artifact_dirs]
     out = {k: act[0][k] for k in ("pd_stiffness", "pd_damping") if k in act[0]}
     out = out if all(a.get(k) == v for a in act for k, v in out.items()) else {}
-    envs = [_stage_env(d) for d in artifact_dirs]
+    envs = [stage_env(d) for d in artifact_dirs]
     for key in TERMINATIONS:
         if key in envs[0] and all(e.get(key) == envs[0][key] for e in envs):
             out[key] = envs[0][key]
