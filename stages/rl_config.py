@@ -16,7 +16,7 @@ from typing import Any, Iterator, Literal
 from pydantic import Field, model_validator
 
 from sim.config import FrozenModel
-from sim.layout import CRITIC_OBS, EXPERT_OBS, STUDENT_OBS
+from sim.layout import CRITIC_OBS, EXPERT_OBS, GROUPS, STUDENT_OBS
 from stages.settings import PPOSettings  # the shared PPO hyper-parameters (the expert config's `ppo:` block)
 
 PPO_CLASS = "stages.ppo:ExpertPPO"  # rsl_rl PPO less a redundant actor pass (stages/ppo.py)
@@ -28,6 +28,8 @@ TEACHER_CLASS = "stages.teacher:MultiExpertTeacher"
 MIRROR_FUNC = "stages.symmetry:augment"
 TERRAIN_GROUP = "terrain_id"
 ACTIVATION = "elu"  # actor and critic MLPs (legged_gym); inputs are normalized empirically (rsl_rl)
+# what a student reads, by its `perception`: the paper's depth images, or the expert's elevation map (an ablation)
+STUDENT_PERCEPTION_OBS: dict[str, tuple[str, ...]] = {"depth": STUDENT_OBS, "elevation": EXPERT_OBS}
 
 
 class StudentSettings(FrozenModel):
@@ -46,6 +48,19 @@ class StudentSettings(FrozenModel):
     obs_normalization: bool = True
     memory_obs: tuple[str, ...] = ("proprio",)
     reuse_features: bool = True  # encode only depth frames that changed
+    # "elevation": the expert's map instead of the depth images, no CNN; put `elevation_fine` in `memory_obs` for the
+    # map to reach the memory as the depth features do
+    perception: Literal["depth", "elevation"] = "depth"
+    head_obs: tuple[str, ...] | None = None  # flat groups the MLP head reads beside the memory's output; None: all
+    # a group a decoder predicts from the memory's output (distillation's `reconstruction_coef` weighs its loss)
+    reconstruct: str | None = None
+
+    @model_validator(mode="after")
+    def _flat_target(self) -> "StudentSettings":
+        flat = sorted(g for g in GROUPS if g not in ("depth", TERRAIN_GROUP))
+        if self.reconstruct is not None and self.reconstruct not in flat:
+            raise ValueError(f"reconstruct: {self.reconstruct!r} is not a flat observation group; choose from {flat}")
+        return self
 
 
 class DistillSettings(FrozenModel):
@@ -59,6 +74,8 @@ class DistillSettings(FrozenModel):
     gradient_length: int = Field(8, gt=0)
     max_grad_norm: float | None = 1.0
     loss_type: Literal["mse", "huber"] = "mse"
+    # weight of the student's reconstruction loss (its `reconstruct` group) beside the imitation loss; 0: off
+    reconstruction_coef: float = Field(0.0, ge=0)
     action_noise_std: float = Field(0.2, gt=0)  # sigma of the noise added to the student's actions (paper Sec. III-B)
 
     @model_validator(mode="after")
@@ -150,14 +167,13 @@ def distill_cfg(distill: DistillSettings, student: StudentSettings, experts: lis
     exactly, with the distillation's fixed noise; `student` is then ignored."""
     teacher_obs = list(dict.fromkeys(g for e in experts for g in e["obs_groups"])) + [TERRAIN_GROUP]
     algorithm = {"class_name": DISTILLATION_CLASS, **distill.model_dump(include={
-        "num_learning_epochs", "gradient_length", "learning_rate", "max_grad_norm", "loss_type"})}
+        "num_learning_epochs", "gradient_length", "learning_rate", "max_grad_norm", "loss_type",
+        "reconstruction_coef"})}
     teacher = {"class_name": TEACHER_CLASS, "experts": [dict(e) for e in experts],
                "terrain_names": list(terrain_names), "terrain_group": TERRAIN_GROUP}
-    return _runner(distill.num_steps_per_env, {"student": list(STUDENT_OBS), "teacher": teacher_obs},
-                   algorithm=algorithm,
-                   student=_student_actor(student, _gaussian(distill.action_noise_std, learn_std=False),
-                                          start_model_cfg),
-                   teacher=teacher)
+    student_cfg = _student_actor(student, _gaussian(distill.action_noise_std, learn_std=False), start_model_cfg)
+    return _runner(distill.num_steps_per_env, {"student": student_obs(student_cfg), "teacher": teacher_obs},
+                   algorithm=algorithm, student=student_cfg, teacher=teacher)
 
 
 def finetune_cfg(finetune: FinetuneSettings = FinetuneSettings(), student: StudentSettings = StudentSettings(),
@@ -175,8 +191,13 @@ def finetune_cfg(finetune: FinetuneSettings = FinetuneSettings(), student: Stude
         algorithm["critic_learning_rate"] = finetune.critic_learning_rate
     if finetune.anchor_pull:
         algorithm["anchor_pull"] = finetune.anchor_pull
-    return _runner(ppo.num_steps_per_env, {"actor": list(STUDENT_OBS), "critic": list(CRITIC_OBS)},
+    return _runner(ppo.num_steps_per_env, {"actor": student_obs(actor), "critic": list(CRITIC_OBS)},
                    algorithm=algorithm, actor=actor, critic=_mlp(ppo.critic_hidden_dims))
+
+
+def student_obs(model_cfg: dict[str, Any]) -> list[str]:
+    """The observation groups a student's model cfg reads (a cfg without `perception` predates it: depth)."""
+    return list(STUDENT_PERCEPTION_OBS[model_cfg.get("perception", "depth")])
 
 
 def _student_actor(student: StudentSettings, distribution: dict[str, Any],

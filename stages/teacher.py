@@ -138,11 +138,31 @@ class MultiExpertDistillation(Distillation):
     During collection it accumulates the squared error between the student's mean action and the teacher's label per
     world terrain; `update()` adds `imitation/<terrain>` entries to its loss dict (the runner logs them as
     `Loss/imitation/<terrain>`).
+
+    `reconstruction_coef` > 0 adds the student's reconstruction loss (`StudentModel.reconstruct`) to each step's
+    imitation loss; `behavior` stays the imitation loss alone, `reconstruction` is logged beside it.
     """
 
     _error_sum: torch.Tensor | None = None
     _error_count: torch.Tensor | None = None
     deterministic_envs: torch.Tensor | None = None  # (num_envs,) bool: these envs act with the student's mean
+
+    def __init__(self, student: nn.Module, *args: Any, reconstruction_coef: float = 0.0, **kwargs: Any) -> None:
+        super().__init__(student, *args, **kwargs)
+        self.reconstruction_coef = float(reconstruction_coef)
+        self._reconstruction: list[float] = []
+        if self.reconstruction_coef > 0:
+            if getattr(student, "decoder", None) is None:
+                raise ValueError("distill.reconstruction_coef > 0 needs a student with a decoder (student.reconstruct)")
+            imitation = self.loss_fn
+
+            def loss_fn(actions: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
+                # rsl_rl's update calls this right after the student's forward on the same batch
+                recon = self._raw_student.reconstruction_loss()
+                self._reconstruction.append(recon.item())
+                return imitation(actions, labels) + self.reconstruction_coef * recon
+
+            self.loss_fn = loss_fn
 
     def act(self, obs: TensorDict) -> torch.Tensor:
         actions = super().act(obs)
@@ -162,6 +182,10 @@ class MultiExpertDistillation(Distillation):
 
     def update(self) -> dict[str, float]:
         losses = super().update()
+        if self._reconstruction:  # the same steps' mean: take it back out of rsl_rl's `behavior`
+            losses["reconstruction"] = sum(self._reconstruction) / len(self._reconstruction)
+            losses["behavior"] -= self.reconstruction_coef * losses["reconstruction"]
+            self._reconstruction = []
         if self._error_sum is not None:
             for name, total, count in zip(self._raw_teacher.terrain_names, self._error_sum.tolist(),
                                           self._error_count.tolist()):

@@ -147,6 +147,28 @@ def test_recurrent_batch_replay_matches_rollout():
         torch.testing.assert_close(g_reuse, g_plain, rtol=1e-4, atol=1e-6)
 
 
+def test_an_elevation_student_with_the_map_in_its_memory_only_replays_its_rollout():
+    """head_obs leaves the map out of the head: it reaches the actions only through the memory, as depth does."""
+    env = FakeVecEnv(num_envs=6, episode_length=5)
+    student = SMALL_STUDENT.model_copy(update={"perception": "elevation", "memory_obs": ("proprio", "elevation_fine"),
+                                               "head_obs": ("proprio", "command")})
+    settings = R.FinetuneSettings(ppo=R.PPOSettings(symmetry=False, num_steps_per_env=8, **SMALL_NET))
+    cfg = R.finetune_cfg(settings, student)
+    assert cfg["obs_groups"]["actor"] == list(L.EXPERT_OBS)
+    runner = OnPolicyRunner(env, cfg, log_dir=None)
+    alg = runner.alg
+    assert alg.actor.mlp[0].in_features == 32 + 45 + 6  # memory, proprio, command
+    obs = env.get_observations()
+    with torch.inference_mode():
+        for _ in range(8):
+            obs, rew, dones, extras = env.step(alg.act(obs))
+            alg.process_env_step(obs, rew, dones, extras)
+        alg.compute_returns(obs)
+    batch = next(alg.storage.recurrent_mini_batch_generator(num_mini_batches=1, num_epochs=1))
+    mean = alg.actor(batch.observations, masks=batch.masks, hidden_state=batch.hidden_states[0])
+    torch.testing.assert_close(mean, batch.old_distribution_params[0], rtol=1e-5, atol=1e-5)
+
+
 def test_ppo_runs_with_student_actor():
     env = FakeVecEnv()
     runner = OnPolicyRunner(env, _finetune_cfg(), log_dir=None)
@@ -236,6 +258,12 @@ def test_bad_settings_are_refused():
         _build(base | {"pool": "avg"}, env, "actor", list(L.STUDENT_OBS))
     with pytest.raises(ValueError, match="exactly one image group"):
         _build(base, env, "actor", ["proprio", "command"])
+    with pytest.raises(ValueError, match="perception 'elevation' reads no image group, got \\['depth'\\]"):
+        _build(base | {"perception": "elevation"}, env, "actor", list(L.STUDENT_OBS))
+    with pytest.raises(ValueError, match=r"head_obs \['scan'\] are not flat groups"):
+        _build(base | {"head_obs": ["scan"]}, env, "actor", list(L.STUDENT_OBS))
+    with pytest.raises(ValueError, match="perception 'elevation' needs memory_obs"):
+        _build(base | {"perception": "elevation", "memory_obs": []}, env, "actor", list(L.EXPERT_OBS))
     with pytest.raises(ValidationError, match="gradient_length"):
         R.DistillSettings(num_steps_per_env=24, gradient_length=10)
     with pytest.raises(ValidationError, match="symmetry"):

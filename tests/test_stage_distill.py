@@ -153,3 +153,30 @@ def test_deterministic_envs_are_a_seeded_share():
     assert mask.sum() == 32 and torch.equal(mask, deterministic_envs(cfg, 128))
     assert not torch.equal(mask, deterministic_envs(cfg.model_copy(update={"seed": 4}), 128))
     assert deterministic_envs(DistillConfig(), 128) is None
+
+
+def test_the_belief_decoder_learns_the_map_and_leaves_the_imitation_loss_as_it_was(tmp_path, experts):
+    decoder = {"student": {**TINY_STUDENT, "reconstruct": "elevation_fine"}}
+    frozen = {"num_steps_per_env": 8, "gradient_length": 4, "learning_rate": 1e-12}
+    # no learning: the imitation loss logged with the decoder's term on equals the one without it
+    plain = distill(tmp_path / "plain", experts, iterations=2, **decoder, distill=frozen)
+    both = distill(tmp_path / "both", experts, iterations=2, **decoder,
+                   distill={**frozen, "reconstruction_coef": 1.0})
+    rows = [load_checkpoint(o.path / POLICY_FILE)["infos"]["curves"] for o in (plain, both)]
+    assert [r["loss_behavior"] for r in rows[0]] == pytest.approx([r["loss_behavior"] for r in rows[1]], rel=1e-5)
+    assert "loss_reconstruction" not in rows[0][-1] and rows[1][-1]["loss_reconstruction"] > 0
+
+    learning = distill(tmp_path / "learn", experts, iterations=15, **decoder,
+                       distill={"num_steps_per_env": 8, "gradient_length": 4, "learning_rate": 3e-3,
+                                "reconstruction_coef": 1.0})
+    recon = [r["loss_reconstruction"] for r in load_checkpoint(learning.path / POLICY_FILE)["infos"]["curves"]]
+    assert recon[-1] <= 0.5 * recon[0]
+
+
+def test_a_reconstruction_loss_without_a_decoder_is_refused(tmp_path, experts):
+    from pydantic import ValidationError
+
+    with pytest.raises(ValueError, match=r"reconstruction_coef > 0 needs a student with a decoder"):
+        distill(tmp_path, experts, distill={"num_steps_per_env": 8, "gradient_length": 4, "reconstruction_coef": 1.0})
+    with pytest.raises(ValidationError, match=r"reconstruct: 'depth' is not a flat observation group"):
+        DistillConfig(student={"reconstruct": "depth"})

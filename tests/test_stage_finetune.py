@@ -12,7 +12,7 @@ from stages.base import InputArtifact, StageOutput
 from stages.finetune.config import FinetuneConfig
 from stages.finetune.stage import POLICY_FILE, FinetuneStage
 from stages.models_io import load_checkpoint, read_policy_infos
-from test_stage_distill import SMOKE_ENV, distill, make_expert
+from test_stage_distill import SMOKE_ENV, TINY_STUDENT, distill, make_expert
 
 INIT_STD = 0.3
 
@@ -133,3 +133,23 @@ def test_frozen_parts_stay_as_distilled_while_the_rest_learns(tmp_path, foundati
 def test_freezing_an_unknown_part_is_refused_by_name():
     with pytest.raises(ValueError, match=r"frozen: \['lstm'\] are not parts of the student; choose from"):
         config(frozen=["lstm"])
+
+
+def test_an_elevation_student_distils_fine_tunes_and_evaluates_without_depth(tmp_path):
+    from stages.evaluate.policy import read_policy
+
+    elevation = {**TINY_STUDENT, "perception": "elevation", "memory_obs": ["proprio", "elevation_fine"]}
+    made = distill(tmp_path / "d", [make_expert(tmp_path, "walk")], student=elevation)
+    info = read_policy_infos(load_checkpoint(made.path / POLICY_FILE), made.path, "student")
+    assert info["obs_groups"] == ["proprio", "command", "elevation_fine"]
+    start = InputArtifact("elevation", 1, "foundation", made.path, made.terrains)
+    student = _student(start)
+    assert not any(k.startswith("encoder.") for k in student)
+    # the memory reads proprio (45) and the map (231), as the depth student's reads proprio and the image features
+    assert student["memory.rnn.weight_ih_l0"].shape[1] == 45 + 231
+
+    out = finetune(tmp_path / "f", start, iterations=0)
+    _assert_same_actor(_student(InputArtifact("f", 1, "finetuned", out.path, out.terrains)), student)
+    assert "depth" not in read_policy(out.path).env_obs_groups()
+    with pytest.raises(ValueError, match="frozen: the student has no module 'encoder'"):
+        finetune(tmp_path / "g", start, frozen=("encoder",))

@@ -7,13 +7,10 @@ from typing import Any
 from pydantic import Field, model_validator
 
 from sim.config import EnvConfig
-from sim.layout import EXPERT_OBS, STUDENT_OBS
+from sim.layout import EXPERT_OBS
 from stages.base import StageConfig
-from stages.rl_config import TERRAIN_GROUP, DistillSettings, StudentSettings
+from stages.rl_config import STUDENT_PERCEPTION_OBS, TERRAIN_GROUP, DistillSettings, StudentSettings
 from stages.settings import env_config
-
-# The student reads depth, the experts label from elevation; terrain_id routes each env to its expert.
-DISTILL_ENV_OBS = tuple(dict.fromkeys(STUDENT_OBS + EXPERT_OBS + (TERRAIN_GROUP,)))
 
 
 class DistillConfig(StageConfig):
@@ -47,8 +44,13 @@ class DistillConfig(StageConfig):
         return self.distill.model_copy(update={"action_noise_std": self.action_noise_std})
 
     def env_config(self, terrains: dict[str, float], num_envs: int | None = None,
-                   expert_obs: tuple[str, ...] = ()) -> EnvConfig:
-        """`expert_obs`: groups the experts read beyond the usual ones (an expert whose actor sees the scan)."""
-        groups = tuple(dict.fromkeys(DISTILL_ENV_OBS + tuple(expert_obs)))
+                   expert_obs: tuple[str, ...] = (), student_obs: tuple[str, ...] | None = None) -> EnvConfig:
+        """The student's groups (default: those of `student.perception` and its `reconstruct` target), the experts'
+        (elevation; `expert_obs`: the groups they read beyond it, e.g. the scan) and terrain_id, which routes each env
+        to its expert."""
+        if student_obs is None:
+            target = (self.student.reconstruct,) if self.student.reconstruct else ()
+            student_obs = STUDENT_PERCEPTION_OBS[self.student.perception] + target
+        groups = tuple(dict.fromkeys(tuple(student_obs) + EXPERT_OBS + tuple(expert_obs) + (TERRAIN_GROUP,)))
         return env_config(self.env, terrains=terrains, num_envs=num_envs or self.num_envs, obs_groups=groups,
                           seed=self.seed)

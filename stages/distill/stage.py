@@ -12,7 +12,6 @@ from pathlib import Path
 
 import torch
 
-from sim.layout import STUDENT_OBS
 from stages.artifacts import POLICY_FILE, policy_env_spec, write_policy_artifact
 from stages.base import InputArtifact, Stage, StageContext, StageOutput
 from stages.distill.config import DistillConfig
@@ -52,6 +51,11 @@ def world_terrains(cfg: DistillConfig, experts: list[ExpertCheckpoint]) -> dict[
     return terrains
 
 
+def start_groups(info: dict) -> tuple[str, ...]:
+    """The groups a start student reads, and the one its decoder reconstructs."""
+    return tuple(info["obs_groups"]) + tuple(filter(None, [info["model_cfg"].get("reconstruct")]))
+
+
 def deterministic_envs(cfg: DistillConfig, num_envs: int) -> torch.Tensor | None:
     """A fixed, seeded share of the envs that act without noise (None for none)."""
     k = round(cfg.deterministic_fraction * num_envs)
@@ -75,23 +79,24 @@ class DistillStage(Stage):
         inputs = expert_inputs(ctx)
         experts = read_experts(inputs)
         terrains = world_terrains(cfg, experts)
-        torch.manual_seed(cfg.seed)
-        env = ParkourEnv(cfg.env_config(terrains, expert_obs=tuple(g for e in experts for g in e.spec["obs_groups"])))
-        obs = env.get_observations()
-        for a, e in zip(inputs, experts):  # before building the teacher: name the artifact and its file
-            check_layout(e.spec, obs, f"distill: expert {a.ref} ({Path(a.path) / POLICY_FILE})", env.actuation)
-
         start = student_start(ctx.inputs, "distill", required=False)
         start_ckpt = start_info = None
         if start is not None:
             start_ckpt, start_info, start_path = read_student_start(start, "distill", POLICY_FILE)
+        torch.manual_seed(cfg.seed)
+        env = ParkourEnv(cfg.env_config(terrains, expert_obs=tuple(g for e in experts for g in e.spec["obs_groups"]),
+                                        student_obs=start_info and start_groups(start_info)))
+        obs = env.get_observations()
+        for a, e in zip(inputs, experts):  # before building the teacher: name the artifact and its file
+            check_layout(e.spec, obs, f"distill: expert {a.ref} ({Path(a.path) / POLICY_FILE})", env.actuation)
+        if start is not None:
             check_layout(start_info, obs, f"distill: inputs.start {start.ref} ({start_path})", env.actuation)
         names = list(env.world.terrain_names)
         train_cfg = distill_cfg(cfg.settings(), cfg.student, [e.spec for e in experts], names,
                                 start_model_cfg=start_info and start_info["model_cfg"])
         runner = DistillationRunner(env, train_cfg, log_dir=None)
         runner.alg.deterministic_envs = deterministic_envs(cfg, env.num_envs)
-        infos = policy_infos("student", train_cfg["student"], STUDENT_OBS, obs, tuple(terrains),
+        infos = policy_infos("student", train_cfg["student"], train_cfg["obs_groups"]["student"], obs, tuple(terrains),
                              actuation=env.actuation)
         ctx.log_params({"terrains": ",".join(terrains), "experts": ",".join(e.name for e in experts),
                         "num_envs": cfg.num_envs, "iterations": cfg.iterations,

@@ -12,7 +12,6 @@ from stages.base import StageConfig
 from stages.rl_config import TERRAIN_GROUP, FinetuneSettings
 from stages.settings import PPOSettings, env_config
 
-FINETUNE_ENV_OBS = tuple(dict.fromkeys(STUDENT_OBS + CRITIC_OBS + (TERRAIN_GROUP,)))
 _DEFAULT = FinetuneSettings()
 STUDENT_PARTS = ("encoder", "memory", "mlp", "obs_normalizer")  # stages.models.StudentModel's top-level modules
 
@@ -73,6 +72,8 @@ class FinetuneConfig(StageConfig):
             "warmup_num_learning_epochs": self.warmup_num_learning_epochs,
             "critic_learning_rate": self.critic_learning_rate, "anchor_pull": self.anchor_pull})
 
-    def env_config(self, num_envs: int | None = None) -> EnvConfig:
+    def env_config(self, num_envs: int | None = None, student_obs: tuple[str, ...] = STUDENT_OBS) -> EnvConfig:
+        """`student_obs`: the start student's groups (an elevation student needs no depth rendered)."""
+        groups = tuple(dict.fromkeys(tuple(student_obs) + CRITIC_OBS + (TERRAIN_GROUP,)))
         return env_config(self.env, terrains=self.terrains, num_envs=num_envs or self.num_envs,
-                          obs_groups=FINETUNE_ENV_OBS, seed=self.seed)
+                          obs_groups=groups, seed=self.seed)

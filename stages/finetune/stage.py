@@ -15,7 +15,6 @@ from typing import Any
 
 import torch
 
-from sim.layout import STUDENT_OBS
 from stages.artifacts import POLICY_FILE, policy_env_spec, write_policy_artifact
 from stages.base import InputArtifact, Stage, StageContext, StageOutput
 from stages.finetune.config import FinetuneConfig
@@ -67,7 +66,7 @@ class FinetuneStage(Stage):
         start = student_start(ctx.inputs, "finetune")
         start_ckpt, start_info, start_path = read_student_start(start, "finetune", POLICY_FILE)
         torch.manual_seed(cfg.seed)
-        env = ParkourEnv(cfg.env_config())
+        env = ParkourEnv(cfg.env_config(student_obs=tuple(start_info["obs_groups"])))
         obs = env.get_observations()
         check_layout(start_info, obs, f"finetune: inputs.start {start.ref} ({start_path})", env.actuation)
 
@@ -86,7 +85,7 @@ class FinetuneStage(Stage):
             anchor = copy.deepcopy(actor)
             load_student_weights(anchor, start_ckpt, source=start_path)
             alg.set_anchor(anchor)
-        infos = policy_infos("student", train_cfg["actor"], STUDENT_OBS, obs, tuple(cfg.terrains),
+        infos = policy_infos("student", train_cfg["actor"], train_cfg["obs_groups"]["actor"], obs, tuple(cfg.terrains),
                              actuation=env.actuation)
         return Setup(start, env, runner, train_cfg, settings, infos, checkpoint, phase, curves)
 

@@ -1,0 +1,89 @@
+# Session 14 of issue 5: can the student learn the jump at all? Every student so far (sessions 5-13) imitates the
+# jump expert in 0-3 % of its jump episodes while it climbs and walks, also with 2-4x the jump share, without the
+# depth noise, with longer BPTT windows; session 13's video shows it walking up to the 0.19 m gap like the expert
+# and then stepping into it. Here the student distils the jump expert alone, from scratch (session 7's recipe:
+# half of the envs acting with the mean), so nothing else competes for it.
+# Results in docs/results.md ("Session 14").
+name: laptop_s14
+name_prefix: lt_
+executor: local
+
+defaults:
+  distill:
+    num_envs: 128
+    action_noise_std: 0.2
+    checkpoint_every: 25
+    iterations: 400
+    deterministic_fraction: 0.5
+    distill: {learning_rate: 5.0e-4}
+    env: &env
+      pd_stiffness: 150.0
+      pd_damping: 4.0
+      joint_velocity_termination: false
+      termination_tilt_deg: 70.0
+      num_rows: 10
+      difficulty_ranges: {climb: [0.0, 0.3], jump: [0.0, 0.2], parkour_line: [0.0, 0.3]}
+  evaluate:
+    env: {pd_stiffness: 150.0, pd_damping: 4.0, joint_velocity_termination: false, termination_tilt_deg: 70.0}
+    terrain_difficulty: {jump: 0.1}
+    episodes: 128
+    num_envs: 128
+
+stages:
+  jump6_start: {kind: import, config: {path: ../checkpoints/lt_expert_jump6}}
+  distill_jump:  # the depth student, the jump expert alone
+    kind: distill
+    threads: 1
+    inputs: {experts: ["${jump6_start}"]}
+    config: {terrains: {jump: 1.0}}
+  distill_jump_elevation:  # the same DAgger and memory, reading the expert's elevation map instead of depth
+    kind: distill
+    threads: 1
+    inputs: {experts: ["${jump6_start}"]}
+    config:
+      terrains: {jump: 1.0}
+      student: {perception: elevation, memory_obs: [proprio, elevation_fine]}
+  distill_jump_elevation_memory:  # the map only through the memory (the head reads proprio and command), as depth
+    kind: distill
+    threads: 1
+    inputs: {experts: ["${jump6_start}"]}
+    config:
+      terrains: {jump: 1.0}
+      student: {perception: elevation, memory_obs: [proprio, elevation_fine], head_obs: [proprio, command]}
+  distill_jump_clean:  # the depth student without the noise model's edge noise, holes and blind spot (clip, blur on)
+    kind: distill
+    threads: 1
+    inputs: {experts: ["${jump6_start}"]}
+    config:
+      terrains: {jump: 1.0}
+      env: {depth_noise: {edge_noise: false, holes: false, blind_spot: false}}
+  distill_jump_more:  # does the depth student only need longer? 400 iterations more of distill_jump
+    kind: distill
+    threads: 1
+    inputs: {experts: ["${jump6_start}"], start: "${distill_jump}"}
+    config: {terrains: {jump: 1.0}}
+  distill_jump_belief:  # the depth student with a decoder that reconstructs the expert's map from its memory
+    kind: distill
+    threads: 1
+    inputs: {experts: ["${jump6_start}"]}
+    config:
+      terrains: {jump: 1.0}
+      student: {reconstruct: elevation_fine}
+      distill: {reconstruction_coef: 1.0}
+  distill6_det_start: {kind: import, config: {path: ../checkpoints/lt_distill6_det}}
+  # jump at 0.1 and 0 (0.19 / 0.10 m gaps), in the evaluation's default depth noise; the three-expert student
+  # (session 7) for reference
+  evaluate_jump:
+    kind: evaluate
+    inputs:
+      policies: ["${jump6_start}", "${distill6_det_start}", "${distill_jump}", "${distill_jump_more}",
+                 "${distill_jump_clean}", "${distill_jump_belief}", "${distill_jump_elevation}",
+                 "${distill_jump_elevation_memory}"]
+    config: {terrains: [jump], terrain_difficulty: {jump: 0.1}}
+  evaluate_jump0:
+    kind: evaluate
+    inputs:
+      policies: ["${jump6_start}", "${distill6_det_start}", "${distill_jump}", "${distill_jump_more}",
+                 "${distill_jump_clean}", "${distill_jump_belief}", "${distill_jump_elevation}",
+                 "${distill_jump_elevation_memory}"]
+    config: {terrains: [jump], terrain_difficulty: {jump: 0.0}}
