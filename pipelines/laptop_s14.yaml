@@ -70,6 +70,21 @@ stages:
       terrains: {jump: 1.0}
       student: {reconstruct: elevation_fine}
       distill: {reconstruction_coef: 1.0}
+  distill_jump_belief10:  # the decoder's loss at 10x: the map has to be held, gap and all
+    kind: distill
+    threads: 1
+    inputs: {experts: ["${jump6_start}"]}
+    config:
+      terrains: {jump: 1.0}
+      student: {reconstruct: elevation_fine}
+      distill: {reconstruction_coef: 10.0}
+  distill_jump_pitch80:  # the jump expert walks nose-up ~20 deg: the front-lower camera pitched 80 instead of 60 deg
+    kind: distill
+    threads: 1
+    inputs: {experts: ["${jump6_start}"]}
+    config:
+      terrains: {jump: 1.0}
+      env: {camera_pitch_deg: {front_lower: 80.0}}
   distill6_det_start: {kind: import, config: {path: ../checkpoints/lt_distill6_det}}
   # jump at 0.1 and 0 (0.19 / 0.10 m gaps), in the evaluation's default depth noise; the three-expert student
   # (session 7) for reference

@@ -179,6 +179,8 @@ class EnvConfig(FrozenModel):
     noise: ObsNoise = Field(default_factory=ObsNoise)
     depth_noise: DepthNoiseConfig = Field(default_factory=DepthNoiseConfig)
     depth_rate_hz: float = 15.0
+    # pitch (deg, positive looks down) of named depth cameras instead of the robot's mounts, e.g. {front_lower: 75}
+    camera_pitch_deg: dict[str, float] = Field(default_factory=dict)
     nthread: int = Field(0, ge=0, description="MuJoCo batch threads; 0 = all cores")
     seed: int = 0
 

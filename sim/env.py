@@ -168,8 +168,12 @@ class ParkourEnv(VecEnv):
                 from sim.sensors.noise import DepthNoiseModel
                 from sim.sensors.stream import DepthStream
 
-                mounts = [CameraMount(name=c.name, position=c.position, pitch_deg=c.pitch_deg, yaw_deg=c.yaw_deg)
-                          for c in self.robot.cameras]
+                pitch = self.cfg.camera_pitch_deg
+                if unknown := sorted(set(pitch) - {c.name for c in self.robot.cameras}):
+                    raise ValueError(f"env.camera_pitch_deg: {unknown} are not cameras of {self.robot.name}; it has "
+                                     f"{[c.name for c in self.robot.cameras]}")
+                mounts = [CameraMount(name=c.name, position=c.position, pitch_deg=pitch.get(c.name, c.pitch_deg),
+                                      yaw_deg=c.yaw_deg) for c in self.robot.cameras]
                 cams = DepthCameras(caster, mounts)
                 noise = DepthNoiseModel(self.cfg.depth_noise, self.num_envs, len(mounts), self.rng)
                 depth = DepthStream(cams, noise, self.num_envs, policy_dt=self.dt, rate_hz=self.cfg.depth_rate_hz,

@@ -51,6 +51,17 @@ def test_the_depth_noise_model_is_the_env_configs():
         EnvConfig(depth_noise={"blur_ksize": 4})
 
 
+def test_a_camera_pitched_down_sees_nearer_ground():
+    def front_lower(**kw) -> torch.Tensor:
+        cfg = EnvConfig(num_envs=1, num_rows=1, obs_groups=STUDENT_OBS, nthread=1, noise={"enabled": False},
+                        depth_noise={"holes": False, "edge_noise": False, "blind_spot": False}, **kw)
+        return ParkourEnv(cfg).get_observations()["depth"][0, 1]
+
+    assert front_lower(camera_pitch_deg={"front_lower": 80.0})[0].mean() < front_lower()[0].mean() - 0.1  # top row
+    with pytest.raises(ValueError, match=r"camera_pitch_deg: \['chin'\] are not cameras of anymal_d"):
+        ParkourEnv(EnvConfig(num_envs=1, num_rows=1, obs_groups=STUDENT_OBS, camera_pitch_deg={"chin": 10.0}))
+
+
 def _rollout(seed: int, steps: int = 10) -> list[np.ndarray]:
     env = ParkourEnv(EnvConfig(num_envs=4, terrains={"walk": 1.0, "jump": 1.0}, num_rows=2, seed=seed, nthread=1))
     gen = torch.Generator().manual_seed(1)
