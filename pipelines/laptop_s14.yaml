@@ -1,8 +1,9 @@
-# Session 14 of issue 5: can the student learn the jump at all? Every student so far (sessions 5-13) imitates the
-# jump expert in 0-3 % of its jump episodes while it climbs and walks, also with 2-4x the jump share, without the
-# depth noise, with longer BPTT windows; session 13's video shows it walking up to the 0.19 m gap like the expert
-# and then stepping into it. Here the student distils the jump expert alone, from scratch (session 7's recipe:
-# half of the envs acting with the mean), so nothing else competes for it.
+# Session 14 of issue 5: why the depth student does not jump. Every student so far (sessions 5-13) got 0-3 % on
+# jump while it walked and climbed, also with 2-4x the jump share, without the depth noise, with longer BPTT windows;
+# session 13's video shows it walking up to the 0.19 m gap like the expert and then stepping into it. Here students
+# distil the jump expert alone, from scratch (session 7's recipe: half of the envs acting with the mean), so nothing
+# else competes: with depth (and longer, clean, with a decoder that rebuilds the map, with the front-lower camera
+# re-aimed), and with the expert's elevation map instead of depth (in memory and head, in memory only).
 # Results in docs/results.md ("Session 14").
 name: laptop_s14
 name_prefix: lt_
@@ -101,4 +102,21 @@ stages:
       policies: ["${jump6_start}", "${distill6_det_start}", "${distill_jump}", "${distill_jump_more}",
                  "${distill_jump_clean}", "${distill_jump_belief}", "${distill_jump_elevation}",
                  "${distill_jump_elevation_memory}"]
+    config: {terrains: [jump], terrain_difficulty: {jump: 0.0}}
+  # the two later arms, each in its own matrix (a student's camera aim is its sensor: evaluated with it)
+  evaluate_pitch80:
+    kind: evaluate
+    inputs: {policies: ["${distill_jump_pitch80}"]}
+    config: {terrains: [jump], terrain_difficulty: {jump: 0.1}, env: {camera_pitch_deg: {front_lower: 80.0}}}
+  evaluate_pitch80_0:
+    kind: evaluate
+    inputs: {policies: ["${distill_jump_pitch80}"]}
+    config: {terrains: [jump], terrain_difficulty: {jump: 0.0}, env: {camera_pitch_deg: {front_lower: 80.0}}}
+  evaluate_belief10:
+    kind: evaluate
+    inputs: {policies: ["${distill_jump_belief10}"]}
+    config: {terrains: [jump], terrain_difficulty: {jump: 0.1}}
+  evaluate_belief10_0:
+    kind: evaluate
+    inputs: {policies: ["${distill_jump_belief10}"]}
     config: {terrains: [jump], terrain_difficulty: {jump: 0.0}}

@@ -190,6 +190,15 @@ def test_student_export_json_describes_inputs_state_and_depth_preprocessing(foun
     export_policy(other, "torchscript", tmp_path / "ts_other")
     assert json.loads((tmp_path / "ts_other" / "export.json").read_text())["depth_preprocessing"]["blur_sigma"] == 0.5
 
+    # a student's camera aim is its sensor: evaluations take it, and refuse students aimed differently
+    from stages.evaluate.policy import trained_env
+
+    config["stage"]["env"]["camera_pitch_deg"] = {"front_lower": 80.0}
+    (other / "config.json").write_text(json.dumps(config))
+    assert trained_env([other])["camera_pitch_deg"] == {"front_lower": 80.0}
+    with pytest.raises(ValueError, match=r"trained with different env.camera_pitch_deg .*evaluate them apart"):
+        trained_env([other, foundation.path])
+
 
 def test_cli_registry_export_of_a_foundation(foundation, store_home, tmp_path):
     from typer.testing import CliRunner

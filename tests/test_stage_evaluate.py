@@ -193,6 +193,7 @@ def test_cli_evaluate_defaults_to_the_policies_training_terminations(expert_dir,
     assert got["joint_velocity_termination"] is False and got["termination_tilt_deg"] == 70.0
     assert got["pd_stiffness"] == 80.0  # the actuation the tiny expert recorded
     assert "joint_velocity_termination" not in trained_env(inp)  # they disagree: Table 2's default stays
+    assert "camera_pitch_deg" not in got  # an expert reads no depth: its cameras are not its sensor
 
 
 def test_sampled_actions_come_from_the_policys_gaussian_and_its_seed(expert_dir):
