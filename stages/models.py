@@ -100,12 +100,9 @@ class StudentModel(MLPModel):
         self.reconstruct = reconstruct
         self.decoder = None
         if reconstruct is not None:
-            from sim.layout import group_shape
+            from sim.layout import GROUPS
 
-            size = 1
-            for n in group_shape(reconstruct):
-                size *= n
-            self.decoder = MLP(int(memory_block.output_dim), size, [128], activation)
+            self.decoder = MLP(int(memory_block.output_dim), GROUPS[reconstruct].size, [128], activation)
         self._belief: tuple[torch.Tensor, torch.Tensor] | None = None
 
     # --- rsl_rl model protocol ---------------------------------------------------------------------------------------

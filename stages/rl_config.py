@@ -200,6 +200,11 @@ def student_obs(model_cfg: dict[str, Any]) -> list[str]:
     return list(STUDENT_PERCEPTION_OBS[model_cfg.get("perception", "depth")])
 
 
+def student_env_obs(model_cfg: dict[str, Any]) -> tuple[str, ...]:
+    """What an env must produce for a student to act and learn: the groups it reads and its decoder's target."""
+    return tuple(student_obs(model_cfg)) + tuple(filter(None, [model_cfg.get("reconstruct")]))
+
+
 def _student_actor(student: StudentSettings, distribution: dict[str, Any],
                    start_model_cfg: dict[str, Any] | None) -> dict[str, Any]:
     """The student from settings, or rebuilt exactly as a start checkpoint's (settings such as activations do not

@@ -9,7 +9,7 @@ from pydantic import Field, model_validator
 from sim.config import EnvConfig
 from sim.layout import EXPERT_OBS
 from stages.base import StageConfig
-from stages.rl_config import STUDENT_PERCEPTION_OBS, TERRAIN_GROUP, DistillSettings, StudentSettings
+from stages.rl_config import TERRAIN_GROUP, DistillSettings, StudentSettings, student_env_obs
 from stages.settings import env_config
 
 
@@ -49,8 +49,7 @@ class DistillConfig(StageConfig):
         (elevation; `expert_obs`: the groups they read beyond it, e.g. the scan) and terrain_id, which routes each env
         to its expert."""
         if student_obs is None:
-            target = (self.student.reconstruct,) if self.student.reconstruct else ()
-            student_obs = STUDENT_PERCEPTION_OBS[self.student.perception] + target
+            student_obs = student_env_obs(self.student.model_dump())
         groups = tuple(dict.fromkeys(tuple(student_obs) + EXPERT_OBS + tuple(expert_obs) + (TERRAIN_GROUP,)))
         return env_config(self.env, terrains=terrains, num_envs=num_envs or self.num_envs, obs_groups=groups,
                           seed=self.seed)

@@ -17,7 +17,7 @@ from stages.base import InputArtifact, Stage, StageContext, StageOutput
 from stages.distill.config import DistillConfig
 from stages.models_io import (check_layout, load_student_weights, policy_infos, read_student_start,
                                student_start)
-from stages.rl_config import distill_cfg
+from stages.rl_config import distill_cfg, student_env_obs
 from stages.teacher import ExpertCheckpoint, load_teacher, read_expert
 from stages.training import recent_means, resume, run_iterations
 
@@ -51,11 +51,6 @@ def world_terrains(cfg: DistillConfig, experts: list[ExpertCheckpoint]) -> dict[
     return terrains
 
 
-def start_groups(info: dict) -> tuple[str, ...]:
-    """The groups a start student reads, and the one its decoder reconstructs."""
-    return tuple(info["obs_groups"]) + tuple(filter(None, [info["model_cfg"].get("reconstruct")]))
-
-
 def deterministic_envs(cfg: DistillConfig, num_envs: int) -> torch.Tensor | None:
     """A fixed, seeded share of the envs that act without noise (None for none)."""
     k = round(cfg.deterministic_fraction * num_envs)
@@ -85,7 +80,7 @@ class DistillStage(Stage):
             start_ckpt, start_info, start_path = read_student_start(start, "distill", POLICY_FILE)
         torch.manual_seed(cfg.seed)
         env = ParkourEnv(cfg.env_config(terrains, expert_obs=tuple(g for e in experts for g in e.spec["obs_groups"]),
-                                        student_obs=start_info and start_groups(start_info)))
+                                        student_obs=start_info and student_env_obs(start_info["model_cfg"])))
         obs = env.get_observations()
         for a, e in zip(inputs, experts):  # before building the teacher: name the artifact and its file
             check_layout(e.spec, obs, f"distill: expert {a.ref} ({Path(a.path) / POLICY_FILE})", env.actuation)

@@ -88,7 +88,8 @@ def trained_env(artifact_dirs: list[str | Path]) -> dict[str, Any]:
     """EnvConfig overrides for what the policies were trained under, where they all agree: their PD gains (one robot
     per run: mixed gains are refused by check_layout), their terminations (a policy trained without Table 2's
     joint-velocity termination reads 0 % under it) and their depth cameras' aim (refused where they differ)."""
-    act = [read_policy(d).info.get("actuation") or {} for d in artifact_dirs]
+    arts = [read_policy(d) for d in artifact_dirs]
+    act = [a.info.get("actuation") or {} for a in arts]
     out = {k: act[0][k] for k in ("pd_stiffness", "pd_damping") if k in act[0]}
     out = out if all(a.get(k) == v for a in act for k, v in out.items()) else {}
     envs = [stage_env(d) for d in artifact_dirs]
@@ -96,8 +97,8 @@ def trained_env(artifact_dirs: list[str | Path]) -> dict[str, Any]:
         if key in envs[0] and all(e.get(key) == envs[0][key] for e in envs):
             out[key] = envs[0][key]
     # the cameras a depth student was trained with are part of its sensor: no default stands in for them
-    aims = {str(d): e.get("camera_pitch_deg") or {} for d, e in zip(artifact_dirs, envs)
-            if "depth" in read_policy(d).obs_groups}
+    aims = {str(d): e.get("camera_pitch_deg") or {} for d, e, a in zip(artifact_dirs, envs, arts)
+            if "depth" in a.obs_groups}
     if len({json.dumps(a, sort_keys=True) for a in aims.values()}) > 1:
         raise ValueError(f"the depth students were trained with different env.camera_pitch_deg ({aims}); "
                          "evaluate them apart")
