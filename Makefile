@@ -30,7 +30,7 @@ bench: $(STAMP)
 	$(BIN)/parkour bench env --num-envs 256 --obs expert --json
 	$(BIN)/parkour bench env --num-envs 256 --obs both --json
 	$(BIN)/parkour bench student --json
-	$(BIN)/parkour bench train --config pipelines/laptop.yaml --stage expert_climb --json
+	$(BIN)/parkour bench train --config experiments/laptop/pipeline.yaml --stage expert_climb --json
 
 clean:
 	rm -rf .parkour reports

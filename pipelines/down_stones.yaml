@@ -48,7 +48,7 @@ stages:
       critic_warmup_iterations: 100
       iterations: 1500
       learning_rate: 1.0e-4
-      init_std: 0.1  # at 0.15 the laptop student came to rely on its noise (docs/results.md, session 9)
+      init_std: 0.1  # at 0.15 the student comes to rely on its action noise: its mean action loses climb
 
   evaluate:  # Table 3: experts, foundation and fine-tuned policy on seen, fine-tuning and unseen terrains
     kind: evaluate

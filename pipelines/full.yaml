@@ -5,7 +5,7 @@
 #   -> success-rate matrix of every policy on every terrain (Table 3's layout).
 #
 # Compute needs (environment steps = num_envs x 24 steps/iteration x iterations; rates measured on 2 CPU cores, see
-# design notes section 4; a Ray cluster runs the 9 experts side by side):
+# docs/design.md, "Compute"; a Ray cluster runs the 9 experts side by side):
 #   experts    9 x 4096 x 24 x 1500 = 9 x 147 M steps  at ~6.5k steps/s per 2 cores  ~ 6.3 h each, ~57 core-pair-hours
 #   distill    4096 x 24 x 1000     = 98 M steps       at ~1.7k steps/s (4 depth cameras)             ~ 16 h
 #   finetune   4096 x 24 x 1500     = 147 M steps      at ~0.65k steps/s (CNN + LSTM student)         ~ 63 h
@@ -55,7 +55,7 @@ stages:
       critic_warmup_iterations: 100
       iterations: 1500
       learning_rate: 1.0e-4
-      init_std: 0.1  # at 0.15 the laptop student came to rely on its noise (docs/results.md, session 9)
+      init_std: 0.1  # at 0.15 the student comes to rely on its action noise: its mean action loses climb
 
   evaluate:  # Table 3: experts, foundation and fine-tuned policy on seen, fine-tuning and unseen terrains
     kind: evaluate

@@ -1,7 +1,7 @@
-# full.yaml's shape at laptop scale, so a newcomer sees the whole flow (`make demo`): 9 experts (low wall from climb)
-# -> distill -> fine-tune on the 9 + parkour line + scans -> success-rate matrix on all 15 terrains.
-# The policies are far from trained; the point is the flow, the registry, the lineage and the report
-# (pipelines/laptop.yaml is the learning run). Budget on 2 CPU cores, two stages at a time: see docs/results.md.
+# full.yaml's shape at tiny budgets, every stage from scratch: 9 experts (low wall from climb) -> distill ->
+# fine-tune on the 9 + parkour line + scans -> success-rate matrix on all 15 terrains. About 8 min on 2 CPU cores,
+# two stages at a time. The policies are untrained (every rate is 0 %); the point is the flow, the registry, the
+# lineage and the report. `make demo` (demo.yaml) starts from trained experts instead.
 # Registered names get the prefix `qs_` so they do not mix with full-scale versions.
 name: quickstart
 name_prefix: qs_

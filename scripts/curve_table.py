@@ -1,4 +1,4 @@
-"""A training run's curves as a Markdown table, one row per block of iterations (the tables of docs/results.md).
+"""A training run's curves as a Markdown table, one row per block of iterations (the tables of experiments/results-history.md).
 
 usage: python scripts/curve_table.py ARTIFACT_DIR [BLOCK]      (reads ARTIFACT_DIR/curves.csv; BLOCK default 100)
 Per block: mean steps/s of the whole iteration, action std, reward per step, training success (episodes that

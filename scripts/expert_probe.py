@@ -2,7 +2,7 @@
 
 usage: python scripts/expert_probe.py CONFIG.yaml MINUTES [RESULT.pt] [THREADS]
 CONFIG.yaml is an expert stage config (the `config:` of a pipeline's expert entry). This is the tuning loop behind
-docs/results.md: the same env, PPO config and iteration loop as `parkour stage run expert`, without the registry.
+experiments/results-history.md: the same env, PPO config and iteration loop as `parkour stage run expert`, without the registry.
 """
 import json
 import sys

@@ -18,9 +18,9 @@ def test_bench_train_prints_collection_and_iteration_rates():
 
 
 def test_bench_train_names_a_stage_that_is_not_an_expert():
-    result = CliRunner().invoke(app, ["bench", "train", "--config", "pipelines/smoke.yaml", "--stage", "nope"])
+    result = CliRunner().invoke(app, ["bench", "train", "--config", "tests/fixtures/smoke.yaml", "--stage", "nope"])
     assert result.exit_code == 2
-    assert "pipelines/smoke.yaml" in result.stderr and "'nope' is not an expert stage" in result.stderr
+    assert "tests/fixtures/smoke.yaml" in result.stderr and "'nope' is not an expert stage" in result.stderr
 
 
 def test_bench_student_times_the_forward_pass():

@@ -18,7 +18,10 @@ from pydantic import ConfigDict
 
 from stages.base import STAGE_KINDS, StageConfig, config_class
 
-PIPELINES = Path(__file__).resolve().parent.parent / "pipelines"
+ROOT = Path(__file__).resolve().parent.parent
+PIPELINES = ROOT / "pipelines"
+EXPERIMENTS = ROOT / "experiments"
+FIXTURES = ROOT / "tests" / "fixtures"
 
 GOOD = """\
 name: demo
@@ -222,7 +225,7 @@ def test_shipped_pipelines_form_valid_dags(name, monkeypatch):
     """Shipped pipelines use the real kinds, validated by their real configs where those exist (a permissive
     stand-in otherwise, so references, inputs and the DAG are still checked)."""
     real_or_stand_in_configs(monkeypatch)
-    p = load_pipeline(PIPELINES / f"{name}.yaml")
+    p = load_pipeline((FIXTURES if name == "smoke" else PIPELINES) / f"{name}.yaml")
     experts = {next(iter(p.stages[s].raw_config["terrains"])): p.stages[s] for s in p.order
                if p.stages[s].kind == "expert"}
     assert len(experts) == (3 if name == "smoke" else 9)
@@ -269,7 +272,7 @@ def test_unknown_terrain_is_a_load_error(tmp_path, monkeypatch):
 
 
 def test_laptop_pipeline_keeps_each_obstacle_on_its_laptop_range():
-    p = load_pipeline(PIPELINES / "laptop.yaml")
+    p = load_pipeline(EXPERIMENTS / "laptop" / "pipeline.yaml")
     experts = {next(iter(p.stages[s].config.terrains)): p.stages[s] for s in p.order if p.stages[s].kind == "expert"}
     assert set(experts) == {"walk", "climb", "jump", "tables"}  # walk: expert_walk_tuned
     assert p.stages["expert_walk"].kind == "import" and experts["walk"].upstream() == ["expert_walk"]
@@ -287,9 +290,9 @@ def test_laptop_walk_pipeline_is_what_the_committed_walk_expert_came_from():
 
     from stages.settings import PPOSettings
 
-    p = load_pipeline(PIPELINES / "laptop_walk.yaml")
+    p = load_pipeline(EXPERIMENTS / "laptop_walk" / "pipeline.yaml")
     assert p.stages["expert_walk_continued"].upstream() == ["expert_walk"]
-    lineage = json.loads((PIPELINES.parent / "checkpoints" / "lt_expert_walk" / "lineage.json").read_text())
+    lineage = json.loads((ROOT / "checkpoints" / "lt_expert_walk" / "lineage.json").read_text())
     assert [r["stage_id"] for r in lineage] == ["lt_expert_walk_continued", "expert_walk"]
     for record, sid in zip(lineage, ("expert_walk_continued", "expert_walk")):
         config = p.stages[sid].config.model_dump(mode="json")
@@ -315,3 +318,18 @@ def test_demo_starts_from_committed_checkpoints_of_at_most_5_mb():
         assert lineage[0]["ref"].startswith(path.name) and lineage[0]["content_key"]
     kinds = [p.stages[s].kind for s in p.order]
     assert {"distill", "finetune", "evaluate"} <= set(kinds)
+
+
+@pytest.mark.parametrize("path", sorted(EXPERIMENTS.glob("*/pipeline.yaml")), ids=lambda p: p.parent.name)
+def test_experiment_pipelines_still_load(path):
+    """The pipelines that made the committed checkpoints keep loading from experiments/: their imports resolve."""
+    p = load_pipeline(path)
+    for st in (p.stages[s] for s in p.order if p.stages[s].kind == "import"):
+        assert Path(st.config.path).parent == ROOT / "checkpoints", (st.id, st.config.path)
+
+
+def test_every_committed_checkpoint_is_indexed_in_experiments_readme():
+    index = (EXPERIMENTS / "README.md").read_text()
+    for d in sorted((ROOT / "checkpoints").iterdir()):
+        if d.is_dir():
+            assert f"`{d.name}`" in index, d.name

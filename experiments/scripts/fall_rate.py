@@ -1,6 +1,6 @@
 """How often random actions topple the robot, per joint PD setting: terminations per env-step on `walk`.
 
-usage: python scripts/fall_rate.py [ACTION_STD] [STEPS]     (docs/results.md, walk expert, point 4)
+usage: python experiments/scripts/fall_rate.py [ACTION_STD] [STEPS]     (experiments/results-history.md, walk expert, point 4)
 """
 import sys
 

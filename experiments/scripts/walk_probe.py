@@ -1,7 +1,7 @@
 """Probe: bare PPO on `walk` with the paper's rewards, printing one JSON line per iteration.
 
-usage: python scripts/walk_probe.py NUM_ENVS MOVE_TO_TARGET_WEIGHT JOINT_VEL_TERMINATION(0|1) MINUTES
-Used for the early learning runs in docs/results.md; the expert stage (`parkour stage run expert`) is the real path.
+usage: python experiments/scripts/walk_probe.py NUM_ENVS MOVE_TO_TARGET_WEIGHT JOINT_VEL_TERMINATION(0|1) MINUTES
+Used for the early learning runs in experiments/results-history.md; the expert stage (`parkour stage run expert`) is the real path.
 """
 import sys, time, json, torch, numpy as np
 from rsl_rl.runners import OnPolicyRunner

@@ -1,6 +1,6 @@
-"""PPO iteration vs collection for rsl_rl's PPO, ExpertPPO and ExpertPPO + bf16, in one process (docs/results.md).
+"""PPO iteration vs collection for rsl_rl's PPO, ExpertPPO and ExpertPPO + bf16, in one process (experiments/results-history.md).
 
-usage: python scripts/bench_ppo_ab.py [ROUNDS] [PIPELINE STAGE]   (default: 2 rounds of pipelines/laptop.yaml
+usage: python experiments/scripts/bench_ppo_ab.py [ROUNDS] [PIPELINE STAGE]   (default: 2 rounds of experiments/laptop/pipeline.yaml
 expert_climb, 10 iterations each after a warm-up); one JSON line per variant and round
 """
 import contextlib
@@ -15,7 +15,7 @@ from orchestrator.context import WorkerContext
 from stages.bench_train import bench_train
 
 rounds = int(sys.argv[1]) if len(sys.argv) > 1 else 2
-pipeline, stage = sys.argv[2:4] if len(sys.argv) > 3 else ("pipelines/laptop.yaml", "expert_climb")
+pipeline, stage = sys.argv[2:4] if len(sys.argv) > 3 else ("experiments/laptop/pipeline.yaml", "expert_climb")
 cfg = _expert_config(pipeline, stage)
 variants = [("rsl_rl", "rsl_rl.algorithms:PPO", False), ("expert_ppo", "stages.ppo:ExpertPPO", False),
             ("expert_ppo_bf16", "stages.ppo:ExpertPPO", True)]

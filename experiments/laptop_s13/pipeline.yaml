@@ -4,7 +4,7 @@
 # is mostly a velocity tracker: `velocity_to_target` pays every step, and with gamma 0.99 (a horizon of ~2 s) a fall
 # costs only the next ~2 s of it. Two continuations of it on the upper half of the walk range, side by side at one
 # thread each: session 10's `expert_walk_upper` again (the baseline on this machine), and the same with gamma 0.995.
-# Results in docs/results.md ("Session 13").
+# Results in experiments/results-history.md ("Session 13").
 name: laptop_s13
 name_prefix: lt_
 executor: local
@@ -41,7 +41,7 @@ defaults:
     env: {pd_stiffness: 150.0, pd_damping: 4.0, joint_velocity_termination: false, termination_tilt_deg: 70.0}
 
 stages:
-  walk_start: {kind: import, config: {path: ../checkpoints/lt_expert_walk_tuned}}
+  walk_start: {kind: import, config: {path: ../../checkpoints/lt_expert_walk_tuned}}
   expert_walk_upper:
     kind: expert
     threads: 1

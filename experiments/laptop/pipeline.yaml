@@ -1,10 +1,10 @@
-# full.yaml's experiment at laptop scale (2 CPU cores, no GPU): the runs behind docs/results.md (issue 5).
-#   walk expert (committed: checkpoints/lt_expert_walk, made by pipelines/laptop_walk.yaml) -> climb, jump, tables
+# full.yaml's experiment at laptop scale (2 CPU cores, no GPU): the runs behind experiments/results-history.md (issue 5).
+#   walk expert (committed: checkpoints/lt_expert_walk, made by experiments/laptop_walk/pipeline.yaml) -> climb, jump, tables
 #   experts (initialised from walk, as the paper starts low wall from climb) -> distill -> fine-tune on those +
 #   parkour line + a scan -> repeated fine-tune on climb down on stones (with the old-terrain mix, and alone) ->
 #   success-rate matrix, each terrain at the top of its laptop-scale range.
 # Expert reward tuning (the paper: "each of the expert skills requires a specialized curriculum, reward-tuning"),
-# measured in docs/results.md: the untrained robot falls within seconds, and with Table 2's -2000 termination and
+# measured in experiments/results-history.md: the untrained robot falls within seconds, and with Table 2's -2000 termination and
 # negative per-step totals, standing still is what PPO finds first. So the experts here use legged_gym's
 # only-positive clip, an exploration term (legged_gym's velocity-tracking kernel towards the target, faded out as
 # success reaches 50 %, as Rudin et al. 2022 do) with the regularizers at 10 % until then, no termination penalty
@@ -19,7 +19,7 @@ executor: local
 defaults:
   expert:
     num_envs: 256
-    iterations: 250  # two stages side by side at one thread each: ~15 min (docs/results.md)
+    iterations: 250  # two stages side by side at one thread each: ~15 min (experiments/results-history.md)
     # std after init_from: the walk expert had come to rely on its 0.3 std (sampled actions 94 % success on
     # difficulty 0, its mean 0 %), so the later experts train at a smaller one
     init_from_std: 0.2
@@ -34,10 +34,10 @@ defaults:
       rewards:
         only_positive: true
         # the task penalties stay outside the clip: inside it `dont_wait` vanished and the walk expert learned to
-        # stop ~0.8 m short of the target after ~5 s, far from the target or not (docs/results.md)
+        # stop ~0.8 m short of the target after ~5 s, far from the target or not (experiments/results-history.md)
         unclipped: [termination, dont_wait, stand_at_target]
         # fade the exploration term out only as success nears 100 % (Rudin et al.: 50 %): with it gone at 50 %
-        # the walk expert crept at just above dont_wait's 0.2 m/s and arrived late (docs/results.md)
+        # the walk expert crept at just above dont_wait's 0.2 m/s and arrived late (experiments/results-history.md)
         exploration_fade_success: 1.0
         penalty_start_scale: 0.1
         weights: {velocity_to_target: 3.0, termination: 0.0}
@@ -50,7 +50,7 @@ defaults:
       critic_hidden_dims: [256, 128, 64]
   # every stage simulates the same robot (a policy trained on other PD gains is refused) under the same terminations:
   # the experts' gaits swing joints past 8.5 rad/s, which Table 2 terminates (0 % success at difficulty 0 with it,
-  # 34 % without, docs/results.md); at laptop scale the limit stays a penalty (joint_velocity_limit) only. The
+  # 34 % without, experiments/results-history.md); at laptop scale the limit stays a penalty (joint_velocity_limit) only. The
   # obstacle terrains keep their laptop-scale difficulty ranges (set per stage) in every mixed world.
   distill:
     env:
@@ -85,7 +85,7 @@ defaults:
                          rock_pile: 0.3, low_wall: 0.3, gap_climb: 0.3, arranged_rocks: 0.3}
 
 stages:
-  expert_walk: {kind: import, config: {path: ../checkpoints/lt_expert_walk}}
+  expert_walk: {kind: import, config: {path: ../../checkpoints/lt_expert_walk}}
   expert_walk_tuned:  # 200 more iterations of walk: unclipped task penalties, late fade, smaller std
     kind: expert
     config: {terrains: {walk: 1.0}, iterations: 200, init_from_std: 0.15}
@@ -106,7 +106,7 @@ stages:
     config: {terrains: {tables: 1.0}, env: {difficulty_ranges: {tables: [0.0, 0.5]}}}
     inputs: {init_from: "${expert_walk}"}
 
-  # the tables expert never succeeded (0 % in training; it sees the table top as a wall, docs/results.md): with
+  # the tables expert never succeeded (0 % in training; it sees the table top as a wall, experiments/results-history.md): with
   # it, the imitation loss on tables rose from 1 to 8 over 175 iterations and dragged the others, so the student
   # learns from the three experts that walk
   distill:

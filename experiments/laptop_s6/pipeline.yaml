@@ -4,7 +4,7 @@
 # between session 5's two, beside a walk-only student with the same settings: if that one matches its expert and
 # the three-expert one does not, the gap is the multi-expert mix, not the student's view of the terrain.
 # Then fine-tuning from those students (reward and step size), stages added as the results came in (each block says
-# why); results in docs/results.md ("Session 6").
+# why); results in experiments/results-history.md ("Session 6").
 name: laptop_s6
 name_prefix: lt_
 executor: local
@@ -40,9 +40,9 @@ defaults:
     difficulty: 0.3
 
 stages:
-  walk_start: {kind: import, config: {path: ../checkpoints/lt_expert_walk_tuned}}
-  climb_start: {kind: import, config: {path: ../checkpoints/lt_expert_climb}}
-  jump6_start: {kind: import, config: {path: ../checkpoints/lt_expert_jump6}}
+  walk_start: {kind: import, config: {path: ../../checkpoints/lt_expert_walk_tuned}}
+  climb_start: {kind: import, config: {path: ../../checkpoints/lt_expert_climb}}
+  jump6_start: {kind: import, config: {path: ../../checkpoints/lt_expert_jump6}}
 
   distill6:
     kind: distill

@@ -1,7 +1,7 @@
 """The depth noise model on one step's camera images (256 envs x 4 cameras at 15 of 50 Hz: ~300 rendered frames of the
 benchmark world), with the C edge kernel and with numpy (PARKOUR_NOISE_KERNEL=0), in alternating rounds. JSON out.
 
-usage: python scripts/bench_noise.py [ROUNDS]
+usage: python experiments/scripts/bench_noise.py [ROUNDS]
 """
 import json
 import os

@@ -3,7 +3,7 @@
 # stepping stones had until session 5); now they are boxes. The student fine-tuned at sigma 0.1 scored 1.6 % on the
 # old terrain at difficulty 0, 31 % on the new one (scripts/episode_ends.py, 64 roll-outs). Session 9's two arms
 # again, the same recipe, from the same student: the new terrain in the old mix, and alone. Results in
-# docs/results.md ("Session 11").
+# experiments/results-history.md ("Session 11").
 name: laptop_s11
 name_prefix: lt_
 executor: local
@@ -68,8 +68,8 @@ defaults:
     max_envs: 64
 
 stages:
-  distill6_det_start: {kind: import, config: {path: ../checkpoints/lt_distill6_det}}
-  finetune_std10_start: {kind: import, config: {path: ../checkpoints/lt_finetune_std10}}
+  distill6_det_start: {kind: import, config: {path: ../../checkpoints/lt_distill6_det}}
+  finetune_std10_start: {kind: import, config: {path: ../../checkpoints/lt_finetune_std10}}
 
   finetune_stones_mix:
     kind: finetune
@@ -119,7 +119,7 @@ stages:
 
   # Is the terrain learnt with the expert's perception? The walk expert, PPO on the new terrain alone (an
   # expert the paper does not train: a diagnostic of the terrain, not a step of repeated fine-tuning)
-  walk_start: {kind: import, config: {path: ../checkpoints/lt_expert_walk_tuned}}
+  walk_start: {kind: import, config: {path: ../../checkpoints/lt_expert_walk_tuned}}
   expert_down_stones:
     kind: expert
     inputs: {init_from: "${walk_start}"}

@@ -1,10 +1,10 @@
 # Session 9 of issue 5: where in the student the fine-tuning collapse lives. Every session-8 fine-tuning of
 # lt_distill6_det on the mix collapsed. Swapping the collapsed policy's weights into the start one part at a time
-# (scripts/swap_weights.py, 64 roll-outs): the depth encoder's share of the update alone raised walk 50 -> 66 %,
+# (experiments/scripts/swap_weights.py, 64 roll-outs): the depth encoder's share of the update alone raised walk 50 -> 66 %,
 # climb 45 -> 73 %, the parkour line 41 -> 48 %; the memory's share alone (walk 6 %) or the head's (3 %) broke it.
 # So: fine-tune with the memory and the head frozen (`frozen`), the encoder learning. The two arms repeat session 8's
 # collapsed controls `finetune_shared` (the session-7 reward) and `finetune_task_only` (task terms only) with that
-# one change. Results in docs/results.md ("Session 9").
+# one change. Results in experiments/results-history.md ("Session 9").
 name: laptop_s9
 name_prefix: lt_
 executor: local
@@ -55,10 +55,10 @@ defaults:
     max_envs: 64
 
 stages:
-  walk_start: {kind: import, config: {path: ../checkpoints/lt_expert_walk_tuned}}
-  climb_start: {kind: import, config: {path: ../checkpoints/lt_expert_climb}}
-  jump6_start: {kind: import, config: {path: ../checkpoints/lt_expert_jump6}}
-  distill6_det_start: {kind: import, config: {path: ../checkpoints/lt_distill6_det}}
+  walk_start: {kind: import, config: {path: ../../checkpoints/lt_expert_walk_tuned}}
+  climb_start: {kind: import, config: {path: ../../checkpoints/lt_expert_climb}}
+  jump6_start: {kind: import, config: {path: ../../checkpoints/lt_expert_jump6}}
+  distill6_det_start: {kind: import, config: {path: ../../checkpoints/lt_distill6_det}}
 
   finetune_encoder:  # laptop_s8's finetune_shared, the memory and the head frozen
     kind: finetune
@@ -153,7 +153,7 @@ stages:
     inputs: {start: "${distill6_det_start}"}
     config: {init_std: 0.1, frozen: [memory, mlp], env: *task_only}
   # not run as a stage: the two fine-tunings above were registered under keys from a moment when the code default
-  # std was 0.1; evaluated with `parkour evaluate` instead (docs/results.md, session 9)
+  # std was 0.1; evaluated with `parkour evaluate` instead (experiments/results-history.md, session 9)
   evaluate_climb:
     kind: evaluate
     inputs: {policies: ["${finetune_std10}", "${finetune_std10_climb}", "${finetune_std10_encoder}"]}

@@ -1,7 +1,7 @@
 """Which part of a policy's weights carries a change of behaviour: success on one terrain of policy A with the
 tensors whose names start with each PREFIX taken from policy B (same architecture), one line per prefix set.
 
-usage: python scripts/swap_weights.py A_DIR B_DIR TERRAIN DIFFICULTY ENVS PREFIXES [PREFIXES ...]
+usage: python experiments/scripts/swap_weights.py A_DIR B_DIR TERRAIN DIFFICULTY ENVS PREFIXES [PREFIXES ...]
        PREFIXES: comma-separated name prefixes ("memory,encoder"); "-" takes nothing (A itself), "*" everything (B)
 """
 import sys

@@ -2,7 +2,7 @@
 # laptop-scale ranges, from the committed experts (checkpoints/). Same robot, terminations and reward shaping as
 # laptop_continue.yaml, whose defaults this file repeats (a pipeline file stands alone).
 #   - stepping stones: the walk expert does not move on them at all (0 % at difficulty 0, 0.8 m stones with 5 cm
-#     gaps: it times out 4.7 m from the target, docs/results.md); started from walk at std 0.2, as laptop.yaml
+#     gaps: it times out 4.7 m from the target, experiments/results-history.md); started from walk at std 0.2, as laptop.yaml
 #     starts its obstacle experts; range 0-0.3 = stones 0.80-0.65 m, gaps 0.05-0.14 m, height jitter up to 3 cm
 #   - jump: jump5 (69 / 75 / 47 % at 0 / 0.1 / 0.2) continued on gaps up to difficulty 0.2 (0.10-0.28 m)
 name: laptop_experts
@@ -61,9 +61,9 @@ defaults:
     env: {pd_stiffness: 150.0, pd_damping: 4.0, joint_velocity_termination: false, termination_tilt_deg: 70.0}
 
 stages:
-  walk_start: {kind: import, config: {path: ../checkpoints/lt_expert_walk_tuned}}
-  climb_start: {kind: import, config: {path: ../checkpoints/lt_expert_climb}}
-  jump5_start: {kind: import, config: {path: ../checkpoints/lt_expert_jump5}}
+  walk_start: {kind: import, config: {path: ../../checkpoints/lt_expert_walk_tuned}}
+  climb_start: {kind: import, config: {path: ../../checkpoints/lt_expert_climb}}
+  jump5_start: {kind: import, config: {path: ../../checkpoints/lt_expert_jump5}}
 
   expert_stones:
     kind: expert
@@ -79,7 +79,7 @@ stages:
     inputs: {init_from: "${jump5_start}"}
 
   # A/B of ppo.mixed_precision (bf16 update, ~1.5x faster): laptop.yaml's climb expert, 150 iterations each way,
-  # the same seed; compare the curves and the evaluation (docs/results.md)
+  # the same seed; compare the curves and the evaluation (experiments/results-history.md)
   climb_fp32:
     kind: expert
     config:

@@ -1,7 +1,7 @@
 """The base's pitch while policies walk a terrain (deterministic, the evaluation's env): a nose-up gait points the
 depth cameras away from the ground in front of the feet.
 
-usage: python scripts/base_pitch.py TERRAIN DIFFICULTY ARTIFACT_DIR [ARTIFACT_DIR ...]
+usage: python experiments/scripts/base_pitch.py TERRAIN DIFFICULTY ARTIFACT_DIR [ARTIFACT_DIR ...]
 """
 import sys
 

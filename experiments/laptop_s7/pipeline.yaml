@@ -6,7 +6,7 @@
 # climbs with its mean and the other does not, the gap was the states DAgger never labelled, not more training.
 # Stages below were added as the results came in (each block says why): longer runs and a larger noise-free share,
 # repeated fine-tuning on climb_down_stones, more jump in the world, a longer critic warm-up.
-# Results in docs/results.md ("Session 7").
+# Results in experiments/results-history.md ("Session 7").
 name: laptop_s7
 name_prefix: lt_
 executor: local
@@ -51,10 +51,10 @@ defaults:
     num_envs: 64
 
 stages:
-  walk_start: {kind: import, config: {path: ../checkpoints/lt_expert_walk_tuned}}
-  climb_start: {kind: import, config: {path: ../checkpoints/lt_expert_climb}}
-  jump6_start: {kind: import, config: {path: ../checkpoints/lt_expert_jump6}}
-  distill6_start: {kind: import, config: {path: ../checkpoints/lt_distill6}}
+  walk_start: {kind: import, config: {path: ../../checkpoints/lt_expert_walk_tuned}}
+  climb_start: {kind: import, config: {path: ../../checkpoints/lt_expert_climb}}
+  jump6_start: {kind: import, config: {path: ../../checkpoints/lt_expert_jump6}}
+  distill6_start: {kind: import, config: {path: ../../checkpoints/lt_distill6}}
 
   distill6_more:  # the control: 150 more iterations of the same DAgger
     kind: distill

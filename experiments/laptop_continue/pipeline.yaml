@@ -1,7 +1,7 @@
 # Session 4 of issue 5: continue the committed laptop experts (checkpoints/, made by laptop_walk.yaml and
 # laptop.yaml) with what session 3 found, add a low-wall expert (started from climb, as the paper does), and run
 # distill -> fine-tune -> evaluate on the result. Same robot, terminations and reward shaping as laptop.yaml.
-# Changes against laptop.yaml, each measured in docs/results.md ("Session 4"):
+# Changes against laptop.yaml, each measured in experiments/results-history.md ("Session 4"):
 #   - continued experts: std after init_from 0.15 and entropy_coef 0 (their std had grown back to 0.23-0.29 and the
 #     mean trailed the sampled actions); it helped jump at 0.1, made climb worse; low wall did not learn
 #   - distillation at 4 epochs of 3 truncated-BPTT windows (8 steps) per iteration: 12 optimizer steps, not 1
@@ -63,9 +63,9 @@ defaults:
     env: {pd_stiffness: 150.0, pd_damping: 4.0, joint_velocity_termination: false, termination_tilt_deg: 70.0}
 
 stages:
-  walk_start: {kind: import, config: {path: ../checkpoints/lt_expert_walk_tuned}}
-  climb_start: {kind: import, config: {path: ../checkpoints/lt_expert_climb}}
-  jump_start: {kind: import, config: {path: ../checkpoints/lt_expert_jump}}
+  walk_start: {kind: import, config: {path: ../../checkpoints/lt_expert_walk_tuned}}
+  climb_start: {kind: import, config: {path: ../../checkpoints/lt_expert_climb}}
+  jump_start: {kind: import, config: {path: ../../checkpoints/lt_expert_jump}}
 
   expert_climb2:
     kind: expert
@@ -90,7 +90,7 @@ stages:
       env: {difficulty_ranges: {jump: [0.0, 0.3]}, rewards: {brake_distance: 1.0}}
     inputs: {init_from: "${expert_jump2}"}
 
-  # the student distils the committed experts (they beat the continued ones: docs/results.md), with rsl_rl's
+  # the student distils the committed experts (they beat the continued ones: experiments/results-history.md), with rsl_rl's
   # DAgger at 12 optimizer steps an iteration (the distill default since session 4)
   distill:
     kind: distill
@@ -137,7 +137,7 @@ stages:
     kind: expert
     config: {terrains: {jump: 1.0}, env: {difficulty_ranges: {jump: [0.0, 0.3]}}}
     inputs: {init_from: "${expert_jump2}"}
-  expert_jump5:  # jump4: 55 / 53 / 48 % at difficulty 0 / 0.1 / 0.2; 300 more (run standalone, docs/results.md)
+  expert_jump5:  # jump4: 55 / 53 / 48 % at difficulty 0 / 0.1 / 0.2; 300 more (run standalone, experiments/results-history.md)
     kind: expert
     config: {terrains: {jump: 1.0}, env: {difficulty_ranges: {jump: [0.0, 0.3]}}}
     inputs: {init_from: "${expert_jump4}"}
@@ -169,7 +169,7 @@ stages:
       iterations: 250
       action_noise_std: 0.1
 
-  # the chain again with the improved jump expert as the jump teacher (run standalone, docs/results.md)
+  # the chain again with the improved jump expert as the jump teacher (run standalone, experiments/results-history.md)
   distill2:
     kind: distill
     inputs: {experts: ["${walk_start}", "${climb_start}", "${expert_jump5}"]}
@@ -189,7 +189,7 @@ stages:
       learning_rate: 1.0e-4
       init_std: 0.15
 
-  evaluate2:  # the second chain beside the first (run standalone, docs/results.md)
+  evaluate2:  # the second chain beside the first (run standalone, experiments/results-history.md)
     kind: evaluate
     inputs:
       policies: ["${expert_jump5}", "${distill}", "${distill2}", "${finetune}", "${finetune2}"]

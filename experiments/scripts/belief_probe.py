@@ -1,7 +1,7 @@
 """How well a student's belief decoder (`student.reconstruct`) holds the terrain: its prediction of the elevation
 map against the env's, on the map cells that differ from the flat ground (a gap, a box) and on the rest.
 
-usage: python scripts/belief_probe.py ARTIFACT_DIR TERRAIN DIFFICULTY [ENVS] [STEPS]
+usage: python experiments/scripts/belief_probe.py ARTIFACT_DIR TERRAIN DIFFICULTY [ENVS] [STEPS]
 """
 import sys
 

@@ -4,7 +4,7 @@
 # distil the jump expert alone, from scratch (session 7's recipe: half of the envs acting with the mean), so nothing
 # else competes: with depth (and longer, clean, with a decoder that rebuilds the map, with the front-lower camera
 # re-aimed), and with the expert's elevation map instead of depth (in memory and head, in memory only).
-# Results in docs/results.md ("Session 14").
+# Results in experiments/results-history.md ("Session 14").
 name: laptop_s14
 name_prefix: lt_
 executor: local
@@ -31,7 +31,7 @@ defaults:
     num_envs: 128
 
 stages:
-  jump6_start: {kind: import, config: {path: ../checkpoints/lt_expert_jump6}}
+  jump6_start: {kind: import, config: {path: ../../checkpoints/lt_expert_jump6}}
   distill_jump:  # the depth student, the jump expert alone
     kind: distill
     threads: 1
@@ -86,7 +86,7 @@ stages:
     config:
       terrains: {jump: 1.0}
       env: {camera_pitch_deg: {front_lower: 80.0}}
-  distill6_det_start: {kind: import, config: {path: ../checkpoints/lt_distill6_det}}
+  distill6_det_start: {kind: import, config: {path: ../../checkpoints/lt_distill6_det}}
   # jump at 0.1 and 0 (0.19 / 0.10 m gaps), in the evaluation's default depth noise; the three-expert student
   # (session 7) for reference
   evaluate_jump:

@@ -4,7 +4,7 @@
 # with one optimizer: the fresh critic learnt at 1e-3 during its warm-up, then at 1e-5 (its value loss rose 0.05-0.09
 # -> 0.3-0.45 when PPO began, session 7's mix). Both arms fine-tune lt_distill6_det on its three experts' terrains
 # plus the parkour line; in one the critic keeps its own Adam at 1e-3 (`critic_learning_rate`).
-# Results in docs/results.md ("Session 8").
+# Results in experiments/results-history.md ("Session 8").
 name: laptop_s8
 name_prefix: lt_
 executor: local
@@ -55,10 +55,10 @@ defaults:
     max_envs: 64
 
 stages:
-  walk_start: {kind: import, config: {path: ../checkpoints/lt_expert_walk_tuned}}
-  climb_start: {kind: import, config: {path: ../checkpoints/lt_expert_climb}}
-  jump6_start: {kind: import, config: {path: ../checkpoints/lt_expert_jump6}}
-  distill6_det_start: {kind: import, config: {path: ../checkpoints/lt_distill6_det}}
+  walk_start: {kind: import, config: {path: ../../checkpoints/lt_expert_walk_tuned}}
+  climb_start: {kind: import, config: {path: ../../checkpoints/lt_expert_climb}}
+  jump6_start: {kind: import, config: {path: ../../checkpoints/lt_expert_jump6}}
+  distill6_det_start: {kind: import, config: {path: ../../checkpoints/lt_distill6_det}}
 
   finetune_shared:  # the control: one optimizer, the critic's steps follow the actor's schedule
     kind: finetune

@@ -3,7 +3,7 @@
 # sideways (|gravity_b y| 0.8), the rest stand in front of it. Two continuations of it on the upper half of the
 # walk range, side by side: the laptop expert reward as it is (a fall costs only the reward that would have
 # followed), and the same with the paper's termination penalty back at 1/8 of Table 2's weight. Results in
-# docs/results.md ("Session 10").
+# experiments/results-history.md ("Session 10").
 name: laptop_s10
 name_prefix: lt_
 executor: local
@@ -40,7 +40,7 @@ defaults:
     env: {pd_stiffness: 150.0, pd_damping: 4.0, joint_velocity_termination: false, termination_tilt_deg: 70.0}
 
 stages:
-  walk_start: {kind: import, config: {path: ../checkpoints/lt_expert_walk_tuned}}
+  walk_start: {kind: import, config: {path: ../../checkpoints/lt_expert_walk_tuned}}
   expert_walk_upper:
     kind: expert
     inputs: {init_from: "${walk_start}"}
@@ -135,7 +135,7 @@ stages:
     kind: evaluate
     inputs: {policies: ["${walk_start}", "${expert_walk_full}", "${expert_walk_full_limits}"]}
     config: {terrains: [walk], difficulty: 0.3, episodes: 128, num_envs: 128}
-  # the stopped runs' checkpoints were evaluated from copies with `parkour evaluate` (docs/results.md)
+  # the stopped runs' checkpoints were evaluated from copies with `parkour evaluate` (experiments/results-history.md)
   evaluate_walk_top:
     kind: evaluate
     inputs: {policies: ["${walk_start}", "${expert_walk_upper_uniform}", "${expert_walk_scratch_limits}"]}

@@ -1,4 +1,4 @@
-# The laptop walk expert from scratch: what checkpoints/lt_expert_walk holds (pipelines/laptop.yaml starts from it).
+# The laptop walk expert from scratch: what checkpoints/lt_expert_walk holds (experiments/laptop/pipeline.yaml starts from it).
 #   expert_walk            600 PPO iterations, 256 envs (~20 min on 2 idle cores): the issue's 20-minute budget
 #   expert_walk_continued  500 more, from it (~20 min): the committed walk expert
 #   evaluate_walk          success at difficulty 0.9 over 1000 roll-outs (issue 5, item 1)
@@ -11,7 +11,7 @@ executor: local
 defaults:
   expert:
     num_envs: 256
-    iterations: 600  # ~20 min on 2 idle cores (docs/results.md)
+    iterations: 600  # ~20 min on 2 idle cores (experiments/results-history.md)
     checkpoint_every: 25
     eval_episodes: 0  # success at difficulty 0.9 comes from the evaluate stages
     env:
