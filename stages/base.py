@@ -16,8 +16,8 @@ from typing import Any, ClassVar, Protocol
 
 from pydantic import BaseModel, ConfigDict
 
-ARTIFACT_KINDS = ("expert", "foundation", "finetuned", "evaluation")
-POLICY_ARTIFACT_KINDS = ARTIFACT_KINDS[:3]  # the ones holding a policy.pt
+ARTIFACT_KINDS = ("expert", "foundation", "finetuned", "evaluation", "hierarchical", "vae")
+POLICY_ARTIFACT_KINDS = ARTIFACT_KINDS[:3] + ARTIFACT_KINDS[4:]  # the ones holding a policy.pt
 
 
 class StageConfig(BaseModel):
@@ -114,6 +114,8 @@ STAGE_KINDS: dict[str, tuple[str, str]] = {
     "finetune": ("stages.finetune.stage:FinetuneStage", "stages.finetune.config:FinetuneConfig"),
     "evaluate": ("stages.evaluate.stage:EvaluateStage", "stages.evaluate.config:EvaluateConfig"),
     "import": ("stages.imported:ImportStage", "stages.imported:ImportConfig"),
+    "hierarchical": ("stages.hierarchical.stage:HierarchicalStage", "stages.hierarchical.config:HierarchicalConfig"),
+    "vae": ("stages.vae.stage:VAEStage", "stages.vae.config:VAEConfig"),
 }
 
 

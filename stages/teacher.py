@@ -51,6 +51,21 @@ def read_expert(path: str | Path, name: str | None = None,
     return ExpertCheckpoint(spec, ckpt["actor_state_dict"])
 
 
+def build_expert_actor(spec: dict[str, Any], obs: TensorDict, available: set[str] | list[str], output_dim: int,
+                       who: str) -> nn.Module:
+    """An expert's (untrained) feed-forward actor, rebuilt from its spec and checked against the env's layout."""
+    what = f"expert {spec['name']!r}"
+    lacking = [g for g in spec["obs_groups"] if g not in available]
+    if lacking:
+        raise ValueError(f"{who}: {what} reads {lacking}, not among the groups {sorted(available)}")
+    check_layout(spec, obs, what)
+    cls, cfg = resolve_class(spec["model_cfg"])
+    actor = cls(obs, {"actor": list(spec["obs_groups"])}, "actor", output_dim, **cfg)
+    if getattr(actor, "is_recurrent", False):
+        raise ValueError(f"{who}: {what} is recurrent; only feed-forward experts are supported")
+    return actor
+
+
 class MultiExpertTeacher(nn.Module):
     """rsl_rl teacher model (`"stages.teacher:MultiExpertTeacher"`): routes each env to its terrain's expert."""
 
@@ -71,16 +86,8 @@ class MultiExpertTeacher(nn.Module):
         self.experts = nn.ModuleList()
         self._expert_groups: list[list[str]] = []
         for spec in experts:
-            what = f"expert {spec['name']!r}"
-            lacking = [g for g in spec["obs_groups"] if g not in available]
-            if lacking:
-                raise ValueError(f"multi-expert teacher: {what} reads {lacking}, not in obs set {obs_set!r}")
-            check_layout(spec, obs, what)
-            cls, cfg = resolve_class(spec["model_cfg"])
-            actor = cls(obs, {"actor": list(spec["obs_groups"])}, "actor", output_dim, **cfg)
-            if getattr(actor, "is_recurrent", False):
-                raise ValueError(f"multi-expert teacher: {what} is recurrent; only feed-forward experts are supported")
-            self.experts.append(actor)
+            self.experts.append(build_expert_actor(spec, obs, available, output_dim,
+                                                   f"multi-expert teacher (obs set {obs_set!r})"))
             self._expert_groups.append(list(spec["obs_groups"]))
         self.register_buffer("terrain_to_expert", self._routing(experts), persistent=False)
 
