@@ -69,7 +69,7 @@ class DistillSettings(FrozenModel):
     num_steps_per_env: int = Field(24, gt=0)
     learning_rate: float = Field(1e-3, gt=0)
     # 4 epochs of 8-step windows: 12 optimizer steps per iteration instead of rsl_rl's 1 (1 epoch, 24 steps). The
-    # update is ~20 % of a laptop iteration; per wall second the imitation loss fell ~10x faster (docs/results.md)
+    # update is ~20 % of a laptop iteration; per wall second the imitation loss falls ~10x faster
     num_learning_epochs: int = Field(4, gt=0)
     gradient_length: int = Field(8, gt=0)
     max_grad_norm: float | None = 1.0
@@ -87,8 +87,8 @@ class DistillSettings(FrozenModel):
         return self
 
 
-# init_std: the pipelines set 0.1 (at 0.15 PPO taught the laptop student to rely on its noise: sampled actions kept
-# climbing, the mean lost it; docs/results.md, session 9)
+# init_std: the pipelines set 0.1 (at 0.15 PPO teaches the student to rely on its noise: sampled actions keep
+# climbing, the mean loses it; docs/design.md §7)
 _FINETUNE_PPO = PPOSettings(learning_rate=1e-4, schedule="fixed", init_std=0.2, entropy_coef=0.001, symmetry=False)
 
 

@@ -33,11 +33,11 @@ class PPOSettings(FrozenModel):
     symmetry: bool = True  # the left-right mirror (Mittal et al. 2024), as augmentation and/or a mirror loss
     # rsl_rl's augmentation reuses each sample's old log-probability for its mirror image, i.e. assumes the policy
     # is already symmetric; with a small action std an asymmetric (e.g. freshly initialised) policy then gets
-    # ratios far from 1 on half the batch (measured in docs/results.md). The mirror loss has no such assumption.
+    # ratios far from 1 on half the batch. The mirror loss has no such assumption.
     symmetry_augmentation: bool = True
     mirror_loss_coeff: float = Field(0.0, ge=0)
     # rsl_rl's bf16 autocast of the update (the collection stays fp32): ~2x faster matmuls on a CPU with AVX-512
-    # BF16; the action means are rounded to bf16, so the first epoch's PPO ratios are 1 +- ~1 % (docs/results.md)
+    # BF16; the action means are rounded to bf16, so the first epoch's PPO ratios are 1 +- ~1 %
     mixed_precision: bool = False
 
 

@@ -2,7 +2,7 @@
 
 embreex binds only single rays (`rtcIntersect1`) on a robust scene. Camera rays are coherent, and 16-ray packets on
 a scene without Embree's robust mode cast the student env's rays ~1.9x faster (1.57 M rays: 52 ms against 100 ms on
-two threads, docs/results.md). The price of dropping robust mode: about one ray in a million passes through a shared
+two threads). The price of dropping robust mode: about one ray in a million passes through a shared
 edge of two triangles and reads "no hit" (the depth noise model empties thousands of pixels per frame anyway).
 
 The kernel (`embree_packets.c`) is compiled on first use (`sim.sensors.native`) and gets Embree's functions as

@@ -37,7 +37,7 @@ class FinetuneConfig(StageConfig):
                                description="per optimizer step, the share of the way the actor moves back to the start")
     # Parts of the student PPO leaves as distilled (top-level modules: encoder, memory, mlp, obs_normalizer). In a
     # collapsed fine-tuning the encoder's share of the update alone raised walk, climb and the parkour line, the
-    # memory's or the head's alone broke walking; the encoder learning alone collapsed all the same (session 9).
+    # memory's or the head's alone broke walking; the encoder learning alone collapsed all the same.
     frozen: tuple[str, ...] = Field((), description="student modules kept fixed (weights, normalizer statistics)")
     checkpoint_every: int = Field(10, ge=1)
     ppo: PPOSettings = Field(default_factory=lambda: _DEFAULT.ppo,
