@@ -20,7 +20,7 @@ from orchestrator.display import Display, NullDisplay
 from orchestrator.executors import make_executor
 from orchestrator.plan import Blocked, flat_records, resolve_inputs, stage_key, workdir
 from orchestrator.schema import Pipeline, Stage
-from orchestrator.worker import StageTask, TaskResult
+from orchestrator.worker import StageTask, TaskResult, input_artifact
 from registry.locks import FileLock
 from registry.mirror import flatten_params
 from registry.record import ArtifactRecord
@@ -197,11 +197,10 @@ class Engine:
                     outcomes[r.stage.id] = o
                     if rec is not None:
                         records[r.stage.id] = rec
+                    self._show_progress(r)  # its last report, which the display prints with the final event
                     self.display.event(r.stage.id, o.status, o.artifact or o.error)
-                for sid in running:
-                    prog = read_progress(workdir(self.registry, running[sid].key))
-                    if prog:
-                        self.display.progress(sid, prog["step"], prog["total"], prog.get("fields", {}))
+                for r in running.values():
+                    self._show_progress(r)
         except KeyboardInterrupt:
             self._interrupt(pool, running, outcomes)
             raise
@@ -212,6 +211,11 @@ class Engine:
         for sid in pending:  # only reachable if the loop broke
             outcomes.setdefault(sid, StageOutcome(sid, p.stages[sid].kind, "blocked", error="unreachable"))
         return RunReport(p.name, [outcomes[s] for s in p.order if s in outcomes])
+
+    def _show_progress(self, r: _Running) -> None:
+        prog = read_progress(workdir(self.registry, r.key))
+        if prog:
+            self.display.progress(r.stage.id, prog["step"], prog["total"], prog.get("fields", {}))
 
     def _claim(self, ready, pool, force, records, outcomes):
         """Take the stages that fit now: claim each key (another driver may be running it), share free threads."""
@@ -247,7 +251,7 @@ class Engine:
         wd = workdir(self.registry, key)
         wd.mkdir(parents=True, exist_ok=True)
         task = StageTask(stage_id=st.id, kind=st.kind, stage_path=STAGE_KINDS[st.kind][0], config=st.config,
-                         inputs={n: [r.to_input() for r in v] if isinstance(v, list) else v.to_input()
+                         inputs={n: [input_artifact(r) for r in v] if isinstance(v, list) else input_artifact(v)
                                  for n, v in inputs.items()},
                          workdir=str(wd), num_threads=threads, fresh=st.id in force)
         try:

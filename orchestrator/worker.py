@@ -47,6 +47,13 @@ class TaskResult:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
+def input_artifact(rec) -> InputArtifact:
+    """A registry record (`registry.ArtifactRecord`) as the input a stage reads (the registry imports no stage)."""
+    return InputArtifact(name=rec.name, version=rec.version, kind=rec.kind, path=Path(rec.path),
+                         terrains=tuple(rec.terrains), content_key=rec.content_key, env_spec=dict(rec.env_spec),
+                         metadata=dict(rec.metadata))
+
+
 def set_thread_budget(n: int) -> None:
     for var in _THREAD_VARS:
         os.environ[var] = str(n)
@@ -80,7 +87,7 @@ def _prepare(workdir: Path, fresh: bool) -> None:
 def run_task(task: StageTask) -> TaskResult:
     from orchestrator.context import WorkerContext
     from registry.locks import FileLock
-    from stages.artifacts import dir_digest
+    from registry.contract import dir_digest
     from stages.base import _load
 
     start = time.monotonic()

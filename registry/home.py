@@ -11,9 +11,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-
-def parkour_home() -> Path:
-    return Path(os.environ.get("PARKOUR_HOME") or ".parkour").expanduser().resolve()
+from terrains.home import parkour_home  # noqa: F401 — one resolver for the whole project (terrains/home.py)
 
 
 def tracking_uri(home: Path | None = None) -> str:

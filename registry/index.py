@@ -22,15 +22,37 @@ create table if not exists artifacts (
 create index if not exists artifacts_key on artifacts (content_key);
 create table if not exists aliases (
     name text not null, alias text not null, version integer not null, primary key (name, alias));
+create table if not exists files (
+    name text not null, version integer not null, manifest text not null, primary key (name, version));
 """
 _JSON = ("terrains", "env_spec", "parents", "metrics", "metadata", "config")
 _COLUMNS = ("name", "version", "kind", "content_key", "digest", "path", *_JSON, "stage_kind", "stage_id",
             "pipeline", "model_id", "run_id", "created")
 
 
+def stored_path(home: Path, path: str) -> str:
+    """A path under the store as written to the index: relative to `$PARKOUR_HOME`, so a moved store still works."""
+    p = Path(path)
+    return str(p.relative_to(home)) if p.is_absolute() and p.is_relative_to(home) else str(p)
+
+
+def local_path(home: Path, stored: str) -> str:
+    """The index's path made absolute under `home`. Rows written before paths were relative hold the old home's
+    absolute path: if that is gone, the same tail under this home (`artifacts/…`, `cache/…`) is taken instead."""
+    p = Path(stored)
+    if not p.is_absolute():
+        return str(home / p)
+    if not p.exists():
+        for i, part in enumerate(p.parts):
+            if part in ("artifacts", "cache") and (home.joinpath(*p.parts[i:])).exists():
+                return str(home.joinpath(*p.parts[i:]))
+    return str(p)
+
+
 class Index:
     def __init__(self, path: Path):
         self.path = Path(path)
+        self.home = self.path.parent
 
     def _connect(self, write: bool) -> sqlite3.Connection | None:
         if not write and not self.path.exists():
@@ -65,6 +87,7 @@ class Index:
             data[k] = json.loads(data[k]) if data[k] else ({} if k in ("env_spec", "metrics", "metadata", "config")
                                                           else [])
         data["terrains"], data["parents"] = tuple(data["terrains"]), tuple(data["parents"])
+        data["path"] = local_path(self.home, data["path"])
         return ArtifactRecord(**data, aliases=self._aliases(row["name"], row["version"]))
 
     # -- reads ---------------------------------------------------------------------------------------------------
@@ -94,17 +117,32 @@ class Index:
             sql, args = sql + " and name = ?", [*args, name]
         return [self._record(r) for r in self._query(sql + " order by name, version", tuple(args))]
 
+    def manifest(self, name: str, version: int) -> dict[str, list[int]] | None:
+        """Size and mtime of each file when registered (registry.contract.manifest); None for older rows."""
+        rows = self._query("select manifest from files where name = ? and version = ?", (name, version))
+        return json.loads(rows[0]["manifest"]) if rows else None
+
     # -- writes (callers hold the registry lock) -------------------------------------------------------------------
     def insert(self, rec: ArtifactRecord) -> None:
         values = []
         for k in _COLUMNS:
             v = getattr(rec, k)
             values.append(json.dumps(list(v) if isinstance(v, tuple) else v, sort_keys=True) if k in _JSON else v)
+        values[_COLUMNS.index("path")] = stored_path(self.home, rec.path)
         conn = self._connect(write=True)
         try:
             with conn:
                 conn.execute(f"insert or replace into artifacts ({', '.join(_COLUMNS)}) values "
                              f"({', '.join('?' * len(_COLUMNS))})", values)
+        finally:
+            conn.close()
+
+    def set_manifest(self, name: str, version: int, manifest: dict[str, list[int]]) -> None:
+        conn = self._connect(write=True)
+        try:
+            with conn:
+                conn.execute("insert or replace into files (name, version, manifest) values (?, ?, ?)",
+                             (name, version, json.dumps(manifest, sort_keys=True)))
         finally:
             conn.close()
 

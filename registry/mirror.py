@@ -13,11 +13,16 @@ from __future__ import annotations
 import json
 import logging
 import os
+import sqlite3
 from contextlib import nullcontext
 from pathlib import Path
 from typing import Any
 from urllib.parse import unquote, urlparse
 
+STORE_FILE = "store.json"
+# MLflow's columns holding absolute artifact locations (rewritten when the store moves)
+_LOCATIONS = (("experiments", "artifact_location"), ("runs", "artifact_uri"), ("logged_models", "artifact_location"),
+              ("model_versions", "storage_location"))
 _TAG_LIMIT = 5000  # MLflow tag values are bounded; longer JSON is stored in our index only
 
 
@@ -69,6 +74,39 @@ class MlflowMirror:
             SqlAlchemyStore(f"sqlite:///{tmp}", root).engine.dispose()
             os.replace(tmp, db)
 
+    def _relocate(self) -> None:
+        """MLflow keeps absolute artifact locations (experiments, runs, logged models, versions): after `mv` or a copy
+        of `$PARKOUR_HOME` they name the old place, where new versions would be written. `store.json` records the
+        artifact root the database was last used at; when it differs, every location under the old root is rewritten
+        to the new one (under the registry lock, in one transaction)."""
+        if not self.tracking_uri.startswith("sqlite:///") or self.artifact_root is None:
+            return
+        db = Path(self.tracking_uri.removeprefix("sqlite:///"))
+        marker, new = db.parent / STORE_FILE, self.artifact_root.as_uri()
+        try:
+            if json.loads(marker.read_text()).get("artifact_root") == new:
+                return
+        except (OSError, ValueError):
+            pass
+        with self.lock:
+            conn = sqlite3.connect(db, timeout=60.0)
+            try:
+                with conn:
+                    olds = {r[0] for r in conn.execute("select artifact_location from experiments where "
+                                                       "experiment_id <> '0' and artifact_location <> ?", (new,))}
+                    for old in olds:
+                        if not old.startswith("file://"):
+                            continue
+                        for table, col in _LOCATIONS:
+                            conn.execute(f"update {table} set {col} = ? || substr({col}, ?) where {col} = ? "
+                                         f"or substr({col}, 1, ?) = ?", (new, len(old) + 1, old, len(old) + 1,
+                                                                         old + "/"))
+            finally:
+                conn.close()
+            tmp = marker.with_name(f".{marker.name}.{os.getpid()}.tmp")
+            tmp.write_text(json.dumps({"artifact_root": new}) + "\n")
+            os.replace(tmp, marker)
+
     @property
     def client(self):
         import mlflow
@@ -81,6 +119,7 @@ class MlflowMirror:
             logging.getLogger("mlflow").setLevel(logging.WARNING)
             logging.getLogger("alembic").setLevel(logging.WARNING)
             self._create_sqlite_store()
+            self._relocate()
             self._client = MlflowClient(tracking_uri=self.tracking_uri, registry_uri=self.tracking_uri)
         return self._client
 

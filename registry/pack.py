@@ -8,17 +8,15 @@ lineage.json, so the chain reaches the runs that trained it.
 
 from __future__ import annotations
 
-import json
 import shutil
 import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
+from registry.contract import LINEAGE_FILE, POLICY_FILE, display_path, read_lineage, write_lineage
+from registry.contract import POLICY_ARTIFACT_KINDS as POLICY_KINDS
 from registry.record import ArtifactRecord
-from stages.artifacts import POLICY_FILE
-from stages.base import POLICY_ARTIFACT_KINDS as POLICY_KINDS
-from stages.imported import LINEAGE_FILE, display_path, read_lineage
 
 
 def lineage_record(rec: ArtifactRecord) -> dict[str, Any]:
@@ -84,7 +82,7 @@ def pack(registry, ref: str, out: Path, policy_only: bool = False) -> Path:
                 else:
                     shutil.copy2(f, tmp / f.name)
         records[0]["packed"] = "policy only" if policy_only else "whole"
-        (tmp / LINEAGE_FILE).write_text(json.dumps(records, indent=1, default=str) + "\n")
+        write_lineage(tmp, records)
         if out.exists():
             shutil.rmtree(out)
         tmp.rename(out)

@@ -3,10 +3,8 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
-from pathlib import Path
 from typing import Any
 
-from stages.base import InputArtifact
 
 
 @dataclass
@@ -34,11 +32,6 @@ class ArtifactRecord:
     @property
     def ref(self) -> str:
         return f"{self.name}@v{self.version}"
-
-    def to_input(self) -> InputArtifact:
-        return InputArtifact(name=self.name, version=self.version, kind=self.kind, path=Path(self.path),
-                             terrains=tuple(self.terrains), content_key=self.content_key,
-                             env_spec=dict(self.env_spec), metadata=dict(self.metadata))
 
     def to_json(self) -> dict[str, Any]:
         out = asdict(self)

@@ -13,22 +13,27 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterator
 
+from registry.contract import damage as files_damage
+from registry.contract import manifest
 from registry.home import artifact_root, index_path, is_embedded, lock_root, parkour_home, tracking_uri
 from registry.index import Index
 from registry.locks import FileLock
 from registry.mirror import MlflowMirror, flatten_params, local_path
 from registry.record import ArtifactRecord
 from registry.refs import LATEST, Ref, check_alias, parse_ref
-from stages.base import StageOutput
 
 
 class RegistryError(LookupError):
     pass
 
 
+class DamagedArtifact(RegistryError):
+    """A registered artifact whose files are gone or changed: the message names it and how to rebuild it."""
+
+
 class Registry:
     def __init__(self, home: Path | None = None):
-        self.home = Path(home) if home else parkour_home()
+        self.home = Path(home).expanduser().resolve() if home else parkour_home()
         self.index = Index(index_path(self.home))
         self.lock = FileLock(lock_root(self.home) / "registry.lock")
         self._mirror: MlflowMirror | None = None
@@ -81,6 +86,23 @@ class Registry:
             raise RegistryError(f"no artifact {r}{hint}")
         return self._with_latest(rec)
 
+    def damage(self, rec: ArtifactRecord, full: bool = False) -> str:
+        """"" when `rec`'s files are intact, else one line naming the artifact, what is wrong and how to rebuild it.
+        Cheap by default (sizes and modification times against those registered; hashed only when they differ);
+        `full` always hashes (before pack and export, which ship the files)."""
+        problem = files_damage(Path(rec.path), rec.digest, self.index.manifest(rec.name, rec.version), full)
+        if not problem:
+            return ""
+        how = (f"rebuild it with `parkour pipeline run <{rec.pipeline or 'its'} pipeline> --force {rec.stage_id}`"
+               if rec.stage_id else "register it again")
+        return f"artifact {rec.ref} is damaged: {problem}; {how}"
+
+    def verified(self, rec: ArtifactRecord, full: bool = False) -> ArtifactRecord:
+        problem = self.damage(rec, full)
+        if problem:
+            raise DamagedArtifact(problem)
+        return rec
+
     def list(self, kind: str | None = None, name: str | None = None) -> list[ArtifactRecord]:
         return [self._with_latest(r) for r in self.index.list(kind=kind, name=name)]
 
@@ -102,10 +124,11 @@ class Registry:
         return node(rec, (rec.ref,))
 
     # -- writes --------------------------------------------------------------------------------------------------
-    def register(self, *, name: str, output: StageOutput, content_key: str, digest: str,
+    def register(self, *, name: str, output: Any, content_key: str, digest: str,
                  parents: list[ArtifactRecord], config: dict[str, Any], stage_kind: str, stage_id: str = "",
                  pipeline: str = "standalone", run_id: str | None = None) -> ArtifactRecord:
-        """Register a finished stage output as a new version of `name` (the files are copied into the store)."""
+        """Register a finished stage output (a `stages.base.StageOutput`: kind, path, terrains, env_spec, metrics,
+        metadata) as a new version of `name` (the files are copied into the store)."""
         files = Path(output.path)
         if not files.is_dir() or not any(files.iterdir()):
             raise RegistryError(f"stage output {files} is missing or empty; nothing registered")
@@ -123,6 +146,11 @@ class Registry:
             if path is None or not path.is_dir():  # a shared server's store: keep a local copy to train from
                 path = self.home / "cache" / name / f"v{version}"
                 shutil.copytree(files, path, dirs_exist_ok=True)
+            stored = manifest(path)
+            if {k: v[0] for k, v in stored.items()} != {k: v[0] for k, v in manifest(files).items()}:
+                raise RegistryError(f"the store's copy of {name} v{version} ({path}) differs from the stage's "
+                                    f"files in {files} (disk full?); not registered")
+            self.index.set_manifest(name, version, stored)
             rec = ArtifactRecord(name=name, version=version, kind=output.kind, content_key=content_key, digest=digest,
                                  path=str(path), terrains=tuple(output.terrains), env_spec=dict(output.env_spec),
                                  parents=tuple(parent_refs), metrics=dict(output.metrics),
@@ -179,7 +207,10 @@ class Registry:
                              parents=tuple(json.loads(t.get("parents", "[]"))), stage_kind=t.get("stage_kind", ""),
                              stage_id=t.get("stage_id", ""), pipeline=t.get("pipeline", ""), model_id=model_id,
                              run_id=mv.run_id or "", created=mv.creation_timestamp / 1000.0)
+        if files_damage(Path(path), rec.digest, None, full=True):  # e.g. registered, then cut short by a full disk
+            return None
         with self.writing():
+            self.index.set_manifest(rec.name, rec.version, manifest(Path(path)))
             self.index.insert(rec)
             for alias in mv.aliases:
                 self.index.set_alias(mv.name, alias, rec.version)

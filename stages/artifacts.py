@@ -1,33 +1,14 @@
-"""What every policy artifact directory holds, written the same way by every stage.
-
-    policy.pt     rsl_rl checkpoint; infos["policy"] = stages.models_io.policy_infos(...), infos["curves"]
-    curves.csv    one row per training iteration (loss, steps/s, success per terrain)
-    config.json   the stage config and the rsl_rl runner config it produced
-"""
+"""What every policy artifact directory holds, written the same way by every stage (the contract, file names and
+identity: registry/contract.py)."""
 
 from __future__ import annotations
 
 import csv
-import hashlib
 import json
 from pathlib import Path
 from typing import Any
 
-POLICY_FILE = "policy.pt"
-
-
-def dir_digest(path: Path) -> str:
-    """Hash of a directory's files (relative names and bytes): an artifact's identity as an input."""
-    h = hashlib.sha256()
-    path = Path(path)
-    for f in sorted(p for p in path.rglob("*") if p.is_file()):
-        h.update(f"{f.relative_to(path)}\0".encode())
-        with f.open("rb") as fh:
-            for chunk in iter(lambda: fh.read(1 << 20), b""):
-                h.update(chunk)
-        h.update(b"\0")
-    return h.hexdigest()
-
+from registry.contract import POLICY_FILE, dir_digest  # noqa: F401 — re-exported for the stages
 
 def write_curves(curves: list[dict], path: Path) -> None:
     keys = list(dict.fromkeys(k for row in curves for k in row))

@@ -9,36 +9,18 @@ new artifact, and a `digest` pinned in the pipeline refuses anything but the fil
 
 from __future__ import annotations
 
-import json
-import os
 import shutil
 from pathlib import Path
 from typing import Any, Literal
 
 from pydantic import ValidationInfo, field_validator, model_validator
 
-from stages.artifacts import POLICY_FILE, dir_digest
-from stages.base import POLICY_ARTIFACT_KINDS, Stage, StageConfig, StageContext, StageOutput
+from registry.contract import LINEAGE_FILE, POLICY_ARTIFACT_KINDS, POLICY_FILE, dir_digest, display_path, read_lineage
+from stages.base import Stage, StageConfig, StageContext, StageOutput
 
-LINEAGE_FILE = "lineage.json"
+__all__ = ["LINEAGE_FILE", "ImportConfig", "ImportStage", "display_path", "read_lineage"]
+
 PolicyKind = Literal["expert", "foundation", "finetuned"]
-
-
-def display_path(path: str | Path) -> str:
-    """Relative to the working directory when under it: records (and committed lineage files) hold no machine paths."""
-    p = Path(path)
-    return os.path.relpath(p) if p.is_absolute() and p.is_relative_to(Path.cwd()) else str(p)
-
-
-def read_lineage(path: Path) -> list[dict[str, Any]]:
-    """The packed artifact's record first, then its ancestors; [] when the directory has no lineage.json."""
-    f = Path(path) / LINEAGE_FILE
-    if not f.is_file():
-        return []
-    data = json.loads(f.read_text())
-    if not isinstance(data, list) or not all(isinstance(r, dict) for r in data):
-        raise ValueError(f"{f}: expected a list of artifact records")
-    return data
 
 
 class ImportConfig(StageConfig):
