@@ -171,6 +171,12 @@ class Engine:
                         continue
                     keys[sid] = key = keys.get(sid) or stage_key(st, inputs)
                     rec = None if sid in force else self.registry.find(key)
+                    problem = self.registry.damage(rec, pipeline_file=p.file) if rec is not None else ""
+                    if problem:  # not rebuilt behind the user's back: hours at paper scale, and it says why
+                        outcomes[sid] = StageOutcome(sid, st.kind, "failed", artifact=rec.ref, key=key, error=problem)
+                        pending.remove(sid)
+                        self.display.event(sid, "failed", problem)
+                        continue
                     if rec is not None:
                         records[sid] = rec
                         outcomes[sid] = StageOutcome(sid, st.kind, "cached", artifact=rec.ref, key=key)
@@ -193,11 +199,11 @@ class Engine:
                     continue
                 for result in pool.poll(POLL_S):
                     r = running.pop(result.stage_id)
+                    self._show_progress(r)  # its last report (before _finish clears the work directory)
                     o, rec = self._finish(r, result)
                     outcomes[r.stage.id] = o
                     if rec is not None:
                         records[r.stage.id] = rec
-                    self._show_progress(r)  # its last report, which the display prints with the final event
                     self.display.event(r.stage.id, o.status, o.artifact or o.error)
                 for r in running.values():
                     self._show_progress(r)

@@ -45,6 +45,7 @@ class EpisodeTracker:
 # env log entries kept in the curves (per-step means over the iteration): each reward term, terminations, the
 # shaping progress — what one reads to see *why* a skill does or does not learn.
 _CURVE_LOGS = ("/reward/", "/episode/", "/curriculum/shaping")
+PROGRESS_WINDOW = 10  # iterations the progress line's success is averaged over
 
 
 def save_atomic(obj: Any, path: Path) -> None:
@@ -115,7 +116,9 @@ def run_iterations(runner, env, total: int, ctx, checkpoint: Path, curves: list[
         tracker.clear()
         curves.append(row)
         ctx.log_metrics({k: v for k, v in row.items() if isinstance(v, float)}, step=len(curves))
-        ctx.progress(it + 1, total, steps_per_s=row["steps_per_s"], success=row.get("success", float("nan")))
+        # success over the last iterations: one iteration's few ended episodes make a noisy (or no) rate
+        recent = recent_means(curves, "success", PROGRESS_WINDOW)
+        ctx.progress(it + 1, total, steps_per_s=row["steps_per_s"], success=recent.get("success", float("nan")))
         runner.current_learning_iteration = it + 1
         if (it + 1) % checkpoint_every == 0 or it + 1 == total:
             save_checkpoint(runner, checkpoint, curves, extra_infos, env)

@@ -60,19 +60,25 @@ def run_cmd(file: Path = _FILE,
             executor: Optional[str] = typer.Option(None, "--executor", help="local or ray (default: the file's)."),
             force: Optional[list[str]] = _FORCE,
             dry_run: bool = typer.Option(False, "--dry-run", help="Print the plan; run nothing."),
-            as_json: bool = _JSON, only: Optional[list[str]] = _ONLY) -> None:
+            as_json: bool = _JSON, only: Optional[list[str]] = _ONLY,
+            every: Optional[str] = typer.Option(None, "--progress-every", help="Off a terminal: a progress line "
+                                                "every 30s, 2m, 10% or N steps; comma-separated: whichever comes "
+                                                "first (default: $PARKOUR_PROGRESS_EVERY, else 30s,10%).")) -> None:
     """Run the pipeline: reuse cached stages, resume interrupted ones, run the rest in parallel."""
     pipeline = _load(file, only)
     if executor not in (None, "local", "ray"):
         fail(f"--executor: expected local or ray, got {executor!r}")
     if dry_run:
         return plan_cmd(file, force, as_json, only)
-    from orchestrator.display import NullDisplay, RichDisplay
+    from orchestrator.display import PROGRESS_ENV, NullDisplay, RichDisplay
     from orchestrator.engine import Engine
     from registry import Registry
 
+    try:
+        display = NullDisplay() if as_json else RichDisplay(every)
+    except ValueError as e:
+        fail(f"{'--progress-every' if every else '$' + PROGRESS_ENV}: {e}")
     sigterm_as_interrupt()
-    display = NullDisplay() if as_json else RichDisplay()
     try:
         report = Engine(pipeline, Registry(), display).run(executor=executor, force=split_ids(force))
     except KeyError as e:
@@ -100,6 +106,7 @@ def run_cmd(file: Path = _FILE,
 @app.command("status")
 def status_cmd(file: Path = _FILE, as_json: bool = _JSON) -> None:
     """Each stage: done (artifact), running, failed (error), resumable, pending or blocked."""
+    from orchestrator.display import format_fields
     from orchestrator.status import pipeline_status
     from registry import Registry
 
@@ -114,7 +121,9 @@ def status_cmd(file: Path = _FILE, as_json: bool = _JSON) -> None:
     for r in rows:
         detail = r["artifact"] or r["error"] or r["reason"]
         if r["progress"] and r["status"] in ("running", "resumable"):
-            detail = f"step {r['progress']['step']}/{r['progress']['total']}"
+            prog = r["progress"]
+            detail = ", ".join(p for p in (f"step {prog['step']}/{prog['total']}",
+                                           format_fields(prog.get("fields", {}))) if p)
         table.add_row(r["id"], r["kind"], r["status"], detail or "")
     Console().print(table)
 
