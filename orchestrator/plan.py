@@ -40,8 +40,8 @@ def resolve_inputs(stage: Stage, registry: Registry, upstream: dict[str, Artifac
         if isinstance(ref, StageRef):
             return upstream[ref.stage]
         try:
-            return registry.resolve(ref)
-        except RegistryError as e:
+            return registry.verified(registry.resolve(ref))
+        except RegistryError as e:  # missing, or damaged (DamagedArtifact)
             raise Blocked(str(e)) from None
 
     return {name: [one(r) for r in v] if isinstance(v, list) else one(v) for name, v in stage.inputs.items()}
@@ -82,7 +82,10 @@ def plan(pipeline: Pipeline, registry: Registry, force: set[str] | frozenset[str
             out[sid] = StagePlan(sid, st.kind, "blocked", reason=str(e))
             continue
         rec = None if sid in force else registry.find(key)
-        if rec is not None:
+        problem = registry.damage(rec, pipeline_file=pipeline.file) if rec is not None else ""
+        if problem:
+            out[sid] = StagePlan(sid, st.kind, "blocked", key=key, artifact=rec.ref, reason=problem)
+        elif rec is not None:
             cached[sid] = rec
             out[sid] = StagePlan(sid, st.kind, "cached", key=key, artifact=rec.ref)
         else:

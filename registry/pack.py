@@ -64,7 +64,7 @@ def strip_to_policy(src: Path, dst: Path) -> None:
 def pack(registry, ref: str, out: Path, policy_only: bool = False) -> Path:
     """Write `ref`'s files and lineage.json to `out` (a new directory, or one `pack` wrote before, replaced whole);
     `policy_only` strips policy.pt to the policy (strip_to_policy)."""
-    rec = registry.resolve(ref)
+    rec = registry.verified(registry.resolve(ref), full=True)  # never ship a damaged artifact
     if rec.kind not in POLICY_KINDS:
         raise ValueError(f"{rec.ref} is a {rec.kind} artifact; only policies ({', '.join(POLICY_KINDS)}) are packed")
     out = Path(out)

@@ -86,15 +86,16 @@ class Registry:
             raise RegistryError(f"no artifact {r}{hint}")
         return self._with_latest(rec)
 
-    def damage(self, rec: ArtifactRecord, full: bool = False) -> str:
+    def damage(self, rec: ArtifactRecord, full: bool = False, pipeline_file: str = "") -> str:
         """"" when `rec`'s files are intact, else one line naming the artifact, what is wrong and how to rebuild it.
         Cheap by default (sizes and modification times against those registered; hashed only when they differ);
         `full` always hashes (before pack and export, which ship the files)."""
         problem = files_damage(Path(rec.path), rec.digest, self.index.manifest(rec.name, rec.version), full)
         if not problem:
             return ""
-        how = (f"rebuild it with `parkour pipeline run <{rec.pipeline or 'its'} pipeline> --force {rec.stage_id}`"
-               if rec.stage_id else "register it again")
+        where = pipeline_file or f"<the {rec.pipeline or 'its'} pipeline>"
+        how = (f"rebuild it with `parkour pipeline run {where} --force {rec.stage_id}`" if rec.stage_id
+               else "register it again")
         return f"artifact {rec.ref} is damaged: {problem}; {how}"
 
     def verified(self, rec: ArtifactRecord, full: bool = False) -> ArtifactRecord:

@@ -26,6 +26,15 @@ def _resolve(ref: str):
         fail(str(e))
 
 
+def _check_files(rec, full: bool = False) -> None:
+    """Fail (exit 1) naming a damaged artifact and how to rebuild it."""
+    from registry import Registry
+
+    problem = Registry().damage(rec, full=full)
+    if problem:
+        fail(problem, 1)
+
+
 def _metrics(m: dict[str, float], limit: int = 3) -> str:
     items = sorted(m.items())
     text = ", ".join(f"{k}={v:.3g}" for k, v in items[:limit])
@@ -55,9 +64,14 @@ def list_cmd(kind: Optional[str] = typer.Option(None, "--kind", help="expert, fo
 @app.command("show")
 def show_cmd(ref: str = _REF, as_json: bool = _JSON) -> None:
     """Everything recorded about one artifact version."""
+    from registry import Registry
+
     rec = _resolve(ref)
+    problem = Registry().damage(rec)
     if as_json:
-        print_json(rec.to_json())
+        print_json({**rec.to_json(), "damage": problem})
+        if problem:
+            fail(problem, 1)
         return
     from rich.console import Console
     from rich.pretty import Pretty
@@ -77,6 +91,8 @@ def show_cmd(ref: str = _REF, as_json: bool = _JSON) -> None:
     for label, value in (("metrics", rec.metrics), ("config", rec.config), ("env spec", rec.env_spec)):
         if value:
             c.print(f"  {label:>11}:", Pretty(value))
+    if problem:  # after the record: what is damaged, on stderr, exit 1
+        fail(problem, 1)
 
 
 @app.command("lineage")
@@ -128,6 +144,7 @@ def export_cmd(ref: str = _REF,
     rec = _resolve(ref)
     if rec.kind not in POLICY_KINDS:
         fail(f"{rec.ref} is a {rec.kind} artifact; only policies ({', '.join(POLICY_KINDS)}) can be exported")
+    _check_files(rec, full=True)
     try:
         from stages.export import export_policy
     except ImportError as e:

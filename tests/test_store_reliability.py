@@ -1,0 +1,127 @@
+"""The store: it moves, it verifies what it hands out, and an artifact's identity ignores how fast the machine was."""
+
+from __future__ import annotations
+
+import csv
+import shutil
+import textwrap
+from pathlib import Path
+
+import pytest
+import test_pipeline_kinds  # noqa: F401 — registers the t_* stage kinds
+from typer.testing import CliRunner
+
+from orchestrator.cli import app
+from orchestrator.engine import Engine
+from orchestrator.loader import load_pipeline
+from orchestrator.plan import plan
+from registry import Registry
+from registry.contract import dir_digest
+
+CHAIN = """\
+stages:
+  expert_a: {kind: t_expert, config: {value: 1}}
+  finetune: {kind: t_finetune, inputs: {start: "${expert_a}"}}
+"""
+
+
+@pytest.fixture(autouse=True)
+def pinned_code_version(monkeypatch):
+    monkeypatch.setenv("PARKOUR_CODE_VERSION", "orchestrator-tests")
+
+
+def write(tmp_path: Path, text: str, name: str = "p.yaml") -> Path:
+    path = tmp_path / name
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
+def statuses(rows) -> dict[str, str]:
+    return {r.id: r.status for r in rows}
+
+
+def invoke(home: Path, *args):
+    return CliRunner().invoke(app, list(args), env={"PARKOUR_HOME": str(home),
+                                                    "PARKOUR_CODE_VERSION": "orchestrator-tests"})
+
+
+def test_a_moved_store_stays_cached_and_writes_where_it_now_is(tmp_path, store_home, monkeypatch):
+    path = write(tmp_path, CHAIN)
+    assert Engine(load_pipeline(path), Registry()).run().ok
+    moved = tmp_path / "elsewhere" / "home"
+    moved.parent.mkdir()
+    shutil.move(store_home, moved)
+    monkeypatch.setenv("PARKOUR_HOME", str(moved))
+    assert statuses(plan(load_pipeline(path), Registry())) == {"expert_a": "cached", "finetune": "cached"}
+    rec = Registry().resolve("expert_a@latest")
+    assert Path(rec.path).is_relative_to(moved) and (Path(rec.path) / "policy.json").is_file()
+
+    # a consumer reads the moved files; a forced rerun registers under the new home, never recreating the old one
+    longer = write(tmp_path, CHAIN + '  again: {kind: t_finetune, inputs: {start: "${finetune}"}}\n', "q.yaml")
+    report = Engine(load_pipeline(longer), Registry()).run(force={"expert_a"})
+    assert report.ok, report.to_json()
+    assert {o.id: o.status for o in report.stages} == {"expert_a": "done", "finetune": "cached", "again": "done"}
+    assert Path(Registry().resolve("expert_a@v2").path).is_relative_to(moved)
+    assert not store_home.exists()
+
+
+def test_damaged_artifacts_are_named_with_the_stage_that_rebuilds_them(tmp_path, store_home):
+    path = write(tmp_path, CHAIN)
+    assert Engine(load_pipeline(path), Registry()).run().ok
+    rec = Registry().resolve("expert_a@v1")
+    policy = Path(rec.path) / "policy.json"
+    policy.write_text(policy.read_text()[:5])  # truncated
+
+    rows = {r.id: r for r in plan(load_pipeline(path), Registry())}
+    assert rows["expert_a"].status == "blocked" and rows["finetune"].reason == "needs blocked stage expert_a"
+    assert "expert_a@v1 is damaged" in rows["expert_a"].reason and f"{path} --force expert_a" in rows["expert_a"].reason
+    report = Engine(load_pipeline(path), Registry()).run()
+    assert not report.ok and {o.id: o.status for o in report.stages} == {"expert_a": "failed", "finetune": "blocked"}
+    shown = invoke(store_home, "registry", "show", "expert_a@v1")
+    assert shown.exit_code == 1 and "expert_a@v1 is damaged" in shown.output
+    packed = invoke(store_home, "registry", "pack", "expert_a@v1", str(tmp_path / "packed"))
+    assert packed.exit_code != 0 and "damaged" in packed.output and not (tmp_path / "packed").exists()
+
+    # a registry ref to it blocks its consumer; --force rebuilds it and the rest follows
+    consumer = write(tmp_path, 'stages:\n  ft: {kind: t_finetune, inputs: {start: "expert_a@v1"}}\n', "c.yaml")
+    assert "damaged" in plan(load_pipeline(consumer), Registry())[0].reason
+    policy.unlink()  # missing altogether
+    assert "policy.json is missing" in Registry().damage(rec)
+    assert Engine(load_pipeline(path), Registry()).run(force={"expert_a"}).ok
+
+
+def test_same_size_edits_are_caught_by_the_hash(tmp_path, store_home):
+    path = write(tmp_path, CHAIN)
+    assert Engine(load_pipeline(path), Registry()).run().ok
+    rec = Registry().resolve("expert_a@v1")
+    policy = Path(rec.path) / "policy.json"
+    text = policy.read_text()
+    policy.write_text(text.replace('"value": 1.0', '"value": 7.0'))  # same size, new mtime: hashed
+    assert "do not match its digest" in Registry().damage(rec)
+
+
+def _checkpoint(directory: Path, weight: float, steps_per_s: float) -> Path:
+    import torch
+
+    directory.mkdir(parents=True)
+    curves = [{"iteration": i, "loss": 0.5 / (i + 1), "steps_per_s": steps_per_s * (i + 1),
+               "collect_steps_per_s": 2 * steps_per_s} for i in range(3)]
+    torch.save({"actor_state_dict": {"w": torch.full((4, 3), weight)}, "iter": 3,
+                "infos": {"curves": curves, "policy": {"terrains": ["walk"]}}}, directory / "policy.pt")
+    with open(directory / "curves.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(curves[0]))
+        w.writeheader()
+        w.writerows(curves)
+    (directory / "config.json").write_text('{"seed": 0}')
+    return directory
+
+
+def test_identity_leaves_out_wall_clock_figures(tmp_path):
+    slow = dir_digest(_checkpoint(tmp_path / "slow", 0.25, 100.0))
+    fast = dir_digest(_checkpoint(tmp_path / "fast", 0.25, 350.0))
+    other = dir_digest(_checkpoint(tmp_path / "other", 0.26, 100.0))
+    assert slow == fast and slow != other
+    (tmp_path / "fast" / "lineage.json").write_text("[]")  # history is not identity either
+    assert dir_digest(tmp_path / "fast") == slow
+    (tmp_path / "fast" / "config.json").write_text('{"seed": 1}')
+    assert dir_digest(tmp_path / "fast") != slow
