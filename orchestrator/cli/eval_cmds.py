@@ -20,12 +20,18 @@ def _input(ref: str):
         if not (path / "policy.pt").is_file():
             fail(f"{ref}: directory holds no policy.pt; not a policy artifact")
         return InputArtifact(name=path.name, version=0, kind="policy", path=path)
+    from orchestrator.worker import input_artifact
     from registry import Registry, RegistryError
+    from registry.contract import POLICY_ARTIFACT_KINDS
 
     try:
-        return Registry().resolve(ref).to_input()
+        registry = Registry()
+        rec = registry.verified(registry.resolve(ref))  # missing or damaged: one line naming it
     except (RegistryError, ValueError) as e:
         fail(str(e))
+    if rec.kind not in POLICY_ARTIFACT_KINDS:
+        fail(f"{rec.ref} is a {rec.kind} artifact, not a policy ({', '.join(POLICY_ARTIFACT_KINDS)})")
+    return input_artifact(rec)
 
 
 def _overrides(items: list[str]) -> dict:
