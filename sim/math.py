@@ -6,16 +6,19 @@ import numpy as np
 
 
 def quat_to_mat(q: np.ndarray) -> np.ndarray:
-    """(N, 4) -> (N, 3, 3) rotation matrices (body to world)."""
-    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    """(..., 4) unit quaternions -> (..., 3, 3) rotation matrices (body to world)."""
+    q = np.asarray(q)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     return np.stack([
         1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
         2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
         2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
-    ], axis=-1).reshape(-1, 3, 3)
+    ], axis=-1).reshape(*q.shape[:-1], 3, 3)
 
 
-def yaw_quat(yaw: np.ndarray) -> np.ndarray:
+def yaw_quat(yaw: np.ndarray | float) -> np.ndarray:
+    """(...) yaw angles (rad) -> (..., 4) quaternions of rotations about z."""
+    yaw = np.asarray(yaw, dtype=np.float64)
     return np.stack([np.cos(yaw / 2), np.zeros_like(yaw), np.zeros_like(yaw), np.sin(yaw / 2)], axis=-1)
 
 

@@ -18,12 +18,21 @@ from sim.layout import JOINT_NAMES
 LEGS = ("LF", "RF", "LH", "RH")
 
 
-class CameraMountSpec(BaseModel):
+class CameraMount(BaseModel):
+    """A depth camera on the base. Its frame: x along the optical axis, y left, z up (the base frame's convention)."""
+
     model_config = ConfigDict(frozen=True, extra="forbid")
     name: str
-    position: tuple[float, float, float]  # base frame
-    pitch_deg: float  # positive looks down
-    yaw_deg: float = 0.0
+    position: tuple[float, float, float]  # base frame, m
+    pitch_deg: float = 0.0  # positive looks down
+    yaw_deg: float = 0.0  # about the base z axis
+
+    def rotation(self) -> np.ndarray:
+        """Camera-to-base rotation: yaw about z after pitch about y (a positive y-rotation tilts +x down)."""
+        p, y = np.deg2rad(self.pitch_deg), np.deg2rad(self.yaw_deg)
+        ry = np.array([[np.cos(p), 0, np.sin(p)], [0, 1, 0], [-np.sin(p), 0, np.cos(p)]])
+        rz = np.array([[np.cos(y), -np.sin(y), 0], [np.sin(y), np.cos(y), 0], [0, 0, 1]])
+        return rz @ ry
 
 
 class RobotSpec(BaseModel):
@@ -45,7 +54,7 @@ class RobotSpec(BaseModel):
     velocity_limit: float = 8.5
     action_scale: float = 0.5
     nominal_base_height: float = 0.55  # measured: the PD stance sags ~8 cm below the kinematic 0.63 m
-    cameras: tuple[CameraMountSpec, ...] = ()
+    cameras: tuple[CameraMount, ...] = ()
 
     @model_validator(mode="after")
     def _check(self) -> "RobotSpec":
@@ -82,11 +91,13 @@ _BASE_HALF = (0.28, 0.12, 0.09)
 _MASS = {"base": 33.5, "hip": 2.0, "thigh": 1.7, "shank": 0.8}  # 33.5 + 4 * 4.5 = 51.5
 _HAA_RANGE_LEFT = (-0.785, 0.611)
 _DEFAULT_POSE = {"*_HAA": 0.0, "?F_HFE": 0.4, "?H_HFE": -0.4, "?F_KFE": -0.8, "?H_KFE": 0.8}
-_CAMERAS = (
-    CameraMountSpec(name="front_upper", position=(0.399, -0.025, -0.021), pitch_deg=15.0),
-    CameraMountSpec(name="front_lower", position=(0.368, -0.025, -0.060), pitch_deg=60.0),
-    CameraMountSpec(name="rear_upper", position=(-0.399, 0.025, -0.021), pitch_deg=15.0, yaw_deg=180.0),
-    CameraMountSpec(name="rear_lower", position=(-0.368, 0.025, -0.060), pitch_deg=60.0, yaw_deg=180.0),
+# The only definition of the depth cameras: training, evaluation and `parkour sim depth-demo` all render these. The
+# rear pair is the front pair turned 180 deg about z, (x, y) -> (-x, -y), as the same module mounted backwards is.
+ANYMAL_D_MOUNTS = (
+    CameraMount(name="front_upper", position=(0.399, -0.025, -0.021), pitch_deg=15.0),
+    CameraMount(name="front_lower", position=(0.368, -0.025, -0.060), pitch_deg=60.0),
+    CameraMount(name="rear_upper", position=(-0.399, 0.025, -0.021), pitch_deg=15.0, yaw_deg=180.0),
+    CameraMount(name="rear_lower", position=(-0.368, 0.025, -0.060), pitch_deg=60.0, yaw_deg=180.0),
 )
 
 
@@ -119,7 +130,7 @@ def _anymal_mjcf() -> str:
     legs = "".join(_leg_xml(leg) for leg in LEGS)
     hx, hy, hz = _BASE_HALF
     cams = "\n".join(f'      <site name="cam_{c.name}" pos="{c.position[0]} {c.position[1]} {c.position[2]}"/>'
-                     for c in _CAMERAS)
+                     for c in ANYMAL_D_MOUNTS)
     return f"""<mujoco model="anymal_d">
   <compiler angle="radian"/>
   <default>
@@ -151,5 +162,5 @@ def anymal_d(stiffness: float = 80.0, damping: float = 2.0, effort_limit: float 
         stiffness=stiffness,
         damping=damping,
         effort_limit=effort_limit,
-        cameras=_CAMERAS,
+        cameras=ANYMAL_D_MOUNTS,
     )

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import re
 import shutil
 import sys
@@ -24,6 +23,7 @@ from pydantic import BaseModel, ConfigDict, ValidationError
 
 from terrains import combos, obstacles, parkour_line, rocks, scan, sparse, walk
 from terrains.base import TerrainConfig
+from terrains.home import parkour_home
 from terrains.tile import Tile
 
 TerrainSet = Literal["expert", "finetune", "unseen", "user"]
@@ -84,7 +84,7 @@ class _Spec(BaseModel):
 
 
 def terrains_home() -> Path:
-    return Path(os.environ.get("PARKOUR_HOME", ".parkour")) / "terrains"
+    return parkour_home() / "terrains"
 
 
 def _user_specs() -> dict[str, Path]:

@@ -4,7 +4,9 @@ import numpy as np
 import pytest
 import trimesh
 
-from sim.sensors.depth import ANYMAL_D_MOUNTS, CameraMount, DepthCameras, quat_to_matrix, yaw_quat
+from sim.math import quat_to_mat, yaw_quat
+from sim.robot import ANYMAL_D_MOUNTS, CameraMount
+from sim.sensors.depth import DepthCameras
 from sim.sensors.noise import DepthNoiseConfig, DepthNoiseModel, matched_fov_deg, process_real
 from sim.sensors.raycast import RayCaster
 
@@ -30,9 +32,9 @@ def pitch_quat(theta):
 # ---- camera geometry -------------------------------------------------------------------------------------------------
 
 def test_quaternion_convention_matches_mujoco_wxyz():
-    r = quat_to_matrix(yaw_quat(np.pi / 2))
+    r = quat_to_mat(yaw_quat(np.pi / 2))
     np.testing.assert_allclose(r @ [1, 0, 0], [0, 1, 0], atol=1e-12)
-    r = quat_to_matrix(pitch_quat(np.deg2rad(30)))  # positive rotation about y tips the nose down
+    r = quat_to_mat(pitch_quat(np.deg2rad(30)))  # positive rotation about y tips the nose down
     assert (r @ [1, 0, 0])[2] < 0
 
 
@@ -41,7 +43,7 @@ def test_flat_ground_centre_pixel_is_analytic(base_pitch_deg):
     # odd image size: the centre pixel lies exactly on the optical axis, so z-depth = camera height / sin(pitch)
     cams = DepthCameras(RayCaster(ground()), ANYMAL_D_MOUNTS, width=49, height=33)
     base = np.array([[3.0, -2.0, 0.55]])
-    rot = quat_to_matrix(yaw_quat(0.7)) @ quat_to_matrix(pitch_quat(np.deg2rad(base_pitch_deg)))
+    rot = quat_to_mat(yaw_quat(0.7)) @ quat_to_mat(pitch_quat(np.deg2rad(base_pitch_deg)))
     q = _mul(yaw_quat(0.7), pitch_quat(np.deg2rad(base_pitch_deg)))[None]  # the same rotation as a quaternion
     img = cams.render(base, q)
     assert img.shape == (1, 4, 33, 49) and img.dtype == np.float32
@@ -50,7 +52,7 @@ def test_flat_ground_centre_pixel_is_analytic(base_pitch_deg):
         expect = cam_z / np.sin(np.deg2rad(mount.pitch_deg + base_pitch_deg))
         assert img[0, c, 16, 24] == pytest.approx(expect, rel=1e-4)
     # a camera pointing straight down sees a plane perpendicular to its axis: the same z-depth in every pixel
-    down = DepthCameras(RayCaster(ground()), [CameraMount("down", (0.0, 0.0, 0.0), pitch_deg=90.0)])
+    down = DepthCameras(RayCaster(ground()), [CameraMount(name="down", position=(0.0, 0.0, 0.0), pitch_deg=90.0)])
     np.testing.assert_allclose(down.render(np.array([[0, 0, 1.25]]), yaw_quat(np.array([0.3]))), 1.25, rtol=1e-5)
 
 

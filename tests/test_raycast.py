@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from sim.sensors.depth import DepthCameras, quat_to_matrix, yaw_quat
+from sim.math import quat_to_mat, yaw_quat
+from sim.sensors.depth import DepthCameras
 from sim.sensors.raycast import RayCaster
 from test_depth import ground
 
@@ -84,7 +85,7 @@ def test_packets_match_single_rays_on_a_world_mesh():
     assert np.quantile(np.abs(a[both] - b[both]), 0.9999) < 1e-4
     # the kernel's own rotation against directions rotated beforehand (numpy), both as packets
     cams = DepthCameras(packed)
-    rot, cam = quat_to_matrix(quat), np.arange(64) % 4
+    rot, cam = quat_to_mat(quat), np.arange(64) % 4
     world_dirs = np.matmul(cams._dirs_base[cam], rot.astype(np.float32).transpose(0, 2, 1))
     inside = packed.cast_cameras(base, rot, cams._dirs_base, cam, 3.0)
     outside = packed.cast_bundles(base, world_dirs, 3.0)

@@ -5,7 +5,8 @@ import pytest
 import trimesh
 
 from sim.layout import ELEVATION_COARSE, ELEVATION_FINE, ElevationGridSpec
-from sim.sensors.depth import DepthCameras, yaw_quat
+from sim.math import yaw_quat
+from sim.sensors.depth import DepthCameras
 from sim.sensors.elevation import grid_points, sample_elevation
 from sim.sensors.noise import DepthNoiseConfig, DepthNoiseModel
 from sim.sensors.raycast import RayCaster

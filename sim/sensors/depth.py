@@ -1,65 +1,18 @@
 """Pinhole depth cameras ray-cast against the static world mesh.
 
-Camera frame: x along the optical axis, y left, z up (the base frame's convention), so a mount with zero pitch and
-yaw looks straight ahead. Image row 0 is the top, column 0 the left edge (the stereo blind spot of a D435 is on the
-left). Pixels hold z-depth (distance along the optical axis), as a RealSense reports it, not ray length.
+Camera frame (`sim.robot.CameraMount`): x along the optical axis, y left, z up (the base frame's convention), so a
+mount with zero pitch and yaw looks straight ahead. Image row 0 is the top, column 0 the left edge (the stereo blind
+spot of a D435 is on the left). Pixels hold z-depth (distance along the optical axis), as a RealSense reports it, not ray length.
 The robot's own legs are not in the scene (as in Isaac Lab's ray-cast camera).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
+from sim.math import quat_to_mat, yaw_quat  # noqa: F401 — yaw_quat: the depth demo's import
+from sim.robot import ANYMAL_D_MOUNTS, CameraMount  # noqa: F401 — the robot spec's mounts, defined once there
 from sim.sensors.raycast import RayCaster
-
-
-@dataclass(frozen=True)
-class CameraMount:
-    """A camera on the base: position (base frame, m), pitch (deg, positive = looking down), yaw (deg, about z)."""
-
-    name: str
-    position: tuple[float, float, float]
-    pitch_deg: float = 0.0
-    yaw_deg: float = 0.0
-
-    def rotation(self) -> np.ndarray:
-        """Camera-to-base rotation: yaw about z after pitch about y (a positive y-rotation tilts +x down)."""
-        p, y = np.deg2rad(self.pitch_deg), np.deg2rad(self.yaw_deg)
-        ry = np.array([[np.cos(p), 0, np.sin(p)], [0, 1, 0], [-np.sin(p), 0, np.cos(p)]])
-        rz = np.array([[np.cos(y), -np.sin(y), 0], [np.sin(y), np.cos(y), 0], [0, 0, 1]])
-        return rz @ ry
-
-
-def _rear(mount: CameraMount, name: str) -> CameraMount:
-    # The rear pair mirrors the front pair front-to-back (x -> -x) and looks backwards (yaw 180 deg).
-    x, y, z = mount.position
-    return CameraMount(name, (-x, y, z), mount.pitch_deg, mount.yaw_deg + 180.0)
-
-
-_FRONT_UPPER = CameraMount("front_upper", (0.399, -0.025, -0.021), pitch_deg=15.0)
-_FRONT_LOWER = CameraMount("front_lower", (0.368, -0.025, -0.060), pitch_deg=60.0)
-ANYMAL_D_MOUNTS: tuple[CameraMount, ...] = (
-    _FRONT_UPPER, _FRONT_LOWER, _rear(_FRONT_UPPER, "rear_upper"), _rear(_FRONT_LOWER, "rear_lower"))
-
-
-def quat_to_matrix(quat: np.ndarray) -> np.ndarray:
-    """(..., 4) unit quaternions, w x y z (MuJoCo order) -> (..., 3, 3) rotation matrices."""
-    q = np.asarray(quat, dtype=np.float64)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-    ], -2)
-
-
-def yaw_quat(yaw: np.ndarray | float) -> np.ndarray:
-    """Quaternion (w x y z) of a rotation about z by `yaw` rad; (..., 4)."""
-    yaw = np.asarray(yaw, dtype=np.float64)
-    return np.stack([np.cos(yaw / 2), np.zeros_like(yaw), np.zeros_like(yaw), np.sin(yaw / 2)], -1)
 
 
 class DepthCameras:
@@ -127,7 +80,8 @@ class DepthCameras:
         k = len(env_ids)
         if k == 0:
             return np.zeros((0, self.height, self.width), dtype=np.float32)
-        rot = quat_to_matrix(np.asarray(base_quat)[env_ids])  # (K, 3, 3)
+        q = np.asarray(base_quat, dtype=np.float64)[env_ids]
+        rot = quat_to_mat(q / np.linalg.norm(q, axis=-1, keepdims=True))  # (K, 3, 3)
         pos = np.asarray(base_pos, dtype=np.float64)[env_ids]
         origins = pos + np.einsum("kij,kj->ki", rot, self._mount_pos[cam_ids])  # (K, 3)
         far = [d for d in (self.max_depth, max_depth) if d is not None]

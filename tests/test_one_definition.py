@@ -1,0 +1,77 @@
+"""One definition per concept: each test fails if a second copy appears or the users stop reading the one."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+from typer.testing import CliRunner
+
+ROOT = Path(__file__).resolve().parent.parent
+CODE = [p for pkg in ("sim", "terrains", "stages", "registry", "orchestrator") for p in (ROOT / pkg).rglob("*.py")]
+
+
+def _defining(pattern: str) -> list[str]:
+    rx = re.compile(pattern, re.M)
+    return sorted(str(p.relative_to(ROOT)) for p in CODE if rx.search(p.read_text()))
+
+
+def test_depth_demo_renders_the_mounts_training_renders(tmp_path, monkeypatch):
+    from orchestrator.cli import app
+    from sim.config import EnvConfig
+    from sim.env import ParkourEnv
+    from sim.layout import STUDENT_OBS
+    from sim.robot import anymal_d
+    from sim.sensors import depth
+
+    built = []
+    real_init = depth.DepthCameras.__init__
+
+    def recording_init(self, *args, **kwargs):
+        real_init(self, *args, **kwargs)
+        built.append(self.mounts)
+
+    monkeypatch.setattr(depth.DepthCameras, "__init__", recording_init)
+    result = CliRunner().invoke(app, ["sim", "depth-demo", "--terrain", "walk", "--out", str(tmp_path / "d.png")])
+    assert result.exit_code == 0, result.output
+    demo = built[-1]
+    env = ParkourEnv(EnvConfig(num_envs=1, num_rows=1, obs_groups=STUDENT_OBS, nthread=1))
+    training = env.depth.cameras.mounts
+    assert [m.model_dump() for m in demo] == [m.model_dump() for m in training]
+    assert tuple(training) == anymal_d().cameras  # both from the robot spec
+    # the rear pair is the front pair turned 180 deg about z: (x, y) -> (-x, -y)
+    by_name = {m.name: m for m in training}
+    for front, rear in (("front_upper", "rear_upper"), ("front_lower", "rear_lower")):
+        (fx, fy, fz), (rx, ry, rz) = by_name[front].position, by_name[rear].position
+        assert (rx, ry, rz) == (-fx, -fy, fz) and by_name[rear].yaw_deg == by_name[front].yaw_deg + 180.0
+    assert _defining(r"^class CameraMount\b") == ["sim/robot.py"]
+    assert _defining(r"^(ANYMAL_D_MOUNTS|_CAMERAS|_FRONT_UPPER)\s*[:=]") == ["sim/robot.py"]
+
+
+def test_quaternion_helpers_are_defined_once_and_batch_any_shape():
+    from sim.math import quat_to_mat, yaw_quat
+
+    assert _defining(r"^def (quat_to_mat\w*|yaw_quat)\b") == ["sim/math.py"]
+    yaw = np.array([[0.3, -1.2], [2.0, 0.0]])
+    rot = quat_to_mat(yaw_quat(yaw))
+    assert rot.shape == (2, 2, 3, 3)
+    np.testing.assert_allclose(rot[..., 0, 0], np.cos(yaw), atol=1e-12)
+    np.testing.assert_allclose(rot[..., 1, 0], np.sin(yaw), atol=1e-12)
+    np.testing.assert_allclose(quat_to_mat(yaw_quat(0.5)), quat_to_mat(yaw_quat(np.array([0.5])))[0])
+
+
+def test_parkour_home_is_resolved_in_one_place(monkeypatch, tmp_path):
+    from registry import home as registry_home
+    from terrains import catalogue, home
+
+    monkeypatch.chdir(tmp_path)
+    for value, expected in (("store", tmp_path / "store"), ("", tmp_path / ".parkour"), (None, tmp_path / ".parkour")):
+        if value is None:
+            monkeypatch.delenv("PARKOUR_HOME", raising=False)
+        else:
+            monkeypatch.setenv("PARKOUR_HOME", value)
+        assert home.parkour_home() == registry_home.parkour_home() == expected
+        assert catalogue.terrains_home() == expected / "terrains"
+        assert registry_home.artifact_root() == expected / "artifacts"
+    assert _defining(r"environ(\.get\(|\[)\s*[\"']PARKOUR_HOME") == ["terrains/home.py"]
