@@ -23,8 +23,8 @@ import zipfile
 from pathlib import Path
 from typing import Any
 
-ARTIFACT_KINDS = ("expert", "foundation", "finetuned", "evaluation")
-POLICY_ARTIFACT_KINDS = ARTIFACT_KINDS[:3]  # the ones holding a policy.pt
+ARTIFACT_KINDS = ("expert", "foundation", "finetuned", "evaluation", "hierarchical", "vae")
+POLICY_ARTIFACT_KINDS = tuple(k for k in ARTIFACT_KINDS if k != "evaluation")  # the ones holding a policy.pt
 POLICY_FILE, CURVES_FILE, CONFIG_FILE, LINEAGE_FILE = "policy.pt", "curves.csv", "config.json", "lineage.json"
 NOT_IDENTITY = (LINEAGE_FILE,)  # history: re-packing with later metrics is the same artifact
 _CLOCK_NAMES = {"seconds", "elapsed_s", "wall_s", "time_s", "started", "ended"}

@@ -16,8 +16,7 @@ from typing import Any, ClassVar, Protocol
 
 from pydantic import BaseModel, ConfigDict
 
-ARTIFACT_KINDS = ("expert", "foundation", "finetuned", "evaluation", "hierarchical", "vae")
-POLICY_ARTIFACT_KINDS = ARTIFACT_KINDS[:3] + ARTIFACT_KINDS[4:]  # the ones holding a policy.pt
+from registry.contract import ARTIFACT_KINDS, POLICY_ARTIFACT_KINDS  # noqa: F401 — defined with the artifact files
 
 
 class StageConfig(BaseModel):
