@@ -46,6 +46,7 @@ class ParkourEnv(VecEnv):
         self.curriculum = Curriculum(self.num_envs, self.world.num_rows, allocate_columns(self.num_envs, per_col),
                                      cfg.initial_max_row, cfg.curriculum, self.rng)
         self.terrain_of_env = self.world.col_terrain[self.curriculum.cols]
+        self.course_plan = None  # ids -> (rows, cols, lanes) of their next episodes; None: curriculum + random pair
 
         self._make_sensors()
         n = self.num_envs
@@ -183,8 +184,12 @@ class ParkourEnv(VecEnv):
                                                noise=self.cfg.noise, rng=self.rng)
 
     def _reset_envs(self, ids: np.ndarray) -> None:
+        lanes = None
+        if self.course_plan is not None:  # the evaluation's: which tile and spawn/goal pair each new episode gets
+            rows, cols, lanes = self.course_plan(ids)
+            self.curriculum.rows[ids], self.curriculum.cols[ids] = rows, cols
         rows, cols = self.curriculum.rows[ids], self.curriculum.cols[ids]
-        task = self.world.sample_tasks(rows, cols, self.rng)
+        task = self.world.sample_tasks(rows, cols, self.rng, lanes)
         base = task.spawn_pos.copy()
         base[:, 2] += self.robot.nominal_base_height + 0.05
         noise = self.cfg.randomization.joint_pos_reset_noise if self.cfg.randomization.enabled else 0.0

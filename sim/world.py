@@ -223,8 +223,9 @@ class World:
                     out["goal_time"][r, c, i] = g.time
         return out
 
-    def sample_tasks(self, rows: np.ndarray, cols: np.ndarray, rng: np.random.Generator) -> TaskSample:
-        """For each robot, one of its tile's spawn/goal pairs, uniformly."""
+    def sample_tasks(self, rows: np.ndarray, cols: np.ndarray, rng: np.random.Generator,
+                     lanes: np.ndarray | None = None) -> TaskSample:
+        """For each robot, one of its tile's spawn/goal pairs, uniformly (or pair `lanes` modulo the tile's count)."""
         rows, cols = np.asarray(rows, np.int64), np.asarray(cols, np.int64)
         if rows.shape != cols.shape:
             raise ValueError(f"rows {rows.shape} and cols {cols.shape} differ in shape")
@@ -232,7 +233,11 @@ class World:
                           or cols.max() >= self.num_cols):
             raise IndexError(f"rows/cols outside the {self.num_rows} x {self.num_cols} grid")
         t = self._tasks
-        k = np.minimum((rng.random(rows.shape) * t["count"][rows, cols]).astype(np.int64), t["count"][rows, cols] - 1)
+        count = t["count"][rows, cols]
+        if lanes is not None:
+            k = np.asarray(lanes, np.int64) % count
+        else:
+            k = np.minimum((rng.random(rows.shape) * count).astype(np.int64), count - 1)
         idx = (rows, cols, k)
         return TaskSample(spawn_pos=t["spawn_pos"][idx], spawn_yaw=t["spawn_yaw"][idx], goal_pos=t["goal_pos"][idx],
                           goal_heading=t["goal_heading"][idx], goal_time=t["goal_time"][idx])

@@ -79,11 +79,13 @@ def stand_here(parkour_home, tmp_path) -> str:
 
 def _run_slices(cfg: EvaluateConfig, terrain: str, policies: list) -> list:
     from stages.evaluate.rollout import success_rates
-    from stages.evaluate.runner import make_env, reseed, same_tiles_per_slice
+    from stages.evaluate.courses import CoursePlan
+    from stages.evaluate.runner import make_env, reseed
 
     env = make_env(cfg.env_config(terrain, ("proprio", "command"), cfg.envs_per_policy * len(policies), 1))
-    same_tiles_per_slice(env, len(policies))
+    env.course_plan = plan = CoursePlan.for_env(env, cfg.envs_per_policy)
     reseed(env, cfg.seed)
+    plan.restart()
     return success_rates(policies, env, cfg.episodes)
 
 
@@ -99,9 +101,9 @@ def test_table3_layout_groups_and_bold():
     assert m.bold("pi_w", "walk") and not m.bold("pi_f", "walk")
     md = m.to_markdown().splitlines()
     assert md[0] == "| Terrain | pi_w | pi_f |"
-    assert md[2] == "| `walk` | **90.0** | 20.0 |"
+    assert md[2] == "| `walk` | **90.0 (60–98)** | 20.0 (6–51) |"  # with 95 % Wilson intervals of 10 roll-outs
     assert md[4].replace(" ", "") == "||||"  # group separator before rubble
-    assert "| `gap_climb` | **10.0** | – |" in md
+    assert "| `gap_climb` | **10.0 (2–40)** | – |" in md
     assert m.to_csv().splitlines()[1] == "walk,90.0,20.0"
     assert SuccessMatrix.from_json(m.to_json()).rate("pi_f", "rubble") == pytest.approx(49.8)
 
@@ -118,8 +120,11 @@ def test_config_refuses_bad_input():
     with pytest.raises(ValueError, match="env.num_cols: the evaluate stage sets it from `tiles`"):
         EvaluateConfig(terrains=["walk"], env={"num_cols": 2})
     cfg = EvaluateConfig(terrains=["walk"], difficulty=0.7).env_config("walk", ("proprio",))
-    assert cfg.num_rows == 1 and cfg.difficulty_range == (0.7, 0.7) and not cfg.curriculum
-    assert cfg.num_cols == 4 and EvaluateConfig(terrains=["walk"], tiles=2).env_config("walk", ()).num_cols == 2
+    # 1000 roll-outs: 100 tiles on a 10 x 10 grid, all at the difficulty; fewer roll-outs, as many tiles
+    assert (cfg.num_rows, cfg.num_cols) == (10, 10) and cfg.difficulty_range == (0.7, 0.7) and not cfg.curriculum
+    two = EvaluateConfig(terrains=["walk"], tiles=2).env_config("walk", ())
+    assert (two.num_rows, two.num_cols) == (1, 2)
+    assert EvaluateConfig(terrains=["walk"], episodes=20).num_tiles == 20
     assert set(cfg.rewards.weights.values()) == {0.0}  # S_L only: no reward term is computed
     # envs per policy never exceed the roll-outs; policies that do not fit in max_envs take turns
     small = EvaluateConfig(terrains=["walk"], episodes=8, num_envs=64, max_envs=20)
@@ -148,9 +153,13 @@ def test_evaluate_stage_writes_matrix(expert_dir, tmp_path):
     assert out.metadata["parents"] == ["expert_walk@v3"]
     assert out.metadata["per_policy"] == {"expert_walk@v3": {"walk": rate}}
     rows = json.loads((out.path / "matrix.json").read_text())
-    assert rows == [{"policy": "expert_walk", "terrain": "walk", "success_rate": rate, "episodes": 4}]
+    lo, hi = rows[0].pop("ci_low"), rows[0].pop("ci_high")
+    assert rows == [{"policy": "expert_walk", "terrain": "walk", "success_rate": rate, "episodes": 4,
+                     "distinct_courses": 4}]
+    assert 0.0 <= lo <= rate <= hi <= 1.0 and hi - lo > 0.3  # 4 roll-outs: a wide interval
     assert (out.path / "matrix.md").read_text().splitlines()[0] == "| Terrain | expert_walk |"
-    assert "Difficulty 0.9 (`walk` 0.2), 4 roll-outs a cell." in (out.path / "matrix.md").read_text()
+    assert "Difficulty 0.9 (`walk` 0.2), 4 roll-outs a cell, each on a course of its own from 4 random tiles" in (
+        out.path / "matrix.md").read_text()
     assert [json.loads(line)["difficulty"] for line in (tmp_path / "wd" / CELLS_FILE).read_text().splitlines()] == [0.2]
 
     # `parkour report` over a directory of artifacts: the matrix and the expert's curves
@@ -174,7 +183,8 @@ def test_cli_evaluate_json(expert_dir):
                                    "--num-envs", "2", "--difficulty", "0.5", "--json"])
     assert res.exit_code == 0, res.output
     rows = json.loads(res.stdout)
-    assert len(rows) == 1 and set(rows[0]) == {"policy", "terrain", "success_rate", "episodes"}
+    assert len(rows) == 1 and set(rows[0]) == {"policy", "terrain", "success_rate", "episodes", "distinct_courses",
+                                               "ci_low", "ci_high"}
     assert rows[0]["terrain"] == "walk" and rows[0]["episodes"] == 2
 
 
@@ -242,19 +252,36 @@ def test_policies_side_by_side_act_on_their_own_slices(stand_here):
     assert flail.resets[len(flail.batches)].all() and not torch.stack(stand.resets[1:len(flail.batches) + 1]).any()
 
 
-def test_each_policy_spreads_over_tiles_that_differ():
-    """The roll-outs of a cell cover several random draws of the terrain, the same ones for every policy."""
+def test_every_roll_out_of_a_cell_runs_on_a_course_of_its_own():
+    """Roll-out e = n * m + j (episode n of slice env j) runs on course e: the same for every slice, whatever order
+    the episodes end in; the first T roll-outs on T different tiles, T * lanes on different courses."""
     import numpy as np
 
-    from stages.evaluate.runner import make_env, same_tiles_per_slice
+    from stages.evaluate.courses import CoursePlan
+    from stages.evaluate.runner import make_env
 
-    cfg = EvaluateConfig(terrains=["walk"], difficulty=0.9, episodes=6, num_envs=6, tiles=3)
-    env = make_env(cfg.env_config("walk", ("proprio", "command"), 12, 1))
-    same_tiles_per_slice(env, 2)
-    slices = env.curriculum.cols.reshape(2, 6)
-    assert (slices[0] == slices[1]).all() and set(slices[0]) == {0, 1, 2}
-    heights = [env.world.tile(0, c).heights for c in range(3)]
-    assert not np.array_equal(heights[0], heights[1]) and not np.array_equal(heights[1], heights[2])
+    cfg = EvaluateConfig(terrains=["walk"], difficulty=0.9, episodes=6, num_envs=3)
+    assert cfg.num_tiles == 6
+    env = make_env(cfg.env_config("walk", ("proprio", "command"), 6, 1))  # two slices of 3 envs
+    assert env.world.num_rows * env.world.num_cols == 6
+    heights = [env.world.tile(r, c).heights for r in range(env.world.num_rows) for c in range(env.world.num_cols)]
+    assert all(not np.array_equal(heights[0], h) for h in heights[1:])  # every tile is a draw of its own
+    env.course_plan = plan = CoursePlan.for_env(env, 3)
+    env.reset()
+    first = (env.curriculum.rows.copy(), env.curriculum.cols.copy(), env.target_pos.copy())
+    for k in range(2):
+        assert (first[0][:3] == first[0][3:]).all() and (first[1][:3] == first[1][3:]).all()  # slices alike
+        assert np.allclose(first[2][:3], first[2][3:])
+    # slice 2's env 0 ends before slice 1's: both still get course 3 for their second episode
+    env._reset_envs(np.array([3]))
+    env._reset_envs(np.array([0]))
+    assert env.curriculum.cols[0] == env.curriculum.cols[3] and np.allclose(env.target_pos[0], env.target_pos[3])
+    tiles = {(int(r), int(c)) for r, c in zip(env.curriculum.rows[[0, 1, 2]], env.curriculum.cols[[0, 1, 2]])}
+    assert len(tiles) == 3 and (int(env.curriculum.rows[0]), int(env.curriculum.cols[0])) not in {
+        (int(first[0][0]), int(first[1][0]))}
+    assert plan.distinct([2, 2, 2]) == 6 and plan.distinct([1, 1, 1]) == 3
+    many = CoursePlan(np.full((2, 3), 4), 10, 10)  # 6 tiles x 4 lanes: 24 courses
+    assert many.distinct([3] * 10) == 24 and many.distinct([2] * 10) == 20
 
 
 def test_reseed_in_place_repeats_every_draw(stand_here):
@@ -276,14 +303,14 @@ def test_reseed_in_place_repeats_every_draw(stand_here):
 
 def test_cell_store_keeps_whole_lines_and_drops_a_torn_tail(tmp_path):
     store = CellStore(tmp_path / CELLS_FILE)
-    a = CellRecord("pi@v1", "walk", 0.3, 8, 0.25, 8)
+    a = CellRecord("pi@v1", "walk", 0.3, 8, 0.25, 8, 2, 8)
     store.add(a)
     with open(tmp_path / CELLS_FILE, "a") as f:
         f.write('{"policy": "pi@v1", "terrain": "cli')  # killed mid-write
     again = CellStore(tmp_path / CELLS_FILE)
     assert again.get("pi@v1", "walk", 0.3, 8) == a and len(again.cells) == 1
     assert again.get("pi@v1", "walk", 0.3, 16) is None and again.get("pi@v2", "walk", 0.3, 8) is None
-    b = CellRecord("pi@v1", "climb", 0.3, 8, 0.5, 8)
+    b = CellRecord("pi@v1", "climb", 0.3, 8, 0.5, 8, 4, 8)
     again.add(b)
     assert CellStore(tmp_path / CELLS_FILE).cells == {a.key: a, b.key: b}
 

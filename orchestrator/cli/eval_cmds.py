@@ -52,8 +52,9 @@ def evaluate_cmd(refs: list[str] = typer.Argument(..., help="Policies: name@v3, 
                  episodes: int = typer.Option(1000, "--episodes", help="Roll-outs per policy and terrain."),
                  num_envs: int = typer.Option(64, "--num-envs", help="Envs per policy (policies that read the same "
                                               "observations share one simulation)."),
-                 tiles: int = typer.Option(4, "--tiles", help="Random tiles of each terrain the roll-outs spread "
-                                           "over."),
+                 tiles: Optional[int] = typer.Option(None, "--tiles", min=1, help="Random tiles of each terrain "
+                                                     "the roll-outs' courses come from [default: min(episodes, "
+                                                     "100)]."),
                  seed: int = typer.Option(0, "--seed"),
                  env: list[str] = typer.Option([], "--env", help="EnvConfig override KEY=VALUE (repeat), e.g. "
                                                "joint_velocity_termination=false; PD gains and terminations default to "
@@ -86,8 +87,7 @@ def evaluate_cmd(refs: list[str] = typer.Argument(..., help="Policies: name@v3, 
             fail(f"evaluate: {e}", 1)
         matrix = SuccessMatrix.from_json((out.path / "matrix.json").read_text())
     if as_json:
-        print_json([{"policy": c.policy, "terrain": c.terrain, "success_rate": c.success_rate,
-                     "episodes": c.episodes} for c in matrix.cells.values()])
+        print_json([c.to_dict() for c in matrix.cells.values()])
     else:
         typer.echo(matrix.to_markdown(), nl=False)
 

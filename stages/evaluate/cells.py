@@ -11,6 +11,8 @@ import os
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from stages.evaluate.table import wilson_interval
+
 CELLS_FILE = "cells.jsonl"
 
 
@@ -22,6 +24,12 @@ class CellRecord:
     episodes: int  # roll-outs asked for
     success_rate: float
     counted: int  # roll-outs counted (k per env, k * envs >= episodes)
+    successes: int
+    distinct_courses: int  # courses (tile, spawn/goal pair) among the counted roll-outs
+
+    @property
+    def interval(self) -> tuple[float, float]:
+        return wilson_interval(self.successes, self.counted)
 
     @property
     def key(self) -> str:
@@ -50,7 +58,7 @@ class CellStore:
             try:
                 rec = CellRecord(**json.loads(line))
             except (ValueError, TypeError):
-                continue  # not one of ours; the cell is simply evaluated again
+                continue  # not one of ours (or of an older layout); the cell is simply evaluated again
             self.cells[rec.key] = rec
 
     def get(self, policy: str, terrain: str, difficulty: float, episodes: int) -> CellRecord | None:

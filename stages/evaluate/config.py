@@ -8,6 +8,7 @@ from pydantic import Field, field_validator, model_validator
 
 from sim.config import PAPER_REWARDS, EnvConfig
 from stages.base import StageConfig
+from stages.evaluate.courses import default_tiles, grid_shape
 from stages.settings import env_config
 
 
@@ -23,8 +24,9 @@ class EvaluateConfig(StageConfig):
     terrain_difficulty: dict[str, Annotated[float, Field(ge=0.0, le=1.0)]] = Field(default_factory=dict)
     episodes: int = Field(1000, ge=1, description="roll-outs per (policy, terrain)")
     # Each tile is one random draw of its terrain (the walk course runs stairs-first or ramp-first, stones and gaps
-    # move); a single tile's four lanes made every roll-out of a cell replay the same course.
-    tiles: int = Field(4, ge=1, description="tiles of each terrain at its difficulty, the envs spread over them")
+    # move): every roll-out runs on a course of its own (stages.evaluate.courses), from min(episodes, 100) tiles
+    tiles: int | None = Field(None, ge=1, description="tiles of each terrain at its difficulty the roll-outs' "
+                              "courses are drawn from (default min(episodes, 100))")
     num_envs: int = Field(64, ge=1, description="envs per policy (capped at `episodes`): its slice of a shared env")
     max_envs: int = Field(1024, ge=1, description="most envs in one simulation; policies that read the same "
                           "observations share one, in turns when their slices do not fit together; = num_envs: one "
@@ -52,10 +54,14 @@ class EvaluateConfig(StageConfig):
         owned = sorted({"num_rows", "difficulty_range", "difficulty_ranges", "curriculum", "initial_max_row",
                         "rewards"} & set(self.env))
         if owned:
-            raise ValueError(f"env.{owned[0]} is fixed by the evaluate stage (one row at `difficulty`, no curriculum, "
+            raise ValueError(f"env.{owned[0]} is fixed by the evaluate stage (tiles at `difficulty`, no curriculum, "
                              "no rewards)")
         self.env_config(self.terrains[0], ())
         return self
+
+    @property
+    def num_tiles(self) -> int:
+        return self.tiles or default_tiles(self.episodes)
 
     @property
     def envs_per_policy(self) -> int:
@@ -68,11 +74,12 @@ class EvaluateConfig(StageConfig):
 
     def env_config(self, terrain: str, obs_groups: tuple[str, ...], num_envs: int | None = None,
                    nthread: int | None = None) -> EnvConfig:
-        """One terrain, one row of `tiles` columns at the evaluation difficulty, curriculum off;
+        """One terrain, a grid of `num_tiles` tiles at the evaluation difficulty, curriculum off;
         `num_envs` defaults to one policy's slice, `nthread` (unless `env.nthread` is set) to MuJoCo's default."""
         d = self.difficulty_of(terrain)
         # S_L is all an evaluation reads: no reward term is computed (zero weights are skipped)
-        overrides = {**self.env, "num_rows": 1, "num_cols": self.tiles, "difficulty_range": (d, d), "curriculum": False,
+        rows, cols = grid_shape(self.num_tiles)
+        overrides = {**self.env, "num_rows": rows, "num_cols": cols, "difficulty_range": (d, d), "curriculum": False,
                      "initial_max_row": 0, "rewards": {"weights": dict.fromkeys(PAPER_REWARDS, 0.0)}}
         if nthread is not None and "nthread" not in self.env:
             overrides["nthread"] = nthread

@@ -31,6 +31,8 @@ class SliceResult:
     success_rate: float  # in [0, 1]
     episodes: int  # episodes counted (k per env)
     steps: int  # env steps until this slice had its quota
+    successes: int = 0
+    per_env: tuple[int, ...] = ()  # episodes each env of the slice counted (which courses: `courses.CoursePlan`)
 
 
 def quota(episodes: int, envs: int) -> int:
@@ -90,9 +92,10 @@ def success_rates(policies: Sequence[Policy], env, episodes: int, max_steps: int
                 break
     results = []
     for i, (a, b) in enumerate(bounds):
-        total = int(np.minimum(done_count[a:b], per_env).sum())
-        rate = float(wins[a:b].sum()) / total if total else 0.0
-        results.append(SliceResult(rate, total, finished_at[i] or limit))
+        counted = np.minimum(done_count[a:b], per_env)
+        total, won = int(counted.sum()), int(wins[a:b].sum())
+        results.append(SliceResult(won / total if total else 0.0, total, finished_at[i] or limit, won,
+                                   tuple(int(c) for c in counted)))
     return results
 
 

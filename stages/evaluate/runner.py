@@ -4,12 +4,12 @@ Experts (elevation maps) share one env per terrain, students (depth) another. Ev
 slice of `envs_per_policy` envs (`rollout.success_rates`); when the slices of a set do not fit in `max_envs`, the set
 runs in turns on the same env, reseeded in place before each turn.
 
-What is identical across policies (same seed): the world (tiles), the row (difficulty), which tile column each env
-of a slice stands on, and, across turns on one env, every random draw of the turn (spawn/goal choice, pushes,
-observation and depth noise) and the per-env domain randomization (drawn once when the env is built). What is not
-identical across slices of one turn: the draws themselves, since one generator serves all envs in env order (slice
-2's spawns and noise are other numbers than slice 1's, from the same distributions), and the friction / mass /
-motor strength of their envs. Rates are therefore comparable in distribution, not roll-out by roll-out, and a
+What is identical across policies (same seed): the world (its tiles, all at the cell's difficulty), the course of
+every roll-out (`courses.CoursePlan`: roll-out e of a cell runs on course e), and, across turns on one env, every
+random draw of the turn (pushes, observation and depth noise) and the per-env domain randomization (drawn once when
+the env is built). What is not identical across slices of one turn: the draws themselves, since one generator
+serves all envs in env order (slice 2's noise is other numbers than slice 1's, from the same distributions), and
+the friction / mass / motor strength of their envs. Rates are therefore comparable in distribution, not roll-out by roll-out, and a
 cell can move when its neighbours change (another policy ends its episodes at other steps, so later draws differ).
 `max_envs: <num_envs>` runs every policy in its own turn, on the same envs from the same seed: its cells then do not
 depend on what else is evaluated, at the price of the shared steps.
@@ -34,9 +34,9 @@ import numpy as np
 import torch
 
 from sim.config import EnvConfig
-from sim.task import allocate_columns
 from stages.evaluate.cells import CellRecord, CellStore
 from stages.evaluate.config import EvaluateConfig
+from stages.evaluate.courses import CoursePlan
 from stages.evaluate.rollout import success_rates
 
 
@@ -53,15 +53,6 @@ def make_env(cfg: EnvConfig):
     from sim.env import ParkourEnv
 
     return ParkourEnv(cfg)
-
-
-def same_tiles_per_slice(env, slices: int) -> None:
-    """Give every slice the same pattern of tile columns (the env spreads all its envs over the columns in blocks,
-    which would put each policy on other tiles)."""
-    m = env.num_envs // slices
-    cols = allocate_columns(m, np.ones(env.world.num_cols))  # one terrain: its columns weigh the same
-    env.curriculum.cols[:] = np.tile(cols, slices)
-    env.terrain_of_env = env.world.col_terrain[env.curriculum.cols]
 
 
 def reseed(env, seed: int) -> None:
@@ -114,12 +105,16 @@ class _Matrix:
             seeds = [cfg.seed + i if cfg.actions == "sampled" else None for i in range(len(turn))]
             built = [p.artifact.build(obs, f"policy {p.ref}", getattr(env, "actuation", None), s)
                      for p, s in zip(turn, seeds)]
-            same_tiles_per_slice(env, len(turn))
+            # episode n of slice env j -> course n * m + j, from the reseed's reset on (so that nothing of the
+            # previous turn's courses is left in the env), counted again from the roll-outs' own reset
+            env.course_plan = plan = CoursePlan.for_env(env, m)
             reseed(env, cfg.seed)
+            plan.restart()
             found = success_rates(built, env, cfg.episodes, cancel=self.cancelled.is_set)
             with self.lock:
                 for p, r in zip(turn, found):
-                    rec = CellRecord(p.ref, terrain, cfg.difficulty_of(terrain), cfg.episodes, r.success_rate, r.episodes)
+                    rec = CellRecord(p.ref, terrain, cfg.difficulty_of(terrain), cfg.episodes, r.success_rate,
+                                     r.episodes, r.successes, plan.distinct(r.per_env))
                     self.store.add(rec)
                     self.results[(p.ref, terrain)] = rec
                     self.counted += r.episodes

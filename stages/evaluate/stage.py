@@ -30,7 +30,8 @@ def policy_labels(policies: list[InputArtifact]) -> list[str]:
 
 def difficulty_note(cfg: EvaluateConfig) -> str:
     own = ", ".join(f"`{t}` {d:g}" for t, d in cfg.terrain_difficulty.items() if t in cfg.terrains)
-    return f"\nDifficulty {cfg.difficulty:g}" + (f" ({own})" if own else "") + f", {cfg.episodes} roll-outs a cell.\n"
+    return (f"\nDifficulty {cfg.difficulty:g}" + (f" ({own})" if own else "") + f", {cfg.episodes} roll-outs a cell, "
+            f"each on a course of its own from {cfg.num_tiles} random tiles; 95 % Wilson intervals in brackets.\n")
 
 
 def write_matrix(matrix: SuccessMatrix, out: Path, note: str = "") -> None:
@@ -73,7 +74,7 @@ class EvaluateStage(Stage):
             per_policy[p.ref] = {}
             for terrain in cfg.terrains:
                 rec = found[(p.ref, terrain)]
-                cells.append(Cell(p.label, terrain, rec.success_rate, rec.counted))
+                cells.append(Cell(p.label, terrain, rec.success_rate, rec.counted, rec.distinct_courses))
                 metrics[f"success/{p.label}/{terrain}"] = rec.success_rate
                 per_policy[p.ref][terrain] = rec.success_rate
 
@@ -86,5 +87,5 @@ class EvaluateStage(Stage):
         return StageOutput(kind="evaluation", path=out, terrains=tuple(cfg.terrains), metrics=metrics,
                            metadata={"parents": [p.ref for p in policies], "per_policy": per_policy,
                                      "labels": dict(zip(labels, (p.ref for p in policies))),
-                                     "difficulty": cfg.difficulty, "episodes": cfg.episodes,
+                                     "difficulty": cfg.difficulty, "episodes": cfg.episodes, "tiles": cfg.num_tiles,
                                      "terrain_difficulty": dict(cfg.terrain_difficulty)})

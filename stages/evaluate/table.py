@@ -1,6 +1,7 @@
 """The success-rate matrix in the layout of the paper's Table 3: terrains as rows, policies as columns.
 
-The best rate of each row, and every rate within 0.5 points of it, is bold (the paper's rule).
+The best rate of each row, and every rate within 0.5 points of it, is bold (the paper's rule). Every rate carries
+its 95 % Wilson score interval: with tens of roll-outs a cell, the interval is what tells two policies apart.
 """
 
 from __future__ import annotations
@@ -8,7 +9,8 @@ from __future__ import annotations
 import csv
 import io
 import json
-from dataclasses import dataclass
+import math
+from dataclasses import asdict, dataclass
 
 BOLD_WITHIN = 0.5  # percentage points
 
@@ -20,12 +22,38 @@ TABLE3_GROUPS = (
 )
 
 
+Z95 = 1.959963984540054  # the standard normal's 97.5 % quantile
+
+
+def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """95 % Wilson score interval of a success probability from `successes` of `n` (in [0, 1]; (0, 1) for n = 0)."""
+    if n <= 0:
+        return 0.0, 1.0
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
 @dataclass(frozen=True)
 class Cell:
     policy: str
     terrain: str
     success_rate: float  # in [0, 1]
-    episodes: int
+    episodes: int  # roll-outs counted
+    distinct_courses: int | None = None  # None: from a matrix written before courses were counted
+
+    @property
+    def successes(self) -> int:
+        return int(round(self.success_rate * self.episodes))
+
+    @property
+    def interval(self) -> tuple[float, float]:
+        return wilson_interval(self.successes, self.episodes)
+
+    def to_dict(self) -> dict:
+        lo, hi = self.interval
+        return {**asdict(self), "ci_low": lo, "ci_high": hi}
 
 
 class SuccessMatrix:
@@ -51,9 +79,16 @@ class SuccessMatrix:
         # a row where nothing succeeds has no best policy to mark
         return r is not None and bool(rates) and max(rates) > 0 and r >= max(rates) - BOLD_WITHIN
 
+    def cell_text(self, policy: str, terrain: str) -> str:
+        """'45.0 (38–52)': the rate and its 95 % interval in %, '–' for a cell not evaluated."""
+        c = self.cells.get((policy, terrain))
+        if c is None:
+            return "–"
+        lo, hi = c.interval
+        return f"{100 * c.success_rate:.1f} ({100 * lo:.0f}–{100 * hi:.0f})"
+
     def to_json(self) -> str:
-        return json.dumps([{"policy": c.policy, "terrain": c.terrain, "success_rate": c.success_rate,
-                            "episodes": c.episodes} for c in self.cells.values()], indent=2)
+        return json.dumps([c.to_dict() for c in self.cells.values()], indent=2)
 
     def to_csv(self) -> str:
         out = io.StringIO()
@@ -72,12 +107,12 @@ class SuccessMatrix:
             for t in group:
                 cells = []
                 for p in self.policies:
-                    r = self.rate(p, t)
-                    text = "–" if r is None else f"{r:.1f}"
-                    cells.append(f"**{text}**" if r is not None and self.bold(p, t) else text)
+                    text = self.cell_text(p, t)
+                    cells.append(f"**{text}**" if self.bold(p, t) else text)
                 lines.append(f"| `{t}` | " + " | ".join(cells) + " |")
         return "\n".join(lines) + "\n"
 
     @classmethod
     def from_json(cls, text: str) -> "SuccessMatrix":
-        return cls([Cell(**d) for d in json.loads(text)])
+        fields = set(Cell.__dataclass_fields__)
+        return cls([Cell(**{k: v for k, v in d.items() if k in fields}) for d in json.loads(text)])
