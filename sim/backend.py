@@ -1,7 +1,8 @@
-"""Physics backend: N robots on one world, stepped by `mujoco.batch.Batch`, seen through (N, ...) arrays.
+"""Physics backends: N robots on one world, seen through (N, ...) arrays. `BatchBackend` steps them with
+`mujoco.batch.Batch` on CPU threads; `sim.backend_warp.WarpBackend` with MuJoCo Warp (CPU or CUDA).
 
-This is the narrow seam a GPU backend (MuJoCo Warp) would replace: the env only calls `set_targets`, `step`,
-`reset`, `apply_push` and reads `state()`. Nothing else of MuJoCo leaks into the env.
+The env only calls `set_targets`, `step`, `reset`, `apply_push`, `randomize` and reads `state()` and `nan_resets`;
+`make_backend` picks one from the env config. Nothing else of MuJoCo leaks into the env.
 """
 
 from __future__ import annotations
@@ -38,7 +39,69 @@ class State:
     collision: np.ndarray  # (N,) any knee/shank contact
 
 
+class BackendError(RuntimeError):
+    """A backend that cannot run as configured (missing extra, no GPU, overflowing buffers)."""
+
+
+def resolve_backend(backend: str, device: str, say=print) -> tuple[str, str]:
+    """(backend, device) to build from the config's `env.backend` / `env.device`. `auto` takes warp on a CUDA GPU
+    when one is present and the `gpu` extra is installed, else the configured backend on the CPU, and says which."""
+    if backend not in ("batch", "warp"):
+        raise BackendError(f"env.backend: batch or warp, got {backend!r}")
+    if device not in ("cpu", "cuda", "auto"):
+        raise BackendError(f"env.device: cpu, cuda or auto, got {device!r}")
+    if device == "auto":
+        from sim.backend_warp import cuda_available
+
+        if cuda_available():
+            return "warp", "cuda"
+        say(f"env.device auto: no CUDA GPU with MuJoCo Warp here, running the {backend} backend on the CPU")
+        return backend, "cpu"
+    if backend == "batch" and device == "cuda":
+        raise BackendError("env.device: cuda needs env.backend: warp (mujoco.batch runs on CPU threads)")
+    return backend, device
+
+
+def make_backend(backend: str, device: str, model: mujoco.MjModel, index: ModelIndex, robot: RobotSpec,
+                 num_envs: int, nthread: int = 0):
+    """The backend an env config names; `backend`/`device` as `resolve_backend` returns them."""
+    if backend == "warp":
+        from sim.backend_warp import WarpBackend
+
+        return WarpBackend(model, index, robot, num_envs, device=device)
+    return BatchBackend(model, index, robot, num_envs, nthread=nthread)
+
+
+def batched_state(q: np.ndarray, v: np.ndarray, ctrl: np.ndarray, sd: np.ndarray, actuator_force: np.ndarray,
+                  idx: ModelIndex, kp: np.ndarray, kd: np.ndarray) -> State:
+    """A State (fresh arrays) from (N, ...) qpos, qvel, ctrl, sensordata and actuator forces of any backend."""
+    quat = q[:, 3:7].copy()
+    rot = quat_to_mat(quat)
+    lin_w = v[:, 0:3].copy()
+    jp, jv = q[:, idx.joint_qpos], v[:, idx.joint_qvel]
+    tau_des = kp * (ctrl - jp) - kd * jv
+    forces = sd[:, idx.foot_force[:, 1:]]  # (N, feet, 3)
+    return State(
+        base_pos=q[:, 0:3].copy(),
+        base_quat=quat,
+        rot=rot,
+        lin_vel_b=to_body(rot, lin_w),
+        ang_vel_b=v[:, 3:6].copy(),  # a free joint's angular velocity is already in the body frame
+        lin_vel_w=lin_w,
+        gravity_b=to_body(rot, np.broadcast_to(np.array([0.0, 0.0, -1.0]), lin_w.shape)),
+        joint_pos=jp,
+        joint_vel=jv,
+        torque=actuator_force.copy(),
+        torque_desired=tau_des,
+        foot_force=np.linalg.norm(forces, axis=-1),
+        foot_vel=sd[:, idx.foot_vel],
+        collision=(sd[:, idx.collision_touch] > 0).any(1),
+    )
+
+
 class BatchBackend:
+    device = "cpu"
+
     def __init__(self, model: mujoco.MjModel, index: ModelIndex, robot: RobotSpec, num_envs: int,
                  nthread: int = 0):
         self.model, self.index, self.robot = model, index, robot
@@ -86,6 +149,10 @@ class BatchBackend:
         bad |= ~(np.isfinite(self._qpos).all(1) & np.isfinite(self._qvel).all(1))
         self.nan_resets = bad
 
+    def bare_step(self, nstep: int) -> None:
+        """Physics only, as `bench env` times it."""
+        self.batch.step(nstep=nstep, stage=mujoco.mjtStage.mjSTAGE_VEL)
+
     def apply_push(self, ids: np.ndarray, dv_xy: np.ndarray) -> None:
         self._qvel[ids, 0:2] += dv_xy
 
@@ -108,27 +175,5 @@ class BatchBackend:
         return self._qpos[i].copy()
 
     def state(self) -> State:
-        q, v, sd = self._qpos, self._qvel, self._sensordata
-        idx = self.index
-        quat = q[:, 3:7].copy()
-        rot = quat_to_mat(quat)
-        lin_w = v[:, 0:3].copy()
-        jp, jv = q[:, idx.joint_qpos], v[:, idx.joint_qvel]
-        tau_des = self._kp * (self._ctrl - jp) - self._kd * jv
-        forces = sd[:, idx.foot_force[:, 1:]]  # (N, feet, 3)
-        return State(
-            base_pos=q[:, 0:3].copy(),
-            base_quat=quat,
-            rot=rot,
-            lin_vel_b=to_body(rot, lin_w),
-            ang_vel_b=v[:, 3:6].copy(),  # a free joint's angular velocity is already in the body frame
-            lin_vel_w=lin_w,
-            gravity_b=to_body(rot, np.broadcast_to(np.array([0.0, 0.0, -1.0]), lin_w.shape)),
-            joint_pos=jp,
-            joint_vel=jv,
-            torque=self._actuator_force.copy(),
-            torque_desired=tau_des,
-            foot_force=np.linalg.norm(forces, axis=-1),
-            foot_vel=sd[:, idx.foot_vel],
-            collision=(sd[:, idx.collision_touch] > 0).any(1),
-        )
+        return batched_state(self._qpos, self._qvel, self._ctrl, self._sensordata, self._actuator_force, self.index,
+                             self._kp, self._kd)

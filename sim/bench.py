@@ -5,7 +5,6 @@ from __future__ import annotations
 import resource
 import time
 
-import mujoco
 import torch
 
 from sim.config import EnvConfig
@@ -18,18 +17,20 @@ OBS_SETS = {
 ALL_TERRAINS = ("walk", "climb", "climb_down", "jump", "tables", "rock_pile", "low_wall", "beams", "stepping_stones")
 
 
-def _bench_config(obs: str, num_envs: int, num_rows: int, terrains: tuple[str, ...], seed: int) -> EnvConfig:
+def _bench_config(obs: str, num_envs: int, num_rows: int, terrains: tuple[str, ...], seed: int,
+                  backend: str = "batch", device: str = "cpu") -> EnvConfig:
     """The benchmark world: every terrain at equal share, `num_rows` difficulty rows."""
     return EnvConfig(num_envs=num_envs, terrains={t: 1.0 for t in terrains}, num_rows=num_rows,
-                     obs_groups=OBS_SETS[obs], seed=seed)
+                     obs_groups=OBS_SETS[obs], seed=seed, backend=backend, device=device)
 
 
 def bench_env(num_envs: int = 256, obs: str = "expert", steps: int = 100, num_rows: int = 5,
-              terrains: tuple[str, ...] = ALL_TERRAINS, seed: int = 0) -> dict:
+              terrains: tuple[str, ...] = ALL_TERRAINS, seed: int = 0, backend: str = "batch",
+              device: str = "cpu") -> dict:
     from sim.env import ParkourEnv
 
     torch.set_num_threads(1)
-    cfg = _bench_config(obs, num_envs, num_rows, terrains, seed)
+    cfg = _bench_config(obs, num_envs, num_rows, terrains, seed, backend, device)
     t0 = time.perf_counter()
     env = ParkourEnv(cfg)
     build_s = time.perf_counter() - t0
@@ -41,15 +42,15 @@ def bench_env(num_envs: int = 256, obs: str = "expert", steps: int = 100, num_ro
         env.step(actions[k])
     env_s = time.perf_counter() - t0
 
-    # Bare physics: the same batch stepped with constant targets, no observations, rewards or resets.
-    batch = env.backend.batch
+    # Bare physics: the same backend stepped with constant targets, no observations, rewards or resets.
     t0 = time.perf_counter()
     for _ in range(steps):
-        batch.step(nstep=cfg.decimation, stage=mujoco.mjtStage.mjSTAGE_VEL)
+        env.backend.bare_step(cfg.decimation)
     physics_s = time.perf_counter() - t0
     env_rate, physics_rate = steps * num_envs / env_s, steps * num_envs / physics_s
     return {
-        "num_envs": num_envs, "obs": obs, "env_steps_per_s": round(env_rate, 1),
+        "num_envs": num_envs, "obs": obs, "backend": env.backend_name, "device": env.sim_device,
+        "env_steps_per_s": round(env_rate, 1),
         "physics_steps_per_s": round(physics_rate, 1), "ratio": round(env_rate / physics_rate, 3),
         "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
         "build_s": round(build_s, 2), "world_tiles": int(env.world.num_rows * env.world.num_cols),
@@ -57,13 +58,15 @@ def bench_env(num_envs: int = 256, obs: str = "expert", steps: int = 100, num_ro
 
 
 def bench_pair(num_envs: int = 256, steps: int = 40, rounds: int = 6, num_rows: int = 5,
-               terrains: tuple[str, ...] = ALL_TERRAINS, seed: int = 0) -> dict:
+               terrains: tuple[str, ...] = ALL_TERRAINS, seed: int = 0, backend: str = "batch",
+               device: str = "cpu") -> dict:
     """Student env (depth) against expert env (elevation maps) on one world, in alternating rounds of `steps` steps
     from a reset: both see the same machine load, so their ratio (target >= 0.5) is steadier than two separate runs."""
     from sim.env import ParkourEnv
 
     torch.set_num_threads(1)
-    envs = {obs: ParkourEnv(_bench_config(obs, num_envs, num_rows, terrains, seed)) for obs in ("expert", "student")}
+    envs = {obs: ParkourEnv(_bench_config(obs, num_envs, num_rows, terrains, seed, backend, device))
+            for obs in ("expert", "student")}
     rng = torch.Generator().manual_seed(seed)
     actions = 0.3 * torch.randn((steps, num_envs, envs["expert"].num_actions), generator=rng)
     rates: dict[str, list[float]] = {obs: [] for obs in envs}
@@ -76,7 +79,8 @@ def bench_pair(num_envs: int = 256, steps: int = 40, rounds: int = 6, num_rows: 
             rates[obs].append(steps * num_envs / (time.perf_counter() - t0))
     ratios = sorted(s / e for s, e in zip(rates["student"], rates["expert"]))
     median = {obs: sorted(r)[len(r) // 2] for obs, r in rates.items()}
-    return {"num_envs": num_envs, "rounds": rounds, "steps": steps,
+    return {"num_envs": num_envs, "backend": envs["expert"].backend_name, "device": envs["expert"].sim_device,
+            "rounds": rounds, "steps": steps,
             "expert_steps_per_s": round(median["expert"], 1), "student_steps_per_s": round(median["student"], 1),
             "student_to_expert": round(ratios[len(ratios) // 2], 3),
             "student_to_expert_range": [round(ratios[0], 3), round(ratios[-1], 3)],

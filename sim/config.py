@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from sim.layout import CRITIC_OBS, EXPERT_OBS, GROUPS
@@ -182,6 +184,10 @@ class EnvConfig(FrozenModel):
     # pitch (deg, positive looks down) of named depth cameras instead of the robot's mounts, e.g. {front_lower: 75}
     camera_pitch_deg: dict[str, float] = Field(default_factory=dict)
     nthread: int = Field(0, ge=0, description="MuJoCo batch threads; 0 = all cores")
+    # physics: batch (mujoco.batch on CPU threads) or warp (MuJoCo Warp, the `gpu` extra); device auto takes warp on
+    # a CUDA GPU when there is one (sim.backend.resolve_backend). Their floats differ, so both are in the content key.
+    backend: Literal["batch", "warp"] = "batch"
+    device: Literal["cpu", "cuda", "auto"] = "cpu"
     seed: int = 0
 
     @field_validator("obs_groups")

@@ -12,7 +12,7 @@ from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
 from sim import rewards as reward_terms
-from sim.backend import BatchBackend, State
+from sim.backend import State, make_backend, resolve_backend
 from sim.config import EnvConfig
 from sim.math import mat_yaw, yaw_quat
 from sim.model import build_model
@@ -33,7 +33,9 @@ class ParkourEnv(VecEnv):
                                              difficulty_ranges=cfg.difficulty_ranges, seed=cfg.seed), self.rng)
         model, index = build_model(self.robot, self.world.add_to)
         self.num_envs, self.num_actions = cfg.num_envs, len(self.robot.joint_names)
-        self.backend = BatchBackend(model, index, self.robot, cfg.num_envs, nthread=cfg.nthread)
+        self.backend_name, self.sim_device = resolve_backend(cfg.backend, cfg.device)
+        self.backend = make_backend(self.backend_name, self.sim_device, model, index, self.robot, cfg.num_envs,
+                                    nthread=cfg.nthread)
         self.dt = cfg.decimation * model.opt.timestep
         self.default_pose = self.robot.default_pose()
         # what an action means physically: a policy trained on other gains or scale is refused (models_io)

@@ -14,15 +14,24 @@ def register(app: typer.Typer) -> None:
                                 "(the two in alternating rounds: the student-to-expert ratio)"),
         steps: int = typer.Option(100, "--steps", help="policy steps to time"),
         num_rows: int = typer.Option(5, "--num-rows", help="difficulty rows of the benchmark world"),
+        backend: str = typer.Option("batch", "--backend", help="batch (mujoco.batch) or warp (MuJoCo Warp)"),
+        device: str = typer.Option("cpu", "--device", help="cpu, cuda or auto (warp on a GPU when there is one)"),
         as_json: bool = typer.Option(False, "--json", help="print one JSON line"),
     ) -> None:
-        """Env steps/s vs bare `Batch.step` of the same world; targets: expert ratio >= 0.8, student >= 0.5x that."""
+        """Env steps/s vs bare physics of the same world; targets: expert ratio >= 0.8, student >= 0.5x that."""
+        from orchestrator.clitools import fail
+        from sim.backend import BackendError, resolve_backend
         from sim.bench import OBS_SETS, bench_env, bench_pair
 
         if obs not in (*OBS_SETS, "both"):
             raise typer.BadParameter(f"--obs must be one of {sorted(OBS_SETS) + ['both']}, got {obs!r}")
-        result = bench_pair(num_envs=num_envs, steps=steps, num_rows=num_rows) if obs == "both" else \
-            bench_env(num_envs=num_envs, obs=obs, steps=steps, num_rows=num_rows)
+        sim = {"backend": backend, "device": device}
+        try:
+            resolve_backend(backend, device, say=lambda _: None)  # bad names fail before the world is built
+            result = bench_pair(num_envs=num_envs, steps=steps, num_rows=num_rows, **sim) if obs == "both" else \
+                bench_env(num_envs=num_envs, obs=obs, steps=steps, num_rows=num_rows, **sim)
+        except BackendError as e:
+            fail(str(e))
         typer.echo(json.dumps(result) if as_json else "\n".join(f"{k}: {v}" for k, v in result.items()))
 
     @app.command("student")

@@ -138,3 +138,26 @@ def depth_bench(terrain: str = typer.Option("walk", "--terrain"),
                                "noise_ms": round(1e3 * min(apply), 2),
                                "rays_per_s": round(rays / min(render))}))
 
+
+
+@app.command("compare-backends")
+def compare_backends_cmd(num_envs: int = typer.Option(4, "--num-envs", min=1),
+                         steps: int = typer.Option(50, "--steps", min=1, help="policy steps (half standing)"),
+                         seed: int = typer.Option(0, "--seed"),
+                         terrain: str = typer.Option("walk", "--terrain"),
+                         difficulty: float = typer.Option(0.5, "--difficulty", min=0.0, max=1.0),
+                         device: str = typer.Option("cpu", "--device", help="Warp's device: cpu or cuda"),
+                         as_json: bool = typer.Option(False, "--json", help="print one JSON line")) -> None:
+    """Same start, randomisation and actions on mujoco.batch and MuJoCo Warp; Embree against Warp's BVH rays."""
+    import json
+
+    from sim.backend import BackendError
+    from sim.backend_compare import compare_backends
+
+    try:
+        result = compare_backends(num_envs=num_envs, steps=steps, seed=seed, terrain=terrain, difficulty=difficulty,
+                                  device=device)
+    except (BackendError, ValueError) as err:
+        typer.echo(f"error: {err}", err=True)
+        raise typer.Exit(1) from None
+    typer.echo(json.dumps(result) if as_json else "\n".join(f"{k}: {v}" for k, v in result.items()))
