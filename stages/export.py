@@ -48,6 +48,10 @@ def export_policy(artifact_dir: str | Path, fmt: str, out: str | Path) -> Path:
     artifact = read_policy(artifact_dir)
     model = artifact.build(layout_obs(artifact), f"export of {artifact_dir}").model
     policy_file, meta_file = _targets(Path(out), fmt)
+    if hasattr(model, "low"):  # a skill-combination baseline: the high level and its frozen low level in one graph
+        from stages.export_baselines import export_composed
+
+        return export_composed(artifact, model, fmt, policy_file, meta_file)
     if artifact.kind == "student":
         policy = student_policy(artifact, model)
         _write_student(policy, fmt, policy_file)

@@ -22,16 +22,16 @@ from stages.teacher import ExpertCheckpoint, load_teacher, read_expert
 from stages.training import recent_means, resume, run_iterations
 
 
-def expert_inputs(ctx: StageContext) -> list[InputArtifact]:
+def expert_inputs(ctx: StageContext, stage: str = "distill") -> list[InputArtifact]:
     experts = ctx.inputs.get("experts")
     if experts is None:
-        raise ValueError("distill: input 'experts' is missing (a list of expert artifacts)")
+        raise ValueError(f"{stage}: input 'experts' is missing (a list of expert artifacts)")
     experts = experts if isinstance(experts, list) else [experts]
     if not experts:
-        raise ValueError("distill: input 'experts' is empty")
+        raise ValueError(f"{stage}: input 'experts' is empty")
     wrong = [f"{e.ref} ({e.kind})" for e in experts if e.kind and e.kind != "expert"]
     if wrong:
-        raise ValueError(f"distill: inputs.experts must be expert artifacts; got {wrong}")
+        raise ValueError(f"{stage}: inputs.experts must be expert artifacts; got {wrong}")
     return experts
 
 

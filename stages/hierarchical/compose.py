@@ -49,6 +49,7 @@ class ComposedPolicy(nn.Module):
         cls, cfg = resolve_class(dict(low))
         self.low = cls(obs, **cfg)
         self.obs_groups = list(obs_groups[obs_set])
+        self.low_layout = {g: int(obs[g].shape[-1]) for g in self.low.obs_groups}  # for the export's inputs
 
     def forward(self, obs: TensorDict, masks: torch.Tensor | None = None, hidden_state: Any = None,
                 stochastic_output: bool = False) -> torch.Tensor:
@@ -120,6 +121,7 @@ def pretrain(ctx, cfg: HighLevelConfig, terrains: dict[str, float], experts, inp
 
     from stages.distill.stage import deterministic_envs
 
+    torch.manual_seed(cfg.seed)
     env, wrapped = make_env(cfg, terrains, experts, inputs, low)
     settings: DistillSettings = cfg.distill
     train_cfg = distill_cfg(settings, cfg.student, [e.spec for e in experts], list(env.world.terrain_names))

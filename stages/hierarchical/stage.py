@@ -35,7 +35,7 @@ class HierarchicalStage(Stage):
         from stages.hierarchical.model import skill_loss
 
         cfg: HierarchicalConfig = self.config
-        inputs = expert_inputs(ctx)
+        inputs = expert_inputs(ctx, self.kind)
         experts = read_experts(inputs)
         k = len(experts)
         specs = [e.spec for e in experts]
