@@ -19,12 +19,14 @@ from orchestrator.context import read_curves, read_params, read_progress, write_
 from orchestrator.display import Display, NullDisplay
 from orchestrator.executors import make_executor
 from orchestrator.plan import Blocked, flat_records, resolve_inputs, stage_key, workdir
-from orchestrator.schema import Pipeline, Stage
+from orchestrator.errors import PipelineError
+from orchestrator.schema import Pipeline, Stage, StageRef
 from orchestrator.worker import StageTask, TaskResult, input_artifact
+from registry.contract import input_kind_error
 from registry.locks import FileLock
 from registry.mirror import flatten_params
 from registry.record import ArtifactRecord
-from registry.store import Registry
+from registry.store import Registry, RegistryError
 from stages.base import STAGE_KINDS
 
 POLL_S = 0.5
@@ -141,6 +143,7 @@ class Engine:
         unknown = set(force) - set(p.stages)
         if unknown:
             raise KeyError(f"--force: no stage {', '.join(sorted(unknown))} in {p.file}")
+        self.check_registry_inputs()
         kind = executor or p.executor.kind
         pool = None
         outcomes: dict[str, StageOutcome] = {}
@@ -222,6 +225,25 @@ class Engine:
         prog = read_progress(workdir(self.registry, r.key))
         if prog:
             self.display.progress(r.stage.id, prog["step"], prog["total"], prog.get("fields", {}))
+
+    def check_registry_inputs(self) -> None:
+        """Every registry ref an input names exists and is a kind that input takes, before any work: a typo in a ref
+        fails with its file:line instead of after hours of the stages before it. (Damage is checked per stage.)"""
+        for sid in self.pipeline.order:
+            st = self.pipeline.stages[sid]
+            for name, value in st.inputs.items():
+                for ref in value if isinstance(value, list) else [value]:
+                    if isinstance(ref, StageRef):
+                        continue
+                    try:
+                        rec = self.registry.resolve(ref)
+                    except RegistryError as e:
+                        raise PipelineError(str(e), st.where.get(name, self.pipeline.file), None,
+                                            f"stages.{sid}.inputs.{name}") from None
+                    wrong = input_kind_error(st.kind, name, rec.ref, rec.kind)
+                    if wrong:
+                        raise PipelineError(wrong, st.where.get(name, self.pipeline.file), None,
+                                            f"stages.{sid}.inputs.{name}")
 
     def _claim(self, ready, pool, force, records, outcomes):
         """Take the stages that fit now: claim each key (another driver may be running it), share free threads."""

@@ -4,6 +4,7 @@ the line and the field path; loading never writes anything."""
 from __future__ import annotations
 
 import importlib
+import math
 import os
 import re
 from pathlib import Path
@@ -15,6 +16,7 @@ from orchestrator.errors import PipelineError, dotted
 from orchestrator.keys import terrain_fingerprint, terrain_names
 from orchestrator.schema import STAGE_ID_PATTERN, InputRef, Pipeline, PipelineSpec, Stage, StageRef
 from orchestrator.yamlsrc import YamlDoc, load_yaml, parse_yaml
+from registry.contract import input_kind_error, output_kind
 from registry.refs import parse_ref
 from stages.base import STAGE_KINDS, config_class
 
@@ -98,6 +100,9 @@ def _inputs(doc: YamlDoc, sid: str, kind: str, raw: dict, declared: dict[str, st
             if not value:
                 raise doc.error((*base, name), f"input {name!r} is an empty list")
             refs = [_parse_input(doc, (*base, name, i), v) for i, v in enumerate(value)]
+            twice = next((r for i, r in enumerate(refs) if r in refs[:i]), None)
+            if twice is not None:
+                raise doc.error((*base, name), f"input {name!r} names {twice} twice")
             out[name] = refs[0] if arity in ("one", "optional") else refs
         else:
             ref = _parse_input(doc, (*base, name), value)
@@ -137,19 +142,30 @@ def _stage(doc: YamlDoc, spec: PipelineSpec, sid: str) -> Stage:
         raise doc.error(("stages", sid, "config"), f"{type(e).__name__}: {e}") from None
     _check_terrains(doc, sid, s.kind, config, s.config, defaults)
     inputs = _inputs(doc, sid, s.kind, s.inputs, getattr(cls, "INPUTS", None))
+    where = {name: f"{doc.file}:{doc.line(('stages', sid, 'inputs', name))}" for name in inputs}
     return Stage(id=sid, kind=s.kind, config=config, inputs=inputs, artifact_name=s.name or spec.name_prefix + sid,
-                 threads=s.threads, raw_config=dict(s.config))
+                 threads=s.threads, raw_config=dict(s.config), where=where)
 
 
 def _check_terrains(doc: YamlDoc, sid: str, kind: str, config, raw: dict, defaults: dict) -> None:
-    """Unknown terrain names fail here, at load time, not when the content key asks for their fingerprints."""
+    """Unknown terrain names and a mix no episode can be drawn from fail here, at load time, not when the content key
+    asks for their fingerprints or the env divides by the weights."""
+    where = ("stages", sid, "config", "terrains") if "terrains" in raw or "terrains" not in defaults \
+        else ("defaults", kind, "terrains")
     for name in terrain_names(config):
         try:
             terrain_fingerprint(name)
         except ValueError as e:  # the catalogue's UnknownTerrainError / TerrainSpecError
-            where = ("stages", sid, "config", "terrains") if "terrains" in raw or "terrains" not in defaults \
-                else ("defaults", kind, "terrains")
             raise doc.error(where, str(e)) from None
+    mix = getattr(config, "terrains", None)
+    if isinstance(mix, dict):
+        for name, weight in mix.items():
+            if not math.isfinite(weight) or weight < 0:
+                raise doc.error((*where, name), f"terrain weight {weight!r}: weights are finite and >= 0")
+        if mix and sum(mix.values()) <= 0:
+            raise doc.error(where, "every terrain weight is 0: nothing to sample episodes from")
+    if mix is not None and not terrain_names(config):
+        raise doc.error(where, "no terrains")
 
 
 def _find_cycle(stages: dict[str, Stage], remaining: set[str]) -> list[str]:
@@ -181,6 +197,12 @@ def _order(doc: YamlDoc, stages: dict[str, Stage]) -> list[str]:
                     if path not in doc.lines:
                         path = ("stages", sid, "inputs", name)
                     raise doc.error(path, f"unknown stage {ref.stage!r} in {ref}")
+                if isinstance(ref, StageRef):
+                    producer = stages[ref.stage]
+                    made = output_kind(producer.kind, producer.config)
+                    wrong = made and input_kind_error(st.kind, name, f"the output of stage {ref.stage!r}", made)
+                    if wrong:
+                        raise doc.error(("stages", sid, "inputs", name), wrong)
     order, done = [], set()
     while len(order) < len(stages):
         ready = [s for s in stages if s not in done and all(u in done for u in stages[s].upstream())]

@@ -12,6 +12,7 @@ from typing import Any
 
 from orchestrator.keys import content_key
 from orchestrator.schema import Pipeline, Stage, StageRef
+from registry.contract import input_kind_error
 from registry.record import ArtifactRecord
 from registry.store import Registry, RegistryError
 
@@ -36,15 +37,20 @@ class StagePlan:
 def resolve_inputs(stage: Stage, registry: Registry, upstream: dict[str, ArtifactRecord]
                    ) -> dict[str, ArtifactRecord | list[ArtifactRecord]]:
     """Input name → registry record(s); registry refs are looked up, `${id}` come from this run."""
-    def one(ref) -> ArtifactRecord:
+    def one(name: str, ref) -> ArtifactRecord:
         if isinstance(ref, StageRef):
             return upstream[ref.stage]
         try:
-            return registry.verified(registry.resolve(ref))
+            rec = registry.verified(registry.resolve(ref))
         except RegistryError as e:  # missing, or damaged (DamagedArtifact)
             raise Blocked(str(e)) from None
+        wrong = input_kind_error(stage.kind, name, rec.ref, rec.kind)
+        if wrong:
+            raise Blocked(wrong)
+        return rec
 
-    return {name: [one(r) for r in v] if isinstance(v, list) else one(v) for name, v in stage.inputs.items()}
+    return {name: [one(name, r) for r in v] if isinstance(v, list) else one(name, v)
+            for name, v in stage.inputs.items()}
 
 
 def stage_key(stage: Stage, inputs: dict[str, ArtifactRecord | list[ArtifactRecord]]) -> str:

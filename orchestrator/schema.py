@@ -89,6 +89,7 @@ class Stage:
     artifact_name: str
     threads: int | None = None
     raw_config: dict[str, Any] = field(default_factory=dict)  # as written in the file (add-terrain copies it)
+    where: dict[str, str] = field(default_factory=dict)  # input name -> "file:line", for errors found after loading
 
     def input_refs(self) -> list[InputRef]:
         out: list[InputRef] = []

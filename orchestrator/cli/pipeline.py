@@ -72,6 +72,7 @@ def run_cmd(file: Path = _FILE,
         return plan_cmd(file, force, as_json, only)
     from orchestrator.display import PROGRESS_ENV, NullDisplay, RichDisplay
     from orchestrator.engine import Engine
+    from orchestrator.errors import PipelineError
     from registry import Registry
 
     try:
@@ -83,6 +84,9 @@ def run_cmd(file: Path = _FILE,
         report = Engine(pipeline, Registry(), display).run(executor=executor, force=split_ids(force))
     except KeyError as e:
         fail(e.args[0])
+    except PipelineError as e:  # a registry ref missing or of the wrong kind: before any work
+        display.close()
+        fail(str(e))
     except ImportError as e:
         fail(f"executor {executor or pipeline.executor.kind}: {e}")
     except KeyboardInterrupt:

@@ -17,6 +17,7 @@ EXPERT_ENV_OBS = tuple(dict.fromkeys(EXPERT_OBS + CRITIC_OBS + ("terrain_id",)))
 class ExpertConfig(StageConfig):
     """PPO on one terrain (or a mix) with elevation-map perception: the paper's expert skill training."""
 
+    INPUTS = {"init_from": "optional"}  # a typo in an input name is a load error, not training from scratch
     REPLACED = ("terrains",)
 
     terrains: dict[str, float] = Field(default_factory=lambda: {"walk": 1.0})

@@ -1,0 +1,99 @@
+"""Hostile pipelines: each is refused when it loads (or, for registry refs, before `run` does any work) with one line
+naming file:line, a non-zero exit, and nothing written."""
+
+from __future__ import annotations
+
+import textwrap
+from pathlib import Path
+
+import pytest
+import test_pipeline_kinds  # noqa: F401 — registers the t_* stage kinds
+from typer.testing import CliRunner
+
+from orchestrator.cli import app
+from orchestrator.engine import Engine
+from orchestrator.errors import PipelineError
+from orchestrator.loader import load_pipeline
+from registry import Registry
+
+ROOT = Path(__file__).resolve().parents[1]
+EXPERT = str(ROOT / "checkpoints" / "lt_expert_walk")
+
+# (what is wrong, the stages block, the line the error must name, words the message must hold)
+HOSTILE = [
+    ("input name typo", """\
+       walk: {kind: expert, config: {iterations: 1}}
+       climb: {kind: expert, config: {iterations: 1}, inputs: {init_frm: "${walk}"}}
+     """, 3, "takes no input 'init_frm'"),
+    ("fine-tuning from an evaluation", """\
+       walk: {kind: import, config: {path: %s}}
+       eval: {kind: evaluate, config: {terrains: [walk]}, inputs: {policies: ["${walk}"]}}
+       tune:
+         kind: finetune
+         inputs: {start: "${eval}"}
+     """ % EXPERT, 6, "takes foundation or finetuned artifacts; the output of stage 'eval' is an evaluation"),
+    ("fine-tuning an expert", """\
+       walk: {kind: import, config: {path: %s}}
+       tune: {kind: finetune, inputs: {start: "${walk}"}}
+     """ % EXPERT, 3, "is an expert"),
+    ("distilling from a student", """\
+       walk: {kind: import, config: {path: %s, kind: foundation}}
+       student: {kind: distill, inputs: {experts: ["${walk}"]}}
+     """ % EXPERT, 3, "takes expert artifacts"),
+    ("negative terrain weight", """\
+       walk:
+         kind: expert
+         config:
+           terrains: {walk: 0.5, climb: -0.5}
+     """, 5, "stages.walk.config.terrains.climb: terrain weight -0.5"),
+    ("all-zero terrain weights", """\
+       walk: {kind: expert, config: {terrains: {walk: 0, climb: 0.0}}}
+     """, 2, "every terrain weight is 0"),
+    ("NaN terrain weight", """\
+       walk: {kind: expert, config: {terrains: {walk: .nan}}}
+     """, 2, "terrain weight nan"),
+    ("no terrains", """\
+       walk: {kind: expert, config: {terrains: {}}}
+     """, 2, "no terrains"),
+    ("the same expert twice", """\
+       walk: {kind: import, config: {path: %s}}
+       student: {kind: distill, inputs: {experts: ["${walk}", "${walk}"]}}
+     """ % EXPERT, 3, "names ${walk} twice"),
+    ("a registry ref that is not a ref", """\
+       tune: {kind: finetune, inputs: {start: "lt_finetune"}}
+     """, 2, "bad input 'lt_finetune'"),
+]
+
+
+@pytest.mark.parametrize("what,stages,line,words", HOSTILE, ids=[h[0] for h in HOSTILE])
+def test_hostile_pipeline_is_refused_with_file_and_line(tmp_path, parkour_home, what, stages, line, words):
+    path = tmp_path / "bad.yaml"
+    path.write_text("stages:\n" + textwrap.indent(textwrap.dedent(stages), "  "))
+    with pytest.raises(PipelineError) as err:
+        load_pipeline(path)
+    message = str(err.value)
+    assert message.startswith(f"{path}:{line}:") and words in message and "\n" not in message
+    result = CliRunner().invoke(app, ["pipeline", "run", str(path)], env={"PARKOUR_HOME": str(parkour_home)})
+    assert result.exit_code == 2 and result.output.count("\n") == 1 and f"{path}:{line}:" in result.output
+    assert not parkour_home.exists()  # nothing written
+
+
+def test_registry_refs_missing_or_of_the_wrong_kind_stop_run_before_any_work(tmp_path, store_home, monkeypatch):
+    monkeypatch.setenv("PARKOUR_CODE_VERSION", "orchestrator-tests")
+    made = tmp_path / "made.yaml"
+    made.write_text('stages:\n  x_expert: {kind: t_expert}\n  x_eval: {kind: t_eval, inputs: {policies: '
+                    '["${x_expert}"]}}\n')
+    assert Engine(load_pipeline(made), Registry()).run().ok
+    before = sorted(p.relative_to(store_home) for p in store_home.rglob("*") if "locks" not in p.parts)
+
+    for ref, line, words in (("nobody@v1", 5, "no artifact nobody@v1"),
+                             ("x_eval@v1", 5, "x_eval@v1 is an evaluation")):
+        path = tmp_path / "uses.yaml"
+        path.write_text(f'stages:\n  first: {{kind: t_expert, config: {{steps: 50}}}}\n  tune:\n'
+                        f'    kind: finetune\n    inputs: {{start: "{ref}"}}\n')
+        result = CliRunner().invoke(app, ["pipeline", "run", str(path)],
+                                    env={"PARKOUR_HOME": str(store_home), "PARKOUR_PLUGINS": "test_pipeline_kinds"})
+        assert result.exit_code == 2, result.output
+        assert f"{path}:{line}: stages.tune.inputs.start:" in result.output and words in result.output
+        after = sorted(p.relative_to(store_home) for p in store_home.rglob("*") if "locks" not in p.parts)
+        assert after == before  # `first` did not run: nothing trained, registered or left in work/
