@@ -101,7 +101,7 @@ class VAEStage(Stage):
 
     def run(self, ctx: StageContext) -> StageOutput:
         cfg: VAEConfig = self.config
-        inputs = expert_inputs(ctx)
+        inputs = expert_inputs(ctx, self.kind)
         experts = read_experts(inputs)
         terrains = cfg.pretrain_terrains or expert_terrains(experts)
         ctx.log_params({"terrains": ",".join(cfg.terrains), "experts": ",".join(e.name for e in experts),
