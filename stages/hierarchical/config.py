@@ -61,10 +61,11 @@ class HighLevelConfig(StageConfig):
         return self
 
     def env_config(self, terrains: dict[str, float], expert_obs: tuple[str, ...] = (),
-                   num_envs: int | None = None) -> EnvConfig:
-        """The high level's groups, the experts' (and `expert_obs` beyond them), the critic's and terrain_id."""
-        groups = tuple(dict.fromkeys(student_env_obs(self.student.model_dump()) + EXPERT_OBS + tuple(expert_obs)
-                                     + CRITIC_OBS + (TERRAIN_GROUP,)))
+                   num_envs: int | None = None, high_level: bool = True) -> EnvConfig:
+        """The high level's groups (unless `high_level` is off: the experts alone act), the experts' (and
+        `expert_obs` beyond them), the critic's and terrain_id."""
+        own = student_env_obs(self.student.model_dump()) if high_level else ()
+        groups = tuple(dict.fromkeys(own + EXPERT_OBS + tuple(expert_obs) + CRITIC_OBS + (TERRAIN_GROUP,)))
         return env_config(self.env, terrains=terrains, num_envs=num_envs or self.num_envs, obs_groups=groups,
                           seed=self.seed)
 

@@ -38,7 +38,9 @@ def train_vae(ctx: StageContext, cfg: VAEConfig, experts, inputs, terrains: dict
 
     s = cfg.vae
     torch.manual_seed(cfg.seed)
-    env = ParkourEnv(cfg.env_config(terrains, tuple(g for e in experts for g in e.spec["obs_groups"])))
+    # no depth rendered: only the experts act here
+    env = ParkourEnv(cfg.env_config(terrains, tuple(g for e in experts for g in e.spec["obs_groups"]),
+                                    high_level=False))
     obs = env.get_observations()
     for a, e in zip(inputs, experts):
         check_layout(e.spec, obs, f"vae: expert {a.ref}", env.actuation)
