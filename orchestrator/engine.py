@@ -173,7 +173,7 @@ class Engine:
                         self.display.event(sid, "blocked", str(e))
                         continue
                     keys[sid] = key = keys.get(sid) or stage_key(st, inputs)
-                    rec = None if sid in force else self.registry.find(key)
+                    rec = None if sid in force else self.registry.find(key, name=st.artifact_name)
                     problem = self.registry.damage(rec, pipeline_file=p.file) if rec is not None else ""
                     if problem:  # not rebuilt behind the user's back: hours at paper scale, and it says why
                         outcomes[sid] = StageOutcome(sid, st.kind, "failed", artifact=rec.ref, key=key, error=problem)
@@ -181,6 +181,7 @@ class Engine:
                         self.display.event(sid, "failed", problem)
                         continue
                     if rec is not None:
+                        rec = self._own_name(st, rec, inputs)
                         records[sid] = rec
                         outcomes[sid] = StageOutcome(sid, st.kind, "cached", artifact=rec.ref, key=key)
                         pending.remove(sid)
@@ -226,6 +227,16 @@ class Engine:
         if prog:
             self.display.progress(r.stage.id, prog["step"], prog["total"], prog.get("fields", {}))
 
+    def _own_name(self, st: Stage, rec: ArtifactRecord, inputs) -> ArtifactRecord:
+        """A cached artifact another pipeline (another name_prefix) registered: shared, and registered under this
+        stage's name too, so this pipeline's report, lineage and refs find it by its own name."""
+        if rec.name == st.artifact_name:
+            return rec
+        linked = self.registry.link(rec, name=st.artifact_name, parents=flat_records(inputs), stage_id=st.id,
+                                    pipeline=self.pipeline.name)
+        self.display.event(st.id, "cached", f"{linked.ref} (the artifact of {rec.ref})")
+        return linked
+
     def check_registry_inputs(self) -> None:
         """Every registry ref an input names exists and is a kind that input takes, before any work: a typo in a ref
         fails with its file:line instead of after hours of the stages before it. (Damage is checked per stage.)"""
@@ -255,9 +266,10 @@ class Engine:
             if not lock.acquire(blocking=False):
                 self.display.event(st.id, "waiting", "another pipeline run is building it")
                 continue
-            rec = None if st.id in force else self.registry.find(key, search_mirror=True)  # finished meanwhile?
-            if rec is not None:
+            rec = None if st.id in force else self.registry.find(key, search_mirror=True, name=st.artifact_name)
+            if rec is not None:  # finished meanwhile
                 lock.release()
+                rec = self._own_name(st, rec, inputs)
                 records[st.id] = rec
                 outcomes[st.id] = StageOutcome(st.id, st.kind, "cached", artifact=rec.ref, key=key)
                 self.display.event(st.id, "cached", rec.ref)

@@ -87,7 +87,7 @@ def plan(pipeline: Pipeline, registry: Registry, force: set[str] | frozenset[str
         except Blocked as e:
             out[sid] = StagePlan(sid, st.kind, "blocked", reason=str(e))
             continue
-        rec = None if sid in force else registry.find(key)
+        rec = None if sid in force else registry.find(key, name=st.artifact_name)
         problem = registry.damage(rec, pipeline_file=pipeline.file) if rec is not None else ""
         if problem:
             out[sid] = StagePlan(sid, st.kind, "blocked", key=key, artifact=rec.ref, reason=problem)

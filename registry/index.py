@@ -95,10 +95,10 @@ class Index:
         rows = self._query("select * from artifacts where name = ? and version = ?", (name, version))
         return self._record(rows[0]) if rows else None
 
-    def find_key(self, content_key: str) -> ArtifactRecord | None:
-        """The newest version made with this content key (a forced rerun adds a newer one)."""
-        rows = self._query("select * from artifacts where content_key = ? order by created desc limit 1",
-                           (content_key,))
+    def find_key(self, content_key: str, name: str = "") -> ArtifactRecord | None:
+        """The newest version made with this content key (a forced rerun adds a newer one), one named `name` first."""
+        rows = self._query("select * from artifacts where content_key = ? order by (name = ?) desc, created desc "
+                           "limit 1", (content_key, name))
         return self._record(rows[0]) if rows else None
 
     def latest_version(self, name: str) -> int | None:

@@ -191,16 +191,25 @@ class MlflowMirror:
             client.finalize_logged_model(model.model_id, "FAILED")
             raise
         client.finalize_logged_model(model.model_id, "READY")
+        version = self.new_version(name, model.model_id, run_id, tags)
+        if run_id and parent_model_ids:  # lineage mirror: the run consumed its parents' models
+            client.log_inputs(run_id, models=[LoggedModelInput(m) for m in parent_model_ids])
+        return version, model.model_id, client.get_logged_model(model.model_id).artifact_location
+
+    def new_version(self, name: str, model_id: str, run_id: str | None, tags: dict[str, str]) -> int:
+        """A version of registered model `name` for an existing LoggedModel (also one another name registered)."""
+        from mlflow.exceptions import MlflowException
+
+        client = self.client
         try:
             client.create_registered_model(name)
         except MlflowException as e:
             if "already exists" not in str(e):
                 raise
-        mv = client.create_model_version(name, source=f"models:/{model.model_id}", run_id=run_id, tags=tags,
-                                         model_id=model.model_id)
-        if run_id and parent_model_ids:  # lineage mirror: the run consumed its parents' models
-            client.log_inputs(run_id, models=[LoggedModelInput(m) for m in parent_model_ids])
-        return int(mv.version), model.model_id, client.get_logged_model(model.model_id).artifact_location
+        tags = {k: v for k, v in tags.items() if len(v) <= _TAG_LIMIT}
+        mv = client.create_model_version(name, source=f"models:/{model_id}", run_id=run_id, tags=tags,
+                                         model_id=model_id)
+        return int(mv.version)
 
     def set_alias(self, name: str, alias: str, version: int) -> None:
         self.client.set_registered_model_alias(name, alias, str(version))

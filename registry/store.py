@@ -61,11 +61,12 @@ class Registry:
             rec.aliases = (*rec.aliases, LATEST)
         return rec
 
-    def find(self, content_key: str, search_mirror: bool = False) -> ArtifactRecord | None:
-        """The newest READY artifact made with this content key, or None. The index answers; MLflow is asked too
-        on a shared server, or with `search_mirror` (the driver does before training: a version registered just
-        before a crash, ahead of its index row, is adopted instead of trained again)."""
-        rec = self.index.find_key(content_key)
+    def find(self, content_key: str, search_mirror: bool = False, name: str = "") -> ArtifactRecord | None:
+        """The newest READY artifact made with this content key, or None; one registered as `name` if there is one.
+        The index answers; MLflow is asked too on a shared server, or with `search_mirror` (the driver does before
+        training: a version registered just before a crash, ahead of its index row, is adopted instead of trained
+        again)."""
+        rec = self.index.find_key(content_key, name)
         if rec is None and (search_mirror or not is_embedded()):
             rec = self._adopt(f"tags.content_key = '{content_key}'")
         return self._with_latest(rec) if rec else None
@@ -160,6 +161,30 @@ class Registry:
                                  created=time.time())
             self.index.insert(rec)
         return self._with_latest(rec)
+
+    def link(self, rec: ArtifactRecord, *, name: str, parents: list[ArtifactRecord], stage_id: str,
+             pipeline: str) -> ArtifactRecord:
+        """Register `rec`'s artifact (same files, same MLflow LoggedModel) as a new version of `name` too: two
+        pipelines whose stages have the same content key share one artifact, and each finds it under its own name
+        (design: name_prefix)."""
+        tags = {"kind": rec.kind, "stage_kind": rec.stage_kind, "stage_id": stage_id, "pipeline": pipeline,
+                "content_key": rec.content_key, "digest": rec.digest, "same_as": rec.ref,
+                "terrains": json.dumps(list(rec.terrains)), "parents": json.dumps([p.ref for p in parents]),
+                "env_spec": json.dumps(rec.env_spec, sort_keys=True)}
+        with self.writing() as mirror:
+            version = mirror.new_version(name, rec.model_id, None, tags) if rec.model_id else \
+                (self.index.latest_version(name) or 0) + 1
+            new = ArtifactRecord(name=name, version=version, kind=rec.kind, content_key=rec.content_key,
+                                 digest=rec.digest, path=rec.path, terrains=rec.terrains, env_spec=dict(rec.env_spec),
+                                 parents=tuple(p.ref for p in parents), metrics=dict(rec.metrics),
+                                 metadata={**rec.metadata, "same_as": rec.ref}, config=dict(rec.config),
+                                 stage_kind=rec.stage_kind, stage_id=stage_id, pipeline=pipeline,
+                                 model_id=rec.model_id, run_id=rec.run_id, created=time.time())
+            files = self.index.manifest(rec.name, rec.version)
+            if files is not None:
+                self.index.set_manifest(name, version, files)
+            self.index.insert(new)
+        return self._with_latest(new)
 
     def promote(self, ref: str | Ref, alias: str) -> ArtifactRecord:
         check_alias(alias)

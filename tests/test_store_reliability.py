@@ -125,3 +125,29 @@ def test_identity_leaves_out_wall_clock_figures(tmp_path):
     assert dir_digest(tmp_path / "fast") == slow
     (tmp_path / "fast" / "config.json").write_text('{"seed": 1}')
     assert dir_digest(tmp_path / "fast") != slow
+
+
+def test_pipelines_with_other_prefixes_share_artifacts_under_their_own_names(tmp_path, store_home, capsys):
+    from orchestrator.cli.eval_cmds import _pipeline_artifacts
+
+    a = write(tmp_path, "name: a\nname_prefix: a_\n" + CHAIN, "a.yaml")
+    b = write(tmp_path, "name: b\nname_prefix: b_\n" + CHAIN + '  evaluate: {kind: t_eval, inputs: {policies: '
+              '["${finetune}"]}}\n', "b.yaml")
+    assert Engine(load_pipeline(a), Registry()).run().ok
+    report = Engine(load_pipeline(b), Registry()).run()
+    assert {o.id: (o.status, o.artifact) for o in report.stages} == {
+        "expert_a": ("cached", "b_expert_a@v1"), "finetune": ("cached", "b_finetune@v1"),
+        "evaluate": ("done", "b_evaluate@v1")}
+    reg = Registry()
+    shared = reg.resolve("b_finetune@v1")
+    assert shared.path == reg.resolve("a_finetune@v1").path and shared.parents == ("b_expert_a@v1",)
+    assert shared.pipeline == "b" and shared.metadata["same_as"] == "a_finetune@v1"
+    assert statuses(plan(load_pipeline(b), reg)) == {"expert_a": "cached", "finetune": "cached", "evaluate": "cached"}
+    assert reg.lineage("b_evaluate@v1")["parents"][0]["parents"][0]["ref"] == "b_expert_a@v1"
+
+    # the report lists each stage under this pipeline's names, and names a stage that has no artifact
+    found, _ = _pipeline_artifacts(str(b))
+    assert [n for n, _, _ in found] == ["b_expert_a", "b_finetune", "b_evaluate"]
+    longer = write(tmp_path, b.read_text() + '  more: {kind: t_finetune, inputs: {start: "${finetune}"}}\n', "c.yaml")
+    found, _ = _pipeline_artifacts(str(longer))
+    assert len(found) == 3 and "report: stage more has no artifact (run: not cached)" in capsys.readouterr().err
