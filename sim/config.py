@@ -7,36 +7,15 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from sim.layout import CRITIC_OBS, EXPERT_OBS, GROUPS
+from sim.rewards import PAPER_REWARDS
 
 
 class FrozenModel(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
 
-# Table 2 of the paper, name -> weight. Not in Table 2, kept at 0 unless a laptop-scale config switches them on: the
-# exploration terms `move_to_target` (Rudin et al. 2022, the position-command paper the experts follow) and
-# `velocity_to_target` (the same direction in legged_gym's velocity-tracking kernel).
-PAPER_REWARDS: dict[str, float] = {
-    "track_position": 10.0,
-    "track_heading": 5.0,
-    "joint_velocity": -1e-3,
-    "torque": -1e-5,
-    "joint_velocity_limit": -1.0,
-    "torque_limit": -0.2,
-    "base_acceleration": -1e-3,
-    "feet_acceleration": -2e-3,
-    "action_rate": -1e-2,
-    "feet_force": -1e-5,
-    "dont_wait": -1.0,
-    "stand_at_target": -0.5,
-    "collision": -1.0,
-    "termination": -2e3,
-    "move_to_target": 0.0,
-    "velocity_to_target": 0.0,
-}
-
-
 class RewardConfig(FrozenModel):
+    # Table 2's weights, as each term's definition records them (sim/rewards.py, `@term`); overriding one keeps the rest
     weights: dict[str, float] = Field(default_factory=lambda: dict(PAPER_REWARDS))
     scale_by_dt: bool = True  # legged_gym convention: a weight is per second of simulated time
     tracking_window_s: float = 1.0  # the 1{t* < 1} of Table 2
@@ -59,7 +38,7 @@ class RewardConfig(FrozenModel):
     only_positive: bool = False
     # terms added after that clip (legged_gym adds the termination penalty there). A task penalty inside the clip
     # vanishes whenever the clipped total is 0: `dont_wait` then costs a robot that stands short of the target
-    # nothing until the final second (the laptop walk expert stopped 0.8 m short, docs/results.md).
+    # nothing until the final second (a walk expert learnt to stop 0.8 m short).
     unclipped: tuple[str, ...] = ("termination",)
 
     @field_validator("unclipped")
@@ -170,7 +149,7 @@ class EnvConfig(FrozenModel):
     obs_groups: tuple[str, ...] = tuple(dict.fromkeys(EXPERT_OBS + CRITIC_OBS + ("terrain_id",)))
     decimation: int = 4
     # ANYmal-D's joint PD (legged_gym's 80 / 2 by default). Stiffer gains keep an untrained, flailing policy on its
-    # feet far more often (measured in docs/results.md), which matters at laptop-scale sample budgets.
+    # feet far more often (150 / 4: 5x fewer falls under random actions), which matters at small sample budgets.
     pd_stiffness: float = Field(80.0, gt=0)
     pd_damping: float = Field(2.0, ge=0)
     episode_margin_s: float = 1.0  # episode = goal time t* + margin, so the final-second reward can be earned

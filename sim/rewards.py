@@ -1,18 +1,27 @@
 """Reward terms of the paper's Table 2, each a function of one step's `RewardInputs`, named as in the table.
 
-The env multiplies each term by its weight (and dt, legged_gym's convention) and logs every term separately.
+Each term is one entry: the `@term` decorator records its name (the function's), its Table-2 weight and its group;
+`TERMS`, `PAPER_REWARDS` (the default `rewards.weights`) and the groups are read from those entries. The env
+multiplies each term by its weight (and dt, legged_gym's convention) and logs every term separately. Torch- and
+MuJoCo-free, so `sim.config` can take the weights from here.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
+from typing import TYPE_CHECKING, Callable, Literal
 
 import numpy as np
 
-from sim.backend import State
-from sim.config import RewardConfig
 from sim.math import wrap_angle
+
+if TYPE_CHECKING:
+    from sim.backend import State
+    from sim.config import RewardConfig
+
+# task terms count in full; regularizers (motion quality) start at `penalty_start_scale` of their weight and grow to
+# it as shaping fades; exploration terms fade out (RewardConfig)
+Group = Literal["task", "regularizer", "exploration"]
 
 
 @dataclass
@@ -35,6 +44,30 @@ class RewardInputs:
     shaping_progress: float = 0.0  # 0 -> 1: exploration fades out, penalties come in (RewardConfig)
 
 
+@dataclass(frozen=True)
+class Term:
+    name: str
+    func: Callable[[RewardInputs], np.ndarray]
+    paper_weight: float  # Table 2's; 0 for a term that is not in it (off unless a config sets a weight)
+    group: Group
+
+
+REGISTRY: dict[str, Term] = {}  # in definition order, which is the order the terms are summed in
+
+
+def term(weight: float, group: Group = "task") -> Callable[[Callable], Callable]:
+    """Register the decorated function as a reward term named after it."""
+    if group not in ("task", "regularizer", "exploration"):
+        raise ValueError(f"reward term group {group!r}: task, regularizer or exploration")
+
+    def register(func: Callable[[RewardInputs], np.ndarray]) -> Callable[[RewardInputs], np.ndarray]:
+        if func.__name__ in REGISTRY:
+            raise ValueError(f"reward term {func.__name__!r} is defined twice")
+        REGISTRY[func.__name__] = Term(func.__name__, func, float(weight), group)
+        return func
+    return register
+
+
 def _distance(x: RewardInputs) -> np.ndarray:
     return np.linalg.norm(x.state.base_pos[:, :2] - x.target_pos[:, :2], axis=1)
 
@@ -43,65 +76,80 @@ def _in_window(x: RewardInputs) -> np.ndarray:
     return (x.time_left < x.cfg.tracking_window_s).astype(np.float64)
 
 
+@term(10.0)
 def track_position(x: RewardInputs) -> np.ndarray:
     return _in_window(x) * (1.0 - 0.5 * _distance(x))
 
 
+@term(5.0)
 def track_heading(x: RewardInputs) -> np.ndarray:
     return _in_window(x) * (1.0 - 0.5 * np.abs(wrap_angle(x.heading - x.target_heading)))
 
 
+@term(-1e-3, "regularizer")
 def joint_velocity(x: RewardInputs) -> np.ndarray:
     return np.sum(x.state.joint_vel ** 2, axis=1)
 
 
+@term(-1e-5, "regularizer")
 def torque(x: RewardInputs) -> np.ndarray:
     return np.sum(x.state.torque ** 2, axis=1)
 
 
+@term(-1.0, "regularizer")
 def joint_velocity_limit(x: RewardInputs) -> np.ndarray:
     return np.sum(np.maximum(np.abs(x.state.joint_vel) - x.velocity_limit, 0.0), axis=1)
 
 
+@term(-0.2, "regularizer")
 def torque_limit(x: RewardInputs) -> np.ndarray:
     # The applied torque is clipped by the actuator, so the PD demand is what can exceed the limit.
     return np.sum(np.maximum(np.abs(x.state.torque_desired) - x.effort_limit, 0.0), axis=1)
 
 
+@term(-1e-3, "regularizer")
 def base_acceleration(x: RewardInputs) -> np.ndarray:
     dv = (x.state.lin_vel_b - x.prev.lin_vel_b) / x.dt
     dw = (x.state.ang_vel_b - x.prev.ang_vel_b) / x.dt
     return np.sum(dv ** 2, axis=1) + 0.02 * np.sum(dw ** 2, axis=1)
 
 
+@term(-2e-3, "regularizer")
 def feet_acceleration(x: RewardInputs) -> np.ndarray:
     return np.sum(np.linalg.norm((x.state.foot_vel - x.prev.foot_vel) / x.dt, axis=-1), axis=1)
 
 
+@term(-1e-2, "regularizer")
 def action_rate(x: RewardInputs) -> np.ndarray:
     return np.sum((x.targets - x.prev_targets) ** 2, axis=1)
 
 
+@term(-1e-5, "regularizer")
 def feet_force(x: RewardInputs) -> np.ndarray:
     return np.sum(np.maximum(x.state.foot_force - x.cfg.feet_force_threshold, 0.0) ** 2, axis=1)
 
 
+@term(-1.0)
 def dont_wait(x: RewardInputs) -> np.ndarray:
     return (np.linalg.norm(x.state.lin_vel_b, axis=1) < x.cfg.dont_wait_speed).astype(np.float64)
 
 
+@term(-0.5)
 def stand_at_target(x: RewardInputs) -> np.ndarray:
     return x.at_target * np.linalg.norm(x.state.joint_pos - x.default_pose, axis=1)
 
 
+@term(-1.0, "regularizer")
 def collision(x: RewardInputs) -> np.ndarray:
     return x.state.collision.astype(np.float64)
 
 
+@term(-2e3)
 def termination(x: RewardInputs) -> np.ndarray:
     return x.terminated.astype(np.float64)
 
 
+@term(0.0, "exploration")
 def move_to_target(x: RewardInputs) -> np.ndarray:
     """Exploration term (Rudin et al. 2022): cosine between base velocity and the direction to the target."""
     to_target = x.target_pos[:, :2] - x.state.base_pos[:, :2]
@@ -111,6 +159,7 @@ def move_to_target(x: RewardInputs) -> np.ndarray:
     return np.where(far, cos * np.minimum(np.linalg.norm(v, axis=1), 1.0), 0.0)
 
 
+@term(0.0, "exploration")
 def velocity_to_target(x: RewardInputs) -> np.ndarray:
     """Exploration term in legged_gym's velocity-tracking form: exp(-|v_xy - v*|^2 / sigma^2), v* pointing at the
     target at the course speed (zero once there). Unlike `move_to_target` it pays something for standing, so a fall
@@ -125,17 +174,14 @@ def velocity_to_target(x: RewardInputs) -> np.ndarray:
     return np.exp(-err / x.cfg.velocity_sigma ** 2)
 
 
-TERMS: dict[str, Callable[[RewardInputs], np.ndarray]] = {f.__name__: f for f in (
-    track_position, track_heading, joint_velocity, torque, joint_velocity_limit, torque_limit, base_acceleration,
-    feet_acceleration, action_rate, feet_force, dont_wait, stand_at_target, collision, termination, move_to_target,
-    velocity_to_target)}
-
-
-EXPLORATION = ("move_to_target", "velocity_to_target")
-# motion-quality penalties (RewardConfig.penalty_start_scale); the task terms (tracking, don't wait, stand at target,
-# termination) always count in full
-REGULARIZERS = ("joint_velocity", "torque", "joint_velocity_limit", "torque_limit", "base_acceleration",
-                "feet_acceleration", "action_rate", "feet_force", "collision")
+# Views of the entries above, for the config (default weights, known names) and the logs.
+TERMS: dict[str, Callable[[RewardInputs], np.ndarray]] = {n: e.func for n, e in REGISTRY.items()}
+# Table 2 of the paper, name -> weight. Not in Table 2, kept at 0 unless a config switches them on: the exploration
+# terms `move_to_target` (Rudin et al. 2022, the position-command paper the experts follow) and `velocity_to_target`
+# (the same direction in legged_gym's velocity-tracking kernel).
+PAPER_REWARDS: dict[str, float] = {n: e.paper_weight for n, e in REGISTRY.items()}
+EXPLORATION = tuple(n for n, e in REGISTRY.items() if e.group == "exploration")
+REGULARIZERS = tuple(n for n, e in REGISTRY.items() if e.group == "regularizer")
 
 
 def compute(x: RewardInputs) -> tuple[np.ndarray, dict[str, np.ndarray]]:
@@ -147,10 +193,11 @@ def compute(x: RewardInputs) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     for name, weight in x.cfg.weights.items():
         if weight == 0.0:
             continue
-        value = weight * scale * TERMS[name](x)
-        if name in EXPLORATION:
+        entry = REGISTRY[name]
+        value = weight * scale * entry.func(x)
+        if entry.group == "exploration":
             value = value * (1.0 - p)
-        elif name in REGULARIZERS:  # grow to their full weight as shaping fades
+        elif entry.group == "regularizer":  # grow to their full weight as shaping fades
             value = value * (start + (1.0 - start) * p)
         terms[name] = value
         if name not in x.cfg.unclipped:

@@ -75,3 +75,32 @@ def test_parkour_home_is_resolved_in_one_place(monkeypatch, tmp_path):
         assert catalogue.terrains_home() == expected / "terrains"
         assert registry_home.artifact_root() == expected / "artifacts"
     assert _defining(r"environ(\.get\(|\[)\s*[\"']PARKOUR_HOME") == ["terrains/home.py"]
+
+
+TABLE_2 = {"track_position": 10.0, "track_heading": 5.0, "joint_velocity": -1e-3, "torque": -1e-5,
+           "joint_velocity_limit": -1.0, "torque_limit": -0.2, "base_acceleration": -1e-3, "feet_acceleration": -2e-3,
+           "action_rate": -1e-2, "feet_force": -1e-5, "dont_wait": -1.0, "stand_at_target": -0.5, "collision": -1.0,
+           "termination": -2e3}
+
+
+def test_a_reward_term_is_one_entry():
+    import inspect
+
+    import pytest
+
+    from sim import config, rewards
+
+    assert config.PAPER_REWARDS is rewards.PAPER_REWARDS  # the config reads the entries, no copy of its own
+    assert config.RewardConfig().weights == rewards.PAPER_REWARDS
+    assert {n: w for n, w in rewards.PAPER_REWARDS.items() if n in TABLE_2} == TABLE_2
+    assert {n for n, w in rewards.PAPER_REWARDS.items() if n not in TABLE_2} == set(rewards.EXPLORATION)
+    assert all(rewards.PAPER_REWARDS[n] == 0.0 for n in rewards.EXPLORATION)  # not in Table 2: off by default
+    for name, entry in rewards.REGISTRY.items():
+        assert rewards.TERMS[name] is entry.func is getattr(rewards, name)
+    # every public function of one step's inputs is a registered term
+    funcs = [n for n, f in vars(rewards).items() if inspect.isfunction(f) and f.__module__ == rewards.__name__
+             and not n.startswith("_") and list(inspect.signature(f).parameters) == ["x"]]
+    assert set(funcs) - {"compute"} == set(rewards.REGISTRY)
+    with pytest.raises(ValueError, match="defined twice"):
+        rewards.term(1.0)(rewards.torque)
+    assert _defining(r"[\"']track_position[\"']\s*:\s*10") == []  # no weight table beside the entries
