@@ -1,8 +1,8 @@
 """Robot spec (pydantic) and the ANYmal-D-class MJCF built from it.
 
 The env only reads a `RobotSpec`: joint names, default pose, gains, limits, the foot and knee/shank geoms and the
-camera mounts. `anymal_d()` generates a primitive-geom model from the public figures (docs/design.md §5); any other MJCF
-robot works by filling a spec with its names (`RobotSpec(mjcf=..., ...)`), no code changes.
+camera mounts. `anymal_d()` generates a primitive-geom model from the public figures (docs/design.md §5); any
+other MJCF robot works by filling a spec with its names (`RobotSpec(mjcf=..., ...)`), no code changes.
 """
 
 from __future__ import annotations

@@ -67,7 +67,9 @@ def depth_demo(terrain: str = typer.Option(..., "--terrain", help="Catalogue ter
     each noise-model step."""
     import numpy as np
 
-    from sim.sensors.depth import ANYMAL_D_MOUNTS, DepthCameras, yaw_quat
+    from sim.math import yaw_quat
+    from sim.robot import anymal_d
+    from sim.sensors.depth import DepthCameras
     from sim.sensors.noise import DepthNoiseConfig, DepthNoiseModel
     from sim.sensors.raycast import RayCaster
     from terrains.mesh import surface_at, tile_mesh
@@ -82,7 +84,7 @@ def depth_demo(terrain: str = typer.Option(..., "--terrain", help="Catalogue ter
         pos = np.c_[xy, surface_at(tile.heights, tile.boxes, xy, tile.size, tile.resolution) + BASE_HEIGHT]
         yaw = 0.0
     quat = yaw_quat(np.array([yaw]))
-    cams = DepthCameras(caster, ANYMAL_D_MOUNTS)
+    cams = DepthCameras(caster, anymal_d().cameras)  # the mounts training renders (the robot spec)
     cfg = DepthNoiseConfig()
     noise = DepthNoiseModel(cfg, 1, cams.num_cams, np.random.default_rng(seed))
     steps = noise.steps(cams.render(pos, quat))
@@ -105,7 +107,9 @@ def depth_bench(terrain: str = typer.Option("walk", "--terrain"),
 
     import numpy as np
 
-    from sim.sensors.depth import ANYMAL_D_MOUNTS, DepthCameras, yaw_quat
+    from sim.math import yaw_quat
+    from sim.robot import anymal_d
+    from sim.sensors.depth import DepthCameras
     from sim.sensors.noise import DepthNoiseConfig, DepthNoiseModel
     from sim.sensors.raycast import RayCaster
     from terrains.mesh import surface_at, tile_mesh
@@ -114,7 +118,7 @@ def depth_bench(terrain: str = typer.Option("walk", "--terrain"),
     tile = _tile(terrain, difficulty, rng)
     mesh = tile_mesh(tile)
     caster = RayCaster(mesh, num_threads=threads)
-    cams = DepthCameras(caster, ANYMAL_D_MOUNTS)
+    cams = DepthCameras(caster, anymal_d().cameras)  # the mounts training renders (the robot spec)
     half = tile.size / 2 - 1.0
     for n in num_envs:
         xy = rng.uniform(-half, half, (n, 2))

@@ -2,16 +2,16 @@
 
 Camera frame (`sim.robot.CameraMount`): x along the optical axis, y left, z up (the base frame's convention), so a
 mount with zero pitch and yaw looks straight ahead. Image row 0 is the top, column 0 the left edge (the stereo blind
-spot of a D435 is on the left). Pixels hold z-depth (distance along the optical axis), as a RealSense reports it, not ray length.
-The robot's own legs are not in the scene (as in Isaac Lab's ray-cast camera).
+spot of a D435 is on the left). Pixels hold z-depth (distance along the optical axis), as a RealSense reports it,
+not ray length. The robot's own legs are not in the scene (as in Isaac Lab's ray-cast camera).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from sim.math import quat_to_mat, yaw_quat  # noqa: F401 — yaw_quat: the depth demo's import
-from sim.robot import ANYMAL_D_MOUNTS, CameraMount  # noqa: F401 — the robot spec's mounts, defined once there
+from sim.math import quat_to_mat
+from sim.robot import ANYMAL_D_MOUNTS, CameraMount  # noqa: F401 — the robot spec's, re-exported
 from sim.sensors.raycast import RayCaster
 
 
