@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-slow install bench clean
+.PHONY: demo test test-slow install bench clean results
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PY) -m venv $(VENV) || python3 -m venv $(VENV)
@@ -19,6 +19,10 @@ demo: $(STAMP)
 	$(BIN)/parkour pipeline run pipelines/demo.yaml
 	$(BIN)/parkour report pipelines/demo.yaml --out reports/demo
 	$(BIN)/parkour registry list
+
+# the current matrix of the committed checkpoints (checkpoints/matrix.yaml) into docs/results.md (~20 min, 2 cores)
+results: $(STAMP)
+	$(BIN)/parkour results --spec checkpoints/matrix.yaml --into docs/results.md
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

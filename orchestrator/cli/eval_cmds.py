@@ -214,6 +214,7 @@ def results_cmd(spec: Path = typer.Option(Path("checkpoints/matrix.yaml"), "--sp
     """The current success matrix of the committed checkpoints in Table 3's layout, every cell with its interval,
     written into the results page with the command, date and machine. Finished cells are kept under
     $PARKOUR_HOME/results, so an interrupted run resumes."""
+    import json
     import time
     from datetime import datetime, timezone
 
@@ -236,9 +237,13 @@ def results_cmd(spec: Path = typer.Option(Path("checkpoints/matrix.yaml"), "--sp
     found = SuccessMatrix.from_json((out.path / "matrix.json").read_text())
     matrix = SuccessMatrix(list(found.cells.values()), policies=found.policies, terrains=s.terrains,
                            column_groups=s.groups)
+    # the time of every run that worked on this matrix (a resumed run adds to the interrupted one's)
+    spent = wd / "seconds.json"
+    total = (json.loads(spent.read_text()) if spent.exists() else 0.0) + time.monotonic() - t0
+    spent.write_text(json.dumps(total))
     command = "make results" if episodes is None else f"parkour results --episodes {episodes}"
     text = section(s, matrix, command=command, date=datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
-                   seconds=time.monotonic() - t0, cores=threads, tiles=cfg.num_tiles)
+                   seconds=total, cores=threads, tiles=cfg.num_tiles)
     write_between_markers(into, text)
     typer.echo(matrix.to_markdown(), nl=False)
     typer.echo(f"results: {into} ({time.monotonic() - t0:.0f} s)")

@@ -120,12 +120,11 @@ class _Matrix:
                     self.counted += r.episodes
                     if self.on_cell:
                         self.on_cell(p, terrain, rec)
-        with self.lock:
-            if self.progress:
-                done = list(self.results.values())
-                self.progress(len(done), self.total, {
-                    "success": float(np.mean([c.success_rate for c in done])),
-                    "episodes_per_s": self.counted / max(time.monotonic() - self.t0, 1e-9)})
+                if self.progress:  # after every turn: cells done / total
+                    done = list(self.results.values())
+                    self.progress(len(done), self.total, {
+                        "success": float(np.mean([c.success_rate for c in done])),
+                        "episodes_per_s": self.counted / max(time.monotonic() - self.t0, 1e-9)})
 
 
 def evaluate_matrix(cfg: EvaluateConfig, policies: list[EvalPolicy], store: CellStore, *, threads: int = 1,

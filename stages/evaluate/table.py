@@ -57,9 +57,13 @@ class Cell:
 
 
 class SuccessMatrix:
-    def __init__(self, cells: list[Cell], policies: list[str] | None = None, terrains: list[str] | None = None):
+    def __init__(self, cells: list[Cell], policies: list[str] | None = None, terrains: list[str] | None = None,
+                 column_groups: dict[str, str] | None = None):
         self.cells = {(c.policy, c.terrain): c for c in cells}
         self.policies = policies or list(dict.fromkeys(c.policy for c in cells))
+        # policy -> the group its column belongs to (Table 3's experts / foundation / fine-tuned, or a pipeline's
+        # imported / trained here): shown as a row under the header
+        self.column_groups = dict(column_groups or {})
         given = terrains or list(dict.fromkeys(c.terrain for c in cells))
         self.groups = [[t for t in g if t in given] for g in TABLE3_GROUPS]
         rest = [t for t in given if not any(t in g for g in TABLE3_GROUPS)]
@@ -101,6 +105,9 @@ class SuccessMatrix:
     def to_markdown(self) -> str:
         lines = ["| Terrain | " + " | ".join(self.policies) + " |",
                  "|---|" + "---:|" * len(self.policies)]
+        if self.column_groups:
+            lines.append("| *policy* | " + " | ".join(f"*{self.column_groups.get(p, '')}*" for p in self.policies)
+                         + " |")
         for gi, group in enumerate(self.groups):
             if gi:  # the paper's \midrule between row groups
                 lines.append("| | " + " | ".join("" for _ in self.policies) + " |")
