@@ -240,3 +240,61 @@ def test_onnx_export_holds_the_low_level_and_matches_the_live_policy(which, requ
         feed = {n: obs[n].numpy() for n in names[:-2]} | {"h": h.numpy(), "c": c.numpy()}
         actions, _, h, c = (torch.as_tensor(x) for x in session.run(None, feed))
         torch.testing.assert_close(actions, want, atol=1e-5, rtol=1e-5)
+
+
+# --- the pipelines ----------------------------------------------------------------------------------------------------
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_the_smoke_pipeline_trains_and_evaluates_both_baselines_on_its_experts():
+    from orchestrator.loader import load_pipeline
+
+    p = load_pipeline(ROOT / "tests" / "fixtures" / "smoke.yaml")
+    experts = {s for s in p.order if p.stages[s].kind == "expert"}
+    for kind in ("hierarchical", "vae"):
+        stage = next(s for s in p.stages.values() if s.kind == kind)
+        assert {r.stage for r in stage.inputs["experts"]} == experts
+        assert stage.config.iterations <= 2 and stage.config.num_envs <= 8  # a couple of iterations each
+    evaluate = next(s for s in p.stages.values() if s.kind == "evaluate")
+    assert {"hierarchical", "vae"} <= set(evaluate.upstream())
+
+
+def test_baselines_pipeline_gives_every_method_both_starts_the_same_experts_and_budget():
+    from orchestrator.loader import load_pipeline
+
+    p = load_pipeline(ROOT / "pipelines" / "baselines.yaml")
+    kinds = {s.id: s.kind for s in p.stages.values()}
+    arms = {"hier_pre": True, "hier_scratch": False, "vae_pre": True, "vae_scratch": False}
+    imports = {s for s, k in kinds.items() if k == "import"}
+    for sid, pre in arms.items():
+        st = p.stages[sid]
+        assert {r.stage for r in st.inputs["experts"]} == imports and st.config.pretrain is pre
+    distill, finetune = p.stages["distill"], p.stages["finetune"]
+    assert {r.stage for r in distill.inputs["experts"]} == imports and finetune.upstream() == ["distill"]
+    assert p.stages["rl_scratch"].upstream() == ["rl_init"] and p.stages["rl_init"].config.iterations == 1
+    rl = {sid: p.stages[sid].config.critic_warmup_iterations + p.stages[sid].config.iterations
+          for sid in [*arms, "finetune", "rl_scratch"]}
+    assert len(set(rl.values())) == 1, rl  # one RL budget
+    pre = {p.stages[s].config.pretrain_iterations for s in ("hier_pre", "vae_pre")} | {distill.config.iterations}
+    assert len(pre) == 1  # one pre-training budget
+    mix = {s: dict(p.stages[s].config.terrains) for s in [*arms, "finetune", "rl_scratch"]}
+    assert len({json.dumps(m, sort_keys=True) for m in mix.values()}) == 1  # one fine-tuning mix
+    evals = [s for s in p.stages.values() if s.kind == "evaluate"]
+    assert sorted(e.config.difficulty for e in evals) == [0.5, 1.0]
+    assert all(set(e.upstream()) >= {*arms, "finetune", "rl_scratch"} for e in evals)
+
+
+@pytest.mark.slow
+def test_the_smoke_pipeline_runs(store_home):
+    from orchestrator.engine import Engine
+    from orchestrator.loader import load_pipeline
+    from registry import Registry
+
+    report = Engine(load_pipeline(ROOT / "tests" / "fixtures" / "smoke.yaml"), Registry()).run()
+    assert report.ok, [(o.id, o.status) for o in report.stages]
+    reg = Registry()
+    for kind in ("hierarchical", "vae"):
+        rec = reg.resolve(f"smoke_{kind}@latest")
+        assert rec.kind == kind and sorted(rec.parents) == sorted(
+            reg.resolve(f"smoke_expert_{t}@latest").ref for t in ("walk", "climb", "low_wall"))
