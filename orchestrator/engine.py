@@ -17,13 +17,14 @@ from typing import Any
 
 from orchestrator.context import read_curves, read_params, read_progress, write_json_atomic
 from orchestrator.display import Display, NullDisplay
+from orchestrator.errors import PipelineError
 from orchestrator.executors import make_executor
 from orchestrator.plan import Blocked, flat_records, resolve_inputs, stage_key, workdir
-from orchestrator.errors import PipelineError
 from orchestrator.schema import Pipeline, Stage, StageRef
 from orchestrator.worker import StageTask, TaskResult, input_artifact
 from registry.contract import input_kind_error
-from registry.locks import FileLock
+from registry.gc import DRIVER_TAG, driver_id
+from registry.locks import FileLock, is_locked
 from registry.mirror import flatten_params
 from registry.record import ArtifactRecord
 from registry.store import Registry, RegistryError
@@ -81,8 +82,12 @@ class Engine:
         with self.registry.writing() as m:
             if self._pipeline_run is None:
                 self._pipeline_run = m.start_run(self.pipeline.name, self.pipeline.name,
-                                                 tags={"parkour.pipeline": self.pipeline.file},
+                                                 tags={"parkour.pipeline": self.pipeline.file,
+                                                       DRIVER_TAG: driver_id()},
                                                  params={"file": self.pipeline.file})
+            for stale in m.client.search_runs([m.experiment_id(self.pipeline.name)], "attributes.status = 'RUNNING' "
+                                              f"and tags.`parkour.content_key` = '{key}'"):
+                m.end_run(stale.info.run_id, "KILLED")  # an earlier attempt whose driver died: we hold the claim
             return m.start_run(self.pipeline.name, st.id, parent_run_id=self._pipeline_run,
                                tags={"parkour.stage_kind": st.kind, "parkour.content_key": key,
                                      "parkour.num_threads": str(task.num_threads)},
@@ -181,6 +186,7 @@ class Engine:
                         self.display.event(sid, "failed", problem)
                         continue
                     if rec is not None:
+                        self._drop_leftover_workdir(key)
                         rec = self._own_name(st, rec, inputs)
                         records[sid] = rec
                         outcomes[sid] = StageOutcome(sid, st.kind, "cached", artifact=rec.ref, key=key)
@@ -226,6 +232,12 @@ class Engine:
         prog = read_progress(workdir(self.registry, r.key))
         if prog:
             self.display.progress(r.stage.id, prog["step"], prog["total"], prog.get("fields", {}))
+
+    def _drop_leftover_workdir(self, key: str) -> None:
+        """A registered stage's work directory (the driver died between registering and cleaning up)."""
+        wd = workdir(self.registry, key)
+        if wd.is_dir() and not is_locked(self.registry.home / "locks" / f"{key}.lock"):
+            shutil.rmtree(wd, ignore_errors=True)
 
     def _own_name(self, st: Stage, rec: ArtifactRecord, inputs) -> ArtifactRecord:
         """A cached artifact another pipeline (another name_prefix) registered: shared, and registered under this

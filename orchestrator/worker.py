@@ -75,6 +75,8 @@ def _watch_parent() -> None:
 
 
 def _prepare(workdir: Path, fresh: bool) -> None:
+    for tmp in workdir.rglob("*.tmp"):  # an atomic write a kill or a full disk cut short; we hold the run lock
+        tmp.unlink(missing_ok=True)
     if fresh:
         for p in workdir.iterdir():
             if p.name not in KEEP_ON_FRESH:

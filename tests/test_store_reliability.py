@@ -151,3 +151,67 @@ def test_pipelines_with_other_prefixes_share_artifacts_under_their_own_names(tmp
     longer = write(tmp_path, b.read_text() + '  more: {kind: t_finetune, inputs: {start: "${finetune}"}}\n', "c.yaml")
     found, _ = _pipeline_artifacts(str(longer))
     assert len(found) == 3 and "report: stage more has no artifact (run: not cached)" in capsys.readouterr().err
+
+
+def test_debris_of_crashes_is_cleaned_by_a_rerun_and_by_gc(tmp_path, store_home):
+    import json
+    import socket
+    import subprocess
+    import sys
+
+    from mlflow import MlflowClient
+
+    from registry.gc import DRIVER_TAG
+
+    path = write(tmp_path, CHAIN)
+    assert Engine(load_pipeline(path), Registry()).run().ok
+    reg = Registry()
+    expert = reg.resolve("expert_a@v1")
+    client = MlflowClient(tracking_uri=reg.tracking_uri)
+    exp = client.get_experiment_by_name("p").experiment_id
+
+    # a registered stage's work dir left behind; a later stage's stale RUNNING run from a dead driver
+    leftover = store_home / "work" / expert.content_key
+    (leftover / "output").mkdir(parents=True)
+    longer = write(tmp_path, CHAIN + '  again: {kind: t_finetune, inputs: {start: "${finetune}"}}\n', "q.yaml")
+    stale = client.create_run(exp, run_name="again", tags={"parkour.content_key": "not-yet-known"}).info.run_id
+    report = Engine(load_pipeline(longer), Registry()).run()
+    assert report.ok and not leftover.exists()
+    again = Registry().resolve("again@v1")
+    dead_same_key = client.create_run(client.get_experiment_by_name("q").experiment_id, run_name="again",
+                                      tags={"parkour.content_key": again.content_key})
+    Engine(load_pipeline(longer), Registry()).run(force={"again"})
+    assert client.get_run(dead_same_key.info.run_id).info.status == "KILLED"  # the rerun closed its dead attempt
+
+    # what gc finds: a dead driver's pipeline run, a model that never became a version, an interrupted write,
+    # and an unfinished stage's checkpoint (kept)
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    ghost = client.create_run(exp, run_name="p", tags={DRIVER_TAG: f"{socket.gethostname()}:{dead.stdout.strip()}"})
+    pending = client.create_logged_model(exp, name="expert_a")
+    (tmp_path / "half").mkdir()
+    (tmp_path / "half" / "policy.json").write_text("{")
+    client.log_model_artifacts(pending.model_id, str(tmp_path / "half"))
+    unfinished = store_home / "work" / "0123456789abcdef01234567"
+    unfinished.mkdir()
+    (unfinished / "checkpoint.pt").write_text("step 3")
+    (unfinished / "checkpoint.tmp").write_text("cut sh")
+
+    dry = invoke(store_home, "registry", "gc", "--dry-run", "--json")
+    assert dry.exit_code == 0, dry.output
+    found = json.loads(dry.output)
+    assert any(pending.model_id in r for r in found["removed"]) and any(ghost.info.run_id in r for r in found["removed"])
+    assert any("checkpoint.tmp" in r for r in found["removed"]) and any("resumable" in k for k in found["kept"])
+    assert any(stale in r for r in found["removed"])  # RUNNING, and no driver holds its key
+    assert (unfinished / "checkpoint.tmp").exists() and client.get_run(ghost.info.run_id).info.status == "RUNNING"
+
+    done = invoke(store_home, "registry", "gc")
+    assert done.exit_code == 0, done.output
+    assert client.get_run(ghost.info.run_id).info.status == "KILLED"
+    assert client.get_run(stale).info.status == "KILLED"
+    assert not (unfinished / "checkpoint.tmp").exists() and (unfinished / "checkpoint.pt").exists()
+    assert pending.model_id not in {m.model_id for m in client.search_logged_models([exp])}
+    assert all(Registry().damage(r) == "" for r in Registry().list())
+    assert statuses(plan(load_pipeline(longer), Registry())) == {"expert_a": "cached", "finetune": "cached",
+                                                                  "again": "cached"}
+    assert "unfinished stage's work" in invoke(store_home, "registry", "gc", "--work").output
+    assert not unfinished.exists()
