@@ -37,7 +37,7 @@ def _report(name: str, walls: list[float], goal: float, **extra) -> dict:
 @app.command("pipeline")
 def pipeline_cmd(file: Path = typer.Argument(..., help="A pipeline whose stages are all cached."),
                  repeat: int = typer.Option(3, "--repeat", min=1),
-                 as_json: bool = typer.Option(True, "--json/--no-json")) -> None:
+                 as_json: bool = typer.Option(False, "--json", help="print one JSON object")) -> None:
     """Wall time of a fully cached `parkour pipeline run FILE` (goal: 3 s for full.yaml)."""
     from orchestrator.plan import plan
     from registry import Registry
@@ -55,7 +55,7 @@ def pipeline_cmd(file: Path = typer.Argument(..., help="A pipeline whose stages 
 
 @app.command("help")
 def help_cmd(repeat: int = typer.Option(5, "--repeat", min=1),
-             as_json: bool = typer.Option(True, "--json/--no-json")) -> None:
+             as_json: bool = typer.Option(False, "--json", help="print one JSON object")) -> None:
     """Wall time of `parkour --help` (goal: 1 s; heavy imports stay inside commands)."""
     result = _report("parkour_help", _time([*_PARKOUR, "--help"], repeat), 1.0)
     print_json(result) if as_json else typer.echo(f"parkour --help: median {result['median_s']} s")

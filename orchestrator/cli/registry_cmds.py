@@ -35,30 +35,69 @@ def _check_files(rec, full: bool = False) -> None:
         fail(problem, 1)
 
 
-def _metrics(m: dict[str, float], limit: int = 3) -> str:
-    items = sorted(m.items())
-    text = ", ".join(f"{k}={v:.3g}" for k, v in items[:limit])
-    return text + (f" (+{len(items) - limit})" if len(items) > limit else "")
+def _print_trimmed(console, renderable) -> None:
+    """Print without the padding rich adds after a table's last column (lines as long as their text)."""
+    with console.capture() as out:
+        console.print(renderable)
+    typer.echo("\n".join(line.rstrip() for line in out.get().splitlines()))
+
+
+def _known_kinds(rows) -> list[str]:
+    from stages.base import ARTIFACT_KINDS
+
+    return [*ARTIFACT_KINDS, *sorted({r.kind for r in rows} - set(ARTIFACT_KINDS))]
 
 
 @app.command("list")
-def list_cmd(kind: Optional[str] = typer.Option(None, "--kind", help="expert, foundation, finetuned, evaluation."),
+def list_cmd(kind: Optional[str] = typer.Option(None, "--kind", help="expert, foundation, finetuned, evaluation, ..."),
+             wide: bool = typer.Option(False, "--wide", help="Also parents, content keys, terrains and the other "
+                                       "metrics, in lines as long as they need."),
              as_json: bool = _JSON) -> None:
-    """All registered artifact versions."""
+    """All registered artifact versions: full refs, kind, aliases, success per terrain."""
     from registry import Registry
 
-    rows = Registry().list(kind=kind)
+    registry = Registry()
+    rows = registry.list()
+    if kind is not None:
+        known = _known_kinds(rows)
+        if kind not in known:
+            fail(f"--kind: unknown kind {kind!r}; known kinds: {', '.join(known)}")
+        rows = [r for r in rows if r.kind == kind]
     if as_json:
         print_json([r.summary() for r in rows])
+        return
+    if not rows:
+        what = f"no {kind} artifacts in" if kind else "nothing registered in"
+        typer.echo(f"{what} the registry at {registry.home}")
         return
     from rich.console import Console
     from rich.table import Table
 
-    table = Table("name", "version", "kind", "aliases", "parents", "content key", "metrics", box=None)
+    from orchestrator.registry_view import metrics_summary, other_metrics
+
+    table = Table(box=None, pad_edge=False, header_style="bold")
+    for name in ("artifact", "kind", "aliases", *(("parents", "content key", "terrains") if wide else ())):
+        table.add_column(name, no_wrap=True)
+    table.add_column("success per terrain", overflow="fold")
+    if wide:
+        table.add_column("other metrics", overflow="fold")
     for r in rows:
-        table.add_row(r.name, str(r.version), r.kind, ", ".join(r.aliases), ", ".join(r.parents) or "-",
-                      r.content_key[:12], _metrics(r.metrics))
-    Console().print(table if rows else "the registry is empty")
+        cells = [r.ref, r.kind, ", ".join(r.aliases) or "-"]
+        if wide:
+            cells += [", ".join(r.parents) or "-", r.content_key[:12], ", ".join(r.terrains) or "-"]
+        cells.append(metrics_summary(r.kind, r.metrics, r.terrains))
+        if wide:
+            cells.append(" ".join(f"{k}={v:.3g}" for k, v in sorted(other_metrics(r.metrics).items())) or "-")
+        table.add_row(*cells)
+    console = Console(highlight=False)
+    width = console.width
+    if wide:  # nothing folded: one line per version, for grep and wide terminals
+        width = 10_000
+    else:  # never cut a ref: widen past the terminal rather than truncate one
+        fixed = [max(len(c) for c in col) for col in zip(*((r.ref, r.kind, ", ".join(r.aliases) or "-")
+                                                            for r in rows))]
+        width = max(width, sum(fixed) + 2 * len(fixed) + 16)
+    _print_trimmed(Console(highlight=False, width=width, force_terminal=console.is_terminal), table)
 
 
 @app.command("show")
@@ -74,10 +113,14 @@ def show_cmd(ref: str = _REF, as_json: bool = _JSON) -> None:
             fail(problem, 1)
         return
     from rich.console import Console
-    from rich.pretty import Pretty
+    from rich.markup import escape
+    from rich.padding import Padding
 
-    c = Console()
-    c.print(f"[bold]{rec.ref}[/]  {rec.kind}  aliases: {', '.join(rec.aliases) or '-'}")
+    from orchestrator.registry_view import other_metrics, success_table
+    from registry.mirror import flatten_params
+
+    c = Console(highlight=False, soft_wrap=True)  # soft wrap: a path stays one line, pasteable
+    c.print(f"[bold]{escape(rec.ref)}[/]  {rec.kind}  aliases: {escape(', '.join(rec.aliases) or '-')}")
     rows = [("path", rec.path), ("content key", rec.content_key), ("digest", rec.digest[:16]),
             ("stage", f"{rec.stage_id} ({rec.stage_kind}) in {rec.pipeline}"),
             ("terrains", ", ".join(rec.terrains) or "-"), ("parents", ", ".join(rec.parents) or "-"),
@@ -87,21 +130,35 @@ def show_cmd(ref: str = _REF, as_json: bool = _JSON) -> None:
     if rec.metadata.get("imported_from"):
         rows.append(("imported", f"{rec.metadata['imported_from']} (was {rec.metadata.get('origin') or '?'})"))
     for label, value in rows:
-        c.print(f"  {label:>11}: {value}")
-    for label, value in (("metrics", rec.metrics), ("config", rec.config), ("env spec", rec.env_spec)):
-        if value:
-            c.print(f"  {label:>11}:", Pretty(value))
+        c.print(f"  {label:>11}: {value}", markup=False)
+    table = success_table(rec.kind, rec.metrics, rec.metadata, rec.terrains)
+    if table is not None:
+        what = "success (episodes at the target)" if rec.kind == "evaluation" else \
+            "success in training, per terrain"
+        c.print(f"  {what}:")
+        _print_trimmed(c, Padding(table, (0, 0, 0, 4)))
+    rest = other_metrics(rec.metrics)
+    if rest:
+        c.print(f"  {'metrics':>11}: " + ", ".join(f"{k}={v:.4g}" for k, v in sorted(rest.items())), markup=False)
+    for label, value in (("config", rec.config), ("env spec", rec.env_spec)):
+        if value:  # one `key.path = value` line per field: the MLflow params' names, paths kept whole
+            c.print(f"  {label:>11}:")
+            for k, v in flatten_params(value).items():
+                c.print(f"    {k} = {v}", markup=False)
     if problem:  # after the record: what is damaged, on stderr, exit 1
         fail(problem, 1)
 
 
 @app.command("lineage")
 def lineage_cmd(ref: str = _REF, as_json: bool = _JSON) -> None:
-    """The tree of artifacts this one was made from, down to the experts."""
+    """The tree of artifacts this one was made from, down to the experts; an imported checkpoint's ancestors as its
+    lineage.json recorded them (dimmed: versions in the store that packed it)."""
     from registry import Registry, RegistryError
 
+    from orchestrator.registry_view import full_lineage, lineage_label
+
     try:
-        tree = Registry().lineage(ref)
+        tree = full_lineage(Registry(), ref)
     except (RegistryError, ValueError) as e:
         fail(str(e))
     if as_json:
@@ -111,14 +168,14 @@ def lineage_cmd(ref: str = _REF, as_json: bool = _JSON) -> None:
     from rich.tree import Tree
 
     def add(parent, node) -> None:
-        branch = parent.add(f"{node['ref']}  [dim]{node['kind']}[/]")
+        branch = parent.add(lineage_label(node))
         for p in node["parents"]:
             add(branch, p)
 
-    root = Tree(f"[bold]{tree['ref']}[/]  [dim]{tree['kind']}[/]")
+    root = Tree(lineage_label(tree, root=True))
     for p in tree["parents"]:
         add(root, p)
-    Console().print(root)
+    Console(highlight=False, soft_wrap=True).print(root)
 
 
 @app.command("promote")
