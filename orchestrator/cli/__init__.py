@@ -4,12 +4,41 @@ so `parkour --help` stays well under a second."""
 import typer
 
 from orchestrator.cli import bench, bench_sim, eval_cmds, pipeline, registry_cmds, sim_cmds, stage_cmds, terrain_cmds
-from orchestrator.cli import store_cmds
 
 app = typer.Typer(help="Train, distil, fine-tune and evaluate parkour policies as versioned experiments.",
                   no_args_is_help=True, pretty_exceptions_enable=False)
+
+
+def _show_version(value: bool) -> None:
+    if value:
+        from importlib.metadata import version
+
+        typer.echo(f"parkour {version('parkour')}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(show_version: bool = typer.Option(False, "--version", callback=_show_version, is_eager=True,
+                                            help="Print the version and exit.")) -> None:
+    pass
+
+
+def _flags_without_a_value_type() -> None:
+    """typer's rich help prints `<bool>` after an on/off flag as if it took a value (its plain help does not)."""
+    from typer.core import TyperOption
+
+    shown = getattr(TyperOption, "display_type_rich", None)
+    if shown is None:
+        return
+
+    def display_type_rich(self, ctx):
+        return None if self.is_flag and self.metavar is None else shown(self, ctx)
+
+    TyperOption.display_type_rich = display_type_rich
+
+
+_flags_without_a_value_type()
 app.add_typer(pipeline.app, name="pipeline", help="Run, plan and inspect pipeline DAGs.")
-store_cmds.register(registry_cmds.app)  # registry gc
 app.add_typer(registry_cmds.app, name="registry", help="Browse, promote and export registered artifacts.")
 app.add_typer(terrain_cmds.app, name="terrain", help="List and render terrains.")
 app.add_typer(sim_cmds.app, name="sim", help="Simulation utilities (depth demo).")
