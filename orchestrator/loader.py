@@ -14,6 +14,7 @@ from pydantic import ValidationError
 
 from orchestrator.errors import PipelineError, dotted
 from orchestrator.keys import terrain_fingerprint, terrain_names
+from orchestrator.profiles import apply_includes, merge as _merge
 from orchestrator.schema import STAGE_ID_PATTERN, InputRef, Pipeline, PipelineSpec, Stage, StageRef
 from orchestrator.yamlsrc import YamlDoc, load_yaml, parse_yaml
 from registry.contract import input_kind_error, output_kind
@@ -61,17 +62,7 @@ def _validation_error(doc: YamlDoc, err: ValidationError, prefix: tuple, data: A
     more = len(err.errors()) - 1
     if more:
         msg += f" (+{more} more error{'s' * (more > 1)})"
-    return PipelineError(msg, doc.file, doc.line(full), dotted(full_field))
-
-
-def _merge(base: dict, over: dict, replaced: tuple[str, ...] = ()) -> dict:
-    """`over` merged into `base`, nested dicts key by key, except the top-level keys in `replaced`: those take
-    `over`'s value whole."""
-    out = dict(base)
-    for k, v in over.items():
-        merge = isinstance(v, dict) and isinstance(out.get(k), dict) and k not in replaced
-        out[k] = _merge(out[k], v) if merge else v
-    return out
+    return doc.error(full, msg, dotted(full_field))  # a profile's value names the profile's file
 
 
 def _parse_input(doc: YamlDoc, path: tuple, value: str) -> InputRef:
@@ -217,6 +208,7 @@ def _order(doc: YamlDoc, stages: dict[str, Stage]) -> list[str]:
 def build_pipeline(doc: YamlDoc, default_name: str) -> Pipeline:
     if not isinstance(doc.data, dict):
         raise doc.error((), "a pipeline file is a mapping with a `stages:` section", "")
+    doc = apply_includes(doc)  # `include:` profiles' defaults under the file's own (orchestrator/profiles.py)
     try:
         spec = PipelineSpec.model_validate(doc.data)
     except ValidationError as err:

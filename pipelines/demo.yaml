@@ -6,14 +6,11 @@
 name: demo
 name_prefix: demo_
 executor: local
+include: profiles/laptop.yaml  # the committed experts' robot settings (joint PD, terminations) for every stage
 
 defaults:
   distill:
     env: &env
-      pd_stiffness: 150.0  # the experts' joint PD: a stage refuses a policy trained on other gains
-      pd_damping: 4.0
-      joint_velocity_termination: false
-      termination_tilt_deg: 70.0
       num_rows: 5
       difficulty_ranges: {climb: [0.0, 0.3], jump: [0.0, 0.2], tables: [0.0, 0.5], parkour_line: [0.0, 0.3]}
   finetune:
@@ -28,7 +25,6 @@ defaults:
         penalty_start_scale: 0.1
         weights: {velocity_to_target: 3.0, termination: 0.0}
   evaluate:
-    env: {pd_stiffness: 150.0, pd_damping: 4.0, joint_velocity_termination: false, termination_tilt_deg: 70.0}
     # a third of the way into each expert's trained range: at the top of the ranges every rate reads 0
     terrain_difficulty: {climb: 0.1, jump: 0.1, stepping_stones: 0.0, tables: 0.15, parkour_line: 0.1}
 

@@ -15,6 +15,7 @@
 name: laptop
 name_prefix: lt_
 executor: local
+include: ../../pipelines/profiles/laptop.yaml  # the committed checkpoints' robot: joint PD 150 / 4, terminations
 
 defaults:
   expert:
@@ -27,10 +28,6 @@ defaults:
     eval_episodes: 0  # success at difficulty 0.9 comes from the evaluate stages
     env:
       num_rows: 10
-      pd_stiffness: 150.0
-      pd_damping: 4.0
-      joint_velocity_termination: false
-      termination_tilt_deg: 70.0
       rewards:
         only_positive: true
         # the task penalties stay outside the clip: inside it `dont_wait` vanished and the walk expert learned to
@@ -54,10 +51,6 @@ defaults:
   # obstacle terrains keep their laptop-scale difficulty ranges (set per stage) in every mixed world.
   distill:
     env:
-      pd_stiffness: 150.0
-      pd_damping: 4.0
-      joint_velocity_termination: false
-      termination_tilt_deg: 70.0
       num_rows: 10
       difficulty_ranges: &laptop_ranges
         climb: [0.0, 0.3]
@@ -68,10 +61,6 @@ defaults:
   # fine-tuning: the rewards the experts ended with (exploration faded out, regularizers at full weight)
   finetune:
     env:
-      pd_stiffness: 150.0
-      pd_damping: 4.0
-      joint_velocity_termination: false
-      termination_tilt_deg: 70.0
       num_rows: 10
       difficulty_ranges: *laptop_ranges
       rewards:
@@ -79,7 +68,6 @@ defaults:
         unclipped: [termination, dont_wait, stand_at_target]
         weights: {termination: 0.0}
   evaluate:
-    env: {pd_stiffness: 150.0, pd_damping: 4.0, joint_velocity_termination: false, termination_tilt_deg: 70.0}
     # each terrain at the top of its laptop-scale range (walk: the issue's 0.9)
     terrain_difficulty: {climb: 0.3, jump: 0.3, tables: 0.5, parkour_line: 0.3, climb_down_stones: 0.3,
                          rock_pile: 0.3, low_wall: 0.3, gap_climb: 0.3, arranged_rocks: 0.3}

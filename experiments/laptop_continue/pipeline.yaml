@@ -9,6 +9,7 @@
 name: laptop_continue
 name_prefix: lt_
 executor: local
+include: ../../pipelines/profiles/laptop.yaml  # the committed checkpoints' robot: joint PD 150 / 4, terminations
 
 defaults:
   expert:
@@ -19,10 +20,6 @@ defaults:
     eval_episodes: 0
     env:
       num_rows: 10
-      pd_stiffness: 150.0
-      pd_damping: 4.0
-      joint_velocity_termination: false
-      termination_tilt_deg: 70.0
       rewards:
         only_positive: true
         unclipped: [termination, dont_wait, stand_at_target]
@@ -38,10 +35,6 @@ defaults:
       critic_hidden_dims: [256, 128, 64]
   distill:
     env: &env
-      pd_stiffness: 150.0
-      pd_damping: 4.0
-      joint_velocity_termination: false
-      termination_tilt_deg: 70.0
       num_rows: 10
       difficulty_ranges: &laptop_ranges
         climb: [0.0, 0.3]
@@ -59,8 +52,6 @@ defaults:
         only_positive: true
         unclipped: [termination, dont_wait, stand_at_target]
         weights: {termination: 0.0}
-  evaluate:
-    env: {pd_stiffness: 150.0, pd_damping: 4.0, joint_velocity_termination: false, termination_tilt_deg: 70.0}
 
 stages:
   walk_start: {kind: import, config: {path: ../../checkpoints/lt_expert_walk_tuned}}
@@ -146,7 +137,6 @@ stages:
     config: {terrains: {low_wall: 1.0}, iterations: 250, init_from_std: null,
              env: {difficulty_ranges: {low_wall: [0.0, 0.3]}}}
     inputs: {init_from: "${expert_low_wall}"}
-  # tables with the lidar-like scan in the actor (on the elevation map alone a table top reads as a 0.93 m wall):
   # started from walk, the scan's input weights at zero
   expert_tables_scan:
     kind: expert

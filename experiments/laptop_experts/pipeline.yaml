@@ -8,6 +8,7 @@
 name: laptop_experts
 name_prefix: lt_
 executor: local
+include: ../../pipelines/profiles/laptop.yaml  # the committed checkpoints' robot: joint PD 150 / 4, terminations
 
 defaults:
   expert:
@@ -18,10 +19,6 @@ defaults:
     eval_episodes: 0
     env:
       num_rows: 10
-      pd_stiffness: 150.0
-      pd_damping: 4.0
-      joint_velocity_termination: false
-      termination_tilt_deg: 70.0
       rewards:
         only_positive: true
         unclipped: [termination, dont_wait, stand_at_target]
@@ -37,10 +34,6 @@ defaults:
       critic_hidden_dims: [256, 128, 64]
   distill:
     env: &env
-      pd_stiffness: 150.0
-      pd_damping: 4.0
-      joint_velocity_termination: false
-      termination_tilt_deg: 70.0
       num_rows: 10
       difficulty_ranges: &laptop_ranges  # the experts' training ranges
         climb: [0.0, 0.3]
@@ -57,8 +50,6 @@ defaults:
         only_positive: true
         unclipped: [termination, dont_wait, stand_at_target]
         weights: {termination: 0.0}
-  evaluate:
-    env: {pd_stiffness: 150.0, pd_damping: 4.0, joint_velocity_termination: false, termination_tilt_deg: 70.0}
 
 stages:
   walk_start: {kind: import, config: {path: ../../checkpoints/lt_expert_walk_tuned}}
@@ -203,7 +194,6 @@ stages:
       episodes: 64
       num_envs: 64
 
-  # distill4's imitation loss blew up at iterations 25-75 (walk 0.05 -> 5.3) and settled 5x above session 4's:
   # the same at a third of the learning rate
   distill5:
     kind: distill

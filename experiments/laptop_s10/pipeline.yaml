@@ -7,6 +7,7 @@
 name: laptop_s10
 name_prefix: lt_
 executor: local
+include: ../../pipelines/profiles/laptop.yaml  # the committed checkpoints' robot: joint PD 150 / 4, terminations
 
 defaults:
   expert:  # laptop.yaml's expert block
@@ -18,10 +19,6 @@ defaults:
     terrains: {walk: 1.0}
     env:
       num_rows: 10
-      pd_stiffness: 150.0
-      pd_damping: 4.0
-      joint_velocity_termination: false
-      termination_tilt_deg: 70.0
       difficulty_ranges: {walk: [0.5, 1.0]}
       rewards:
         only_positive: true
@@ -36,8 +33,6 @@ defaults:
       num_learning_epochs: 4
       actor_hidden_dims: [256, 128, 64]
       critic_hidden_dims: [256, 128, 64]
-  evaluate:
-    env: {pd_stiffness: 150.0, pd_damping: 4.0, joint_velocity_termination: false, termination_tilt_deg: 70.0}
 
 stages:
   walk_start: {kind: import, config: {path: ../../checkpoints/lt_expert_walk_tuned}}

@@ -7,6 +7,7 @@
 name: laptop_s11
 name_prefix: lt_
 executor: local
+include: ../../pipelines/profiles/laptop.yaml  # the committed checkpoints' robot: joint PD 150 / 4, terminations
 
 defaults:
   finetune:  # laptop_s9's finetune_std10 recipe
@@ -17,10 +18,6 @@ defaults:
     init_std: 0.1
     ppo: {schedule: adaptive, desired_kl: 0.01}
     env:
-      pd_stiffness: 150.0
-      pd_damping: 4.0
-      joint_velocity_termination: false
-      termination_tilt_deg: 70.0
       num_rows: 10
       difficulty_ranges: {climb: [0.0, 0.3], jump: [0.0, 0.2], parkour_line: [0.0, 0.3], climb_down_stones: [0.0, 0.3]}
       initial_max_row: 4
@@ -39,10 +36,6 @@ defaults:
     terrains: {climb_down_stones: 1.0}
     env:
       num_rows: 10
-      pd_stiffness: 150.0
-      pd_damping: 4.0
-      joint_velocity_termination: false
-      termination_tilt_deg: 70.0
       difficulty_ranges: {climb_down_stones: [0.0, 0.3]}
       rewards:
         only_positive: true
@@ -58,7 +51,6 @@ defaults:
       actor_hidden_dims: [256, 128, 64]
       critic_hidden_dims: [256, 128, 64]
   evaluate:
-    env: {pd_stiffness: 150.0, pd_damping: 4.0, joint_velocity_termination: false, termination_tilt_deg: 70.0}
     difficulty: 0.3
     terrains: [climb_down_stones, walk, climb, jump, parkour_line, tables, stepping_stones]
     terrain_difficulty: {climb: 0.1, jump: 0.1, parkour_line: 0.1, tables: 0.15, stepping_stones: 0.0,

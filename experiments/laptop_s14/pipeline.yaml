@@ -8,6 +8,7 @@
 name: laptop_s14
 name_prefix: lt_
 executor: local
+include: ../../pipelines/profiles/laptop.yaml  # the committed checkpoints' robot: joint PD 150 / 4, terminations
 
 defaults:
   distill:
@@ -18,14 +19,9 @@ defaults:
     deterministic_fraction: 0.5
     distill: {learning_rate: 5.0e-4}
     env: &env
-      pd_stiffness: 150.0
-      pd_damping: 4.0
-      joint_velocity_termination: false
-      termination_tilt_deg: 70.0
       num_rows: 10
       difficulty_ranges: {climb: [0.0, 0.3], jump: [0.0, 0.2], parkour_line: [0.0, 0.3]}
   evaluate:
-    env: {pd_stiffness: 150.0, pd_damping: 4.0, joint_velocity_termination: false, termination_tilt_deg: 70.0}
     terrain_difficulty: {jump: 0.1}
     episodes: 128
     num_envs: 128

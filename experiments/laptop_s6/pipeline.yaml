@@ -8,6 +8,7 @@
 name: laptop_s6
 name_prefix: lt_
 executor: local
+include: ../../pipelines/profiles/laptop.yaml  # the committed checkpoints' robot: joint PD 150 / 4, terminations
 
 defaults:
   distill:
@@ -16,10 +17,6 @@ defaults:
     checkpoint_every: 25
     distill: {learning_rate: 5.0e-4}
     env: &env
-      pd_stiffness: 150.0
-      pd_damping: 4.0
-      joint_velocity_termination: false
-      termination_tilt_deg: 70.0
       num_rows: 10
       difficulty_ranges: {climb: [0.0, 0.3], jump: [0.0, 0.2], parkour_line: [0.0, 0.3]}
   finetune:  # every fine-tuning here: 15 warm-up + 80 PPO iterations, 10x below the experts' learning rate
@@ -36,7 +33,6 @@ defaults:
         unclipped: [termination, dont_wait, stand_at_target]
         weights: {termination: 0.0}
   evaluate:
-    env: {pd_stiffness: 150.0, pd_damping: 4.0, joint_velocity_termination: false, termination_tilt_deg: 70.0}
     difficulty: 0.3
 
 stages:

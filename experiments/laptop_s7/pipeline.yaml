@@ -10,6 +10,7 @@
 name: laptop_s7
 name_prefix: lt_
 executor: local
+include: ../../pipelines/profiles/laptop.yaml  # the committed checkpoints' robot: joint PD 150 / 4, terminations
 
 defaults:
   distill:
@@ -20,10 +21,6 @@ defaults:
     terrains: {walk: 1.0, climb: 1.0, jump: 1.0}
     distill: {learning_rate: 5.0e-4}
     env: &env
-      pd_stiffness: 150.0
-      pd_damping: 4.0
-      joint_velocity_termination: false
-      termination_tilt_deg: 70.0
       num_rows: 10
       difficulty_ranges: {climb: [0.0, 0.3], jump: [0.0, 0.2], parkour_line: [0.0, 0.3]}
   finetune:  # session 6's recipe (finetune6): the experts' reward, KL-adaptive steps from 1e-4, 15 + 80 iterations
@@ -44,7 +41,6 @@ defaults:
         penalty_start_scale: 0.1
         weights: {velocity_to_target: 3.0, termination: 0.0}
   evaluate:
-    env: {pd_stiffness: 150.0, pd_damping: 4.0, joint_velocity_termination: false, termination_tilt_deg: 70.0}
     difficulty: 0.3
     terrain_difficulty: {climb: 0.1, jump: 0.1, parkour_line: 0.1}
     episodes: 64

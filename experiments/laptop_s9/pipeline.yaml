@@ -8,6 +8,7 @@
 name: laptop_s9
 name_prefix: lt_
 executor: local
+include: ../../pipelines/profiles/laptop.yaml  # the committed checkpoints' robot: joint PD 150 / 4, terminations
 
 defaults:
   distill:  # session 7's continuation of lt_distill6 (distill6_det): 128 envs, sigma 0.2, half the envs noise-free
@@ -18,10 +19,6 @@ defaults:
     iterations: 150
     terrains: {walk: 1.0, climb: 1.0, jump: 1.0}
     env:
-      pd_stiffness: 150.0
-      pd_damping: 4.0
-      joint_velocity_termination: false
-      termination_tilt_deg: 70.0
       num_rows: 10
       difficulty_ranges: {climb: [0.0, 0.3], jump: [0.0, 0.2], parkour_line: [0.0, 0.3]}
   finetune:  # session 7's recipe: the experts' reward, KL-adaptive steps from 1e-4, sigma 0.15
@@ -33,10 +30,6 @@ defaults:
     ppo: {schedule: adaptive, desired_kl: 0.01}
     terrains: {walk: 0.3, climb: 0.25, jump: 0.25, parkour_line: 0.2}
     env:
-      pd_stiffness: 150.0
-      pd_damping: 4.0
-      joint_velocity_termination: false
-      termination_tilt_deg: 70.0
       num_rows: 10
       difficulty_ranges: {climb: [0.0, 0.3], jump: [0.0, 0.2], parkour_line: [0.0, 0.3], climb_down_stones: [0.0, 0.3]}
       initial_max_row: 4
@@ -47,7 +40,6 @@ defaults:
         penalty_start_scale: 0.1
         weights: {velocity_to_target: 3.0, termination: 0.0}
   evaluate:
-    env: {pd_stiffness: 150.0, pd_damping: 4.0, joint_velocity_termination: false, termination_tilt_deg: 70.0}
     difficulty: 0.3
     terrain_difficulty: {climb: 0.1, jump: 0.1, parkour_line: 0.1, tables: 0.15}
     episodes: 64

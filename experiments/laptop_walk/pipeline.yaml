@@ -7,6 +7,7 @@
 name: laptop_walk
 name_prefix: lt_
 executor: local
+include: ../../pipelines/profiles/laptop.yaml  # the committed checkpoints' robot: joint PD 150 / 4, terminations
 
 defaults:
   expert:
@@ -16,10 +17,6 @@ defaults:
     eval_episodes: 0  # success at difficulty 0.9 comes from the evaluate stages
     env:
       num_rows: 10
-      pd_stiffness: 150.0
-      pd_damping: 4.0
-      joint_velocity_termination: false
-      termination_tilt_deg: 70.0
       rewards:
         only_positive: true
         penalty_start_scale: 0.1
@@ -31,8 +28,6 @@ defaults:
       num_learning_epochs: 4
       actor_hidden_dims: [256, 128, 64]
       critic_hidden_dims: [256, 128, 64]
-  evaluate:
-    env: {pd_stiffness: 150.0, pd_damping: 4.0, joint_velocity_termination: false, termination_tilt_deg: 70.0}
 
 stages:
   expert_walk: {kind: expert, config: {terrains: {walk: 1.0}}}
