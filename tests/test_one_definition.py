@@ -104,3 +104,7 @@ def test_a_reward_term_is_one_entry():
     with pytest.raises(ValueError, match="defined twice"):
         rewards.term(1.0)(rewards.torque)
     assert _defining(r"[\"']track_position[\"']\s*:\s*10") == []  # no weight table beside the entries
+
+
+def test_pipeline_defaults_merge_in_one_place():
+    assert _defining(r"^def _?merge\b") == ["orchestrator/profiles.py"]  # the loader's defaults and the profiles'
