@@ -6,6 +6,11 @@ ones the PPO loss computed an instant earlier from the same parameters and obser
 MLP output, `GaussianDistribution.deterministic_output`), so `ReusedMeansSymmetry` reads them from the actor's
 distribution instead: the same loss, one actor forward and backward less per mini-batch.
 
+`symmetry_fraction` (<= 0.5) mirrors only that share of each mini-batch: the update then sees `fraction` of the
+originals plus their mirror images, so at 0.5 it costs what an update without symmetry costs (the augmentation
+doubles every matmul of the update, which is ~80 % of its time). The share is a window that moves on each epoch, so
+every sample is used as often (rsl_rl draws one permutation for all epochs).
+
 `critic_learning_rate` gives the critic its own Adam at a fixed rate (`CriticApartAdam`): rsl_rl steps actor and
 critic with one optimizer, so a KL-adaptive schedule that must take the student's steps down to 1e-5 takes a fresh
 critic's with them. `anchor_pull` draws the actor back towards the weights it started from after every optimizer
@@ -23,13 +28,41 @@ from rsl_rl.extensions.symmetry import Symmetry
 
 
 class ReusedMeansSymmetry(Symmetry):
+    def __init__(self, *args, fraction: float = 1.0, num_mini_batches: int = 1, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        if not (fraction == 1.0 or 0.0 < fraction <= 0.5):
+            raise ValueError(f"symmetry_fraction must be 1 or in (0, 0.5], got {fraction}")
+        self.fraction, self.num_mini_batches = fraction, num_mini_batches
+        self._calls = 0
+        self._originals: int | None = None  # originals in the augmented batch, when fewer than the mini-batch's
+
+    def augment_batch(self, batch, original_batch_size: int) -> None:
+        self._originals = None
+        if self.fraction == 1.0 or not self.use_data_augmentation:
+            return super().augment_batch(batch, original_batch_size)
+        k = max(1, round(self.fraction * original_batch_size))
+        start = (self._calls // self.num_mini_batches) * k  # the window moves once per epoch
+        self._calls += 1
+        idx = (torch.arange(k, device=batch.actions.device) + start) % original_batch_size
+        for name in ("observations", "actions", "values", "advantages", "returns", "old_actions_log_prob"):
+            setattr(batch, name, getattr(batch, name)[idx])
+        mean, std = (p[idx] for p in batch.old_distribution_params)
+        super().augment_batch(batch, k)
+        # PPO slices the first `original_batch_size` (>= 2k) rows for its KL: the mirrored rows need old parameters
+        # too, under the augmentation's own assumption (the old policy was symmetric)
+        _, mirrored_mean = self.data_augmentation_func(env=self.env, obs=None, actions=mean)
+        _, mirrored_std = self.data_augmentation_func(env=self.env, obs=None, actions=std)
+        batch.old_distribution_params = (mirrored_mean, mirrored_std.abs())
+        self._originals = k
+
     def compute_loss(self, actor, batch, original_batch_size: int) -> torch.Tensor:
         if not self.use_data_augmentation:  # the batch was not augmented: the means on mirrored obs are not there
             return super().compute_loss(actor, batch, original_batch_size)
+        k = self._originals or original_batch_size
         means = actor.output_distribution_params[0]  # (original + mirrored) x actions, from PPO's forward
         with torch.set_grad_enabled(self.use_mirror_loss and torch.is_grad_enabled()):
-            _, mirrored = self.data_augmentation_func(env=self.env, obs=None, actions=means[:original_batch_size])
-            loss = nn.functional.mse_loss(means[original_batch_size:], mirrored.detach()[original_batch_size:])
+            _, mirrored = self.data_augmentation_func(env=self.env, obs=None, actions=means[:k])
+            loss = nn.functional.mse_loss(means[k:2 * k], mirrored.detach()[k:])
         return loss if self.use_mirror_loss else loss.detach()
 
 
@@ -65,7 +98,8 @@ class CriticApartAdam:
 
 
 class ExpertPPO(PPO):
-    def __init__(self, *args, critic_learning_rate: float | None = None, anchor_pull: float = 0.0, **kwargs) -> None:
+    def __init__(self, *args, critic_learning_rate: float | None = None, anchor_pull: float = 0.0,
+                 symmetry_fraction: float = 1.0, **kwargs) -> None:
         super().__init__(*args, **kwargs)
         self.anchor_pull = anchor_pull
         self._anchor: list[tuple[torch.Tensor, torch.Tensor]] = []  # (actor parameter, its start value)
@@ -79,7 +113,8 @@ class ExpertPPO(PPO):
         if self.symmetry is not None:
             s = self.symmetry
             self.symmetry = ReusedMeansSymmetry(s.env, s.data_augmentation_func, s.use_data_augmentation,
-                                                s.use_mirror_loss, s.mirror_loss_coeff)
+                                                s.use_mirror_loss, s.mirror_loss_coeff, fraction=symmetry_fraction,
+                                                num_mini_batches=self.num_mini_batches)
 
     def set_anchor(self, start: nn.Module) -> None:
         """Pull the actor towards `start`'s weights (a module shaped like the actor; its action std is not pulled)."""

@@ -140,11 +140,23 @@ def _ppo_algorithm(ppo: PPOSettings, symmetric: bool) -> dict[str, Any]:
         "value_loss_coef": ppo.value_loss_coef, "entropy_coef": ppo.entropy_coef,
         "learning_rate": ppo.learning_rate, "schedule": ppo.schedule, "desired_kl": ppo.desired_kl,
         "max_grad_norm": ppo.max_grad_norm, "use_clipped_value_loss": getattr(ppo, "use_clipped_value_loss", True),
-        "use_mixed_precision": ppo.mixed_precision,
+        "use_mixed_precision": cpu_has_bf16() if ppo.mixed_precision == "auto" else ppo.mixed_precision,
         "rnd_cfg": None,
         "symmetry_cfg": {"data_augmentation_func": MIRROR_FUNC, "use_data_augmentation": augment,
                          "use_mirror_loss": mirror_loss > 0, "mirror_loss_coeff": mirror_loss} if symmetric else None,
+        **({"symmetry_fraction": ppo.symmetry_fraction} if symmetric and ppo.symmetry_fraction < 1 else {}),
     }
+
+
+def cpu_has_bf16(cpuinfo: str = "/proc/cpuinfo") -> bool:
+    """Whether the CPU multiplies bf16 natively (AVX-512 BF16 or AMX): elsewhere oneDNN emulates it, slower than
+    fp32. Read from the kernel's flags, as torch has no public query for it."""
+    try:
+        with open(cpuinfo) as f:
+            flags = next((line.split(":", 1)[1].split() for line in f if line.startswith("flags")), [])
+    except OSError:
+        return False
+    return bool({"avx512_bf16", "amx_bf16"} & set(flags))
 
 
 def _runner(num_steps_per_env: int, obs_groups: dict[str, list[str]], **models: dict) -> dict[str, Any]:

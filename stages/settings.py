@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from sim.config import EnvConfig, FrozenModel
 
@@ -36,9 +36,20 @@ class PPOSettings(FrozenModel):
     # ratios far from 1 on half the batch. The mirror loss has no such assumption.
     symmetry_augmentation: bool = True
     mirror_loss_coeff: float = Field(0.0, ge=0)
+    # mirror only this share of each mini-batch (<= 0.5; 1: all of it, rsl_rl's): at 0.5 the update costs what it
+    # costs without symmetry (stages.ppo)
+    symmetry_fraction: float = Field(1.0, gt=0, le=1)
     # rsl_rl's bf16 autocast of the update (the collection stays fp32): ~2x faster matmuls on a CPU with AVX-512
-    # BF16; the action means are rounded to bf16, so the first epoch's PPO ratios are 1 +- ~1 %
-    mixed_precision: bool = False
+    # BF16; the action means are rounded to bf16, so the first epoch's PPO ratios are 1 +- ~1 %. "auto": on where
+    # the CPU has bf16 dot products (stages.rl_config.cpu_has_bf16); an artifact's runner config records the choice
+    mixed_precision: bool | Literal["auto"] = "auto"
+
+    @field_validator("symmetry_fraction")
+    @classmethod
+    def _fraction(cls, v: float) -> float:
+        if not (v == 1.0 or v <= 0.5):
+            raise ValueError(f"symmetry_fraction must be 1 or at most 0.5, got {v}")
+        return v
 
 
 def env_config(env: dict[str, Any], *, terrains: dict[str, float], num_envs: int, obs_groups: tuple[str, ...],

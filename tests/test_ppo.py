@@ -44,7 +44,7 @@ def _collected(alg_class, ppo: PPOSettings):
 @pytest.mark.parametrize("mirror_loss", [0.0, 0.5])
 def test_expert_ppo_updates_exactly_like_rsl_rl(mirror_loss):
     ppo = PPOSettings(num_steps_per_env=T, num_learning_epochs=2, num_mini_batches=2, actor_hidden_dims=(32, 16),
-                      critic_hidden_dims=(32, 16), init_std=0.3, mirror_loss_coeff=mirror_loss)
+                      critic_hidden_dims=(32, 16), init_std=0.3, mirror_loss_coeff=mirror_loss, mixed_precision=False)
     ours, theirs = _collected(ExpertPPO, ppo), _collected(PPO, ppo)
     assert type(ours.symmetry) is not type(theirs.symmetry)
     torch.manual_seed(2)  # the mini-batch order
@@ -80,3 +80,66 @@ def test_mixed_precision_updates_in_bf16_with_ratios_near_one():
     assert all(torch.isfinite(torch.tensor(v)) for v in losses.values())
     assert all(p.dtype == torch.float32 for p in alg.actor.parameters())  # fp32 master weights
     assert any(not torch.equal(a, b) for a, b in zip(before, alg.actor.parameters()))
+
+
+def test_symmetry_fraction_mirrors_a_moving_half_of_each_mini_batch():
+    from rsl_rl.storage import RolloutStorage
+
+    from stages.ppo import ReusedMeansSymmetry
+    from stages.symmetry import augment, mirror_actions, mirror_obs
+
+    sym = ReusedMeansSymmetry(None, augment, True, False, 0.0, fraction=0.5, num_mini_batches=2)
+    gen = torch.Generator().manual_seed(3)
+    b, seen = 8, {0: [], 1: []}
+    for call in range(4):  # 2 epochs x 2 mini-batches
+        obs, actions = _obs(gen)[:b], torch.randn(b, L.NUM_JOINTS, generator=gen)
+        mean, std = torch.randn(b, L.NUM_JOINTS, generator=gen), torch.rand(b, L.NUM_JOINTS, generator=gen) + 0.1
+        ids = torch.arange(b, dtype=torch.float32)[:, None]
+        batch = RolloutStorage.Batch(observations=obs, actions=actions, values=ids, advantages=ids, returns=ids,
+                                     old_actions_log_prob=ids, old_distribution_params=(mean, std))
+        sym.augment_batch(batch, b)
+        k = b // 2
+        assert batch.observations.batch_size[0] == 2 * k == b  # the update's cost without symmetry
+        picked = batch.values[:k, 0].long()
+        seen[call % 2].append(picked)
+        torch.testing.assert_close(batch.values[k:], batch.values[:k])
+        torch.testing.assert_close(batch.observations["proprio"][k:], mirror_obs("proprio", obs["proprio"][picked]))
+        torch.testing.assert_close(batch.actions[k:], mirror_actions(actions[picked]))
+        old_mean, old_std = batch.old_distribution_params
+        torch.testing.assert_close(old_mean[k:], mirror_actions(mean[picked]))
+        assert old_std.shape == (b, L.NUM_JOINTS) and bool((old_std > 0).all())
+    for minibatch in seen.values():  # over the two epochs each sample is picked exactly once
+        assert sorted(torch.cat(minibatch).tolist()) == list(range(b))
+
+
+def test_symmetry_fraction_half_runs_the_update_on_mini_batches_of_their_own_size():
+    base = dict(num_steps_per_env=T, num_learning_epochs=2, num_mini_batches=2, actor_hidden_dims=(32, 16),
+                critic_hidden_dims=(32, 16), init_std=0.3, mixed_precision=False)
+    sizes = {}
+    for fraction in (1.0, 0.5):
+        alg = _collected(ExpertPPO, PPOSettings(**base, symmetry_fraction=fraction))
+        rows: list[int] = []
+        alg.critic.register_forward_hook(lambda m, args, out: rows.append(out.shape[0]))
+        before = [p.clone() for p in alg.actor.parameters()]
+        losses = alg.update()
+        assert all(torch.isfinite(torch.tensor(v)) for v in losses.values())
+        assert any(not torch.equal(a, b) for a, b in zip(before, alg.actor.parameters()))
+        sizes[fraction] = set(rows)
+    assert sizes == {1.0: {N * T}, 0.5: {N * T // 2}}  # mini-batch N*T/2, doubled or not
+
+
+def test_symmetry_fraction_between_half_and_one_is_refused():
+    with pytest.raises(ValueError, match="symmetry_fraction must be 1 or at most 0.5"):
+        PPOSettings(symmetry_fraction=0.7)
+
+
+def test_mixed_precision_auto_follows_the_cpu_flags(tmp_path):
+    from stages.rl_config import cpu_has_bf16
+
+    plain, bf16 = tmp_path / "plain", tmp_path / "bf16"
+    plain.write_text("processor\t: 0\nflags\t\t: fpu sse avx2 avx512f\n")
+    bf16.write_text("processor\t: 0\nflags\t\t: fpu sse avx512f avx512_bf16\n")
+    assert not cpu_has_bf16(str(plain)) and cpu_has_bf16(str(bf16)) and not cpu_has_bf16(str(tmp_path / "none"))
+    resolved = expert_ppo_cfg(PPOSettings())["algorithm"]["use_mixed_precision"]
+    assert resolved is cpu_has_bf16()  # the runner config (what an artifact records) holds the choice, not "auto"
+    assert expert_ppo_cfg(PPOSettings(mixed_precision=False))["algorithm"]["use_mixed_precision"] is False
