@@ -8,6 +8,7 @@ The env only calls `set_targets`, `step`, `reset`, `apply_push`, `randomize` and
 from __future__ import annotations
 
 import os
+import sys
 from dataclasses import dataclass
 
 import mujoco
@@ -43,7 +44,11 @@ class BackendError(RuntimeError):
     """A backend that cannot run as configured (missing extra, no GPU, overflowing buffers)."""
 
 
-def resolve_backend(backend: str, device: str, say=print) -> tuple[str, str]:
+def _say(message: str) -> None:
+    print(message, file=sys.stderr)  # stdout carries the commands' JSON
+
+
+def resolve_backend(backend: str, device: str, say=_say) -> tuple[str, str]:
     """(backend, device) to build from the config's `env.backend` / `env.device`. `auto` takes warp on a CUDA GPU
     when one is present and the `gpu` extra is installed, else the configured backend on the CPU, and says which."""
     if backend not in ("batch", "warp"):

@@ -79,6 +79,7 @@ class WarpBackend:
         self._kp = np.full((num_envs, 1), robot.stiffness)
         self._kd = np.full((num_envs, 1), robot.damping)
         self.nan_resets = np.zeros(num_envs, dtype=bool)
+        self._graphs: dict[int, object] = {}
 
     # --- device arrays ---
     def _view(self, arr):
@@ -118,18 +119,34 @@ class WarpBackend:
     def set_targets(self, joint_targets: np.ndarray) -> None:
         self._ctrl[:] = self._put(joint_targets, self._ctrl)
 
-    def _advance(self, nstep: int) -> None:
-        mjw, m, d = self._mjw, self.m, self.d
-        with self._wp.ScopedDevice(self.device):
-            for _ in range(nstep):
-                mjw.step(m, d)
-            # position- and velocity-stage quantities of the new state, as Batch.step(stage=mjSTAGE_VEL) leaves them
-            mjw.fwd_kinematics(m, d)
-            from mujoco_warp._src import smooth
+    def _refresh(self) -> None:
+        """Position- and velocity-stage quantities (poses, velocity sensors) of the current state, as
+        `Batch.step/forward(stage=mjSTAGE_VEL)` leave them; contact sensors keep the last step's values."""
+        from mujoco_warp._src import smooth
 
-            smooth.com_vel(m, d)
-            mjw.sensor_pos(m, d)
-            mjw.sensor_vel(m, d)
+        mjw, m, d = self._mjw, self.m, self.d
+        mjw.fwd_kinematics(m, d)
+        smooth.com_vel(m, d)
+        mjw.sensor_pos(m, d)
+        mjw.sensor_vel(m, d)
+
+    def _substeps(self, nstep: int) -> None:
+        for _ in range(nstep):
+            self._mjw.step(self.m, self.d)
+        self._refresh()
+
+    def _advance(self, nstep: int) -> None:
+        wp = self._wp
+        with wp.ScopedDevice(self.device):
+            if self.device == "cpu":
+                self._substeps(nstep)
+                return
+            # on CUDA the policy step is one captured graph, replayed (as mujoco_warp's own benchmark runs it)
+            if nstep not in self._graphs:
+                with wp.ScopedCapture() as capture:
+                    self._substeps(nstep)
+                self._graphs[nstep] = capture.graph
+            wp.capture_launch(self._graphs[nstep])
 
     def step(self, nstep: int) -> None:
         self._advance(nstep)
@@ -173,7 +190,7 @@ class WarpBackend:
         v[i] = 0.0
         c[i] = self._put(joint_pos, c)
         with wp.ScopedDevice(self.device):
-            mjw.forward(self.m, self.d)  # recomputes every world; the others' state is unchanged by it
+            self._refresh()  # every world: the others' poses are recomputed unchanged
 
     # --- observation ---
     def qpos(self, i: int) -> np.ndarray:

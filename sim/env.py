@@ -161,7 +161,12 @@ class ParkourEnv(VecEnv):
         if "scan" in groups or "depth" in groups:
             from sim.sensors.raycast import RayCaster
 
-            caster = RayCaster(self.world.mesh)
+            if self.sim_device == "cpu":  # Embree; on a GPU the rays go where the physics is
+                caster = RayCaster(self.world.mesh)
+            else:
+                from sim.sensors.warp_raycast import WarpRayCaster
+
+                caster = WarpRayCaster(self.world.mesh, device=self.sim_device)
             if "scan" in groups:
                 from sim.sensors.scan import LidarScan
 

@@ -108,7 +108,10 @@ def test_randomisation_is_per_world(warp_env):
 def test_env_steps_pushes_and_resets_a_diverged_world(warp_env):
     import torch
 
+    from sim.backend_warp import WarpBackend
+
     env = warp_env
+    assert isinstance(env.backend, WarpBackend) and (env.backend_name, env.sim_device) == ("warp", "cpu")
     env.reset()
     obs, rew, done, _ = env.step(torch.zeros(4, 12))
     assert all(torch.isfinite(v).all() for v in obs.values()) and torch.isfinite(rew).all()
@@ -156,7 +159,7 @@ def test_expert_distill_finetune_evaluate_on_warp(tmp_path):
     ctx = lambda name, inputs: WorkerContext(Path(tmp_path) / name, inputs, 1)  # noqa: E731
     expert = ExpertStage(ExpertConfig(terrains={"walk": 1.0}, num_envs=4, iterations=2, eval_episodes=0, env=WARP_ENV,
                                       ppo={"num_steps_per_env": 4, **tiny})).run(ctx("expert", {}))
-    recorded = json.loads((Path(expert.path) / "config.json").read_text())["env"]
+    recorded = json.loads((Path(expert.path) / "config.json").read_text())["stage"]["env"]
     assert (recorded["backend"], recorded["device"]) == ("warp", "cpu")
     experts = [InputArtifact("expert_walk", 1, "expert", expert.path, ("walk",))]
     student = DistillStage(DistillConfig(num_envs=4, iterations=2, env=WARP_ENV, student=TINY_STUDENT,
