@@ -155,12 +155,17 @@ def compare_backends_cmd(num_envs: int = typer.Option(4, "--num-envs", min=1),
     """Same start, randomisation and actions on mujoco.batch and MuJoCo Warp; Embree against Warp's BVH rays."""
     import json
 
+    from pydantic import ValidationError
+
     from sim.backend import BackendError
     from sim.backend_compare import compare_backends
 
     try:
         result = compare_backends(num_envs=num_envs, steps=steps, seed=seed, terrain=terrain, difficulty=difficulty,
                                   device=device)
+    except ValidationError as err:  # the world's config: an unknown terrain
+        typer.echo(f"error: --terrain: {err.errors()[0]['msg']}", err=True)
+        raise typer.Exit(1) from None
     except (BackendError, ValueError) as err:
         typer.echo(f"error: {err}", err=True)
         raise typer.Exit(1) from None
