@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 from typing import Optional
 
@@ -233,20 +232,22 @@ def pack_cmd(ref: str = _REF, out: Path = typer.Argument(..., help="Directory to
 
 @app.command("ui")
 def ui_cmd(host: str = typer.Option("127.0.0.1", "--host"), port: int = typer.Option(5000, "--port")) -> None:
-    """The MLflow UI on the embedded store (runs, curves, models, aliases)."""
-    import subprocess
+    """The MLflow UI on the store (runs, curves, models, aliases) until Ctrl-C; its server stops with it."""
+    from orchestrator.clitools import sigterm_as_interrupt
+    from orchestrator.ui_server import port_in_use, serve, server_command
+    from registry.home import artifact_root, parkour_home, tracking_uri
 
-    from registry.home import artifact_root, tracking_uri
-
+    problem = port_in_use(host, port)
+    if problem:
+        fail(f"--port {port}: {host}:{port} is in use ({problem}); choose another port")
     uri = tracking_uri()
-    cmd = [sys.executable, "-m", "mlflow", "ui", "--backend-store-uri", uri, "--host", host, "--port", str(port)]
-    if uri.startswith("sqlite:"):
-        cmd += ["--default-artifact-root", artifact_root().as_uri()]
-    typer.echo(" ".join(cmd))
-    try:
-        raise typer.Exit(subprocess.call(cmd))
-    except KeyboardInterrupt:
-        raise typer.Exit(0) from None
+    cmd = server_command(uri, artifact_root() if uri.startswith("sqlite:") else None, host, port)
+    url = f"http://{host}:{port}"
+    log = parkour_home() / "ui.log"
+    typer.echo(f"MLflow UI on {uri}: {url}  (starting; its log: {log})")
+    sigterm_as_interrupt()
+    code = serve(cmd, url, log, lambda line: typer.echo(line, err=line.startswith("error:")))
+    raise typer.Exit(code)
 
 
 def register_top_level(root: typer.Typer) -> None:
