@@ -157,10 +157,16 @@ class RichDisplay:
         from rich.console import Console
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
-        if every is None or isinstance(every, str):
-            every = parse_every(every or os.environ.get(PROGRESS_ENV) or DEFAULT_EVERY)
-        self.every, self.clock = every, clock
         self.console = console or Console(stderr=False, highlight=False)
+        warning = ""
+        if isinstance(every, str):
+            every = parse_every(every)
+        elif every is None:
+            try:
+                every = parse_every(os.environ.get(PROGRESS_ENV) or DEFAULT_EVERY)
+            except ValueError as e:  # a bad environment must not stop a run: say so, use the default
+                warning, every = f"${PROGRESS_ENV}: {e}; using {DEFAULT_EVERY}", parse_every(DEFAULT_EVERY)
+        self.every, self.clock = every, clock
         self.live = self.console.is_terminal
         self._progress = Progress(TextColumn("[bold]{task.description}"), BarColumn(bar_width=24),
                                   MofNCompleteColumn(), TextColumn("{task.fields[info]}"), console=self.console,
@@ -169,6 +175,8 @@ class RichDisplay:
         self._tracks: dict[str, _Track] = {}
         self._last: dict[str, str] = {}
         self._progress.start()
+        if warning:
+            self.event("-", "warning", warning)
 
     def _print(self, text: str) -> None:
         self.console.print(text, soft_wrap=True, highlight=False)  # never break a line (a path, an error) at the console's width

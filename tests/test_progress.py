@@ -138,3 +138,14 @@ def test_pipeline_status_shows_a_running_stage_progress(tmp_path, store_home):
     result = CliRunner().invoke(app, ["pipeline", "status", str(path)], env={"PARKOUR_HOME": str(store_home),
                                                                               "COLUMNS": "80"})
     assert result.exit_code == 0 and "resumable" in result.stdout and "step 1/2, 640 steps/s" in result.stdout
+
+
+def test_a_bad_progress_environment_warns_and_keeps_the_default(monkeypatch):
+    from rich.console import Console
+
+    monkeypatch.setenv("PARKOUR_PROGRESS_EVERY", "often")
+    out = io.StringIO()
+    display = RichDisplay(console=Console(file=out, width=200))
+    display.close()
+    assert display.every == parse_every("30s,10%")
+    assert "warning - $PARKOUR_PROGRESS_EVERY: progress interval 'often'" in " ".join(out.getvalue().split())

@@ -70,7 +70,7 @@ def run_cmd(file: Path = _FILE,
         fail(f"--executor: expected local or ray, got {executor!r}")
     if dry_run:
         return plan_cmd(file, force, as_json, only)
-    from orchestrator.display import PROGRESS_ENV, NullDisplay, RichDisplay
+    from orchestrator.display import NullDisplay, RichDisplay
     from orchestrator.engine import Engine
     from orchestrator.errors import PipelineError
     from registry import Registry
@@ -78,7 +78,7 @@ def run_cmd(file: Path = _FILE,
     try:
         display = NullDisplay() if as_json else RichDisplay(every)
     except ValueError as e:
-        fail(f"{'--progress-every' if every else '$' + PROGRESS_ENV}: {e}")
+        fail(f"--progress-every: {e}")
     sigterm_as_interrupt()
     try:
         report = Engine(pipeline, Registry(), display).run(executor=executor, force=split_ids(force))
