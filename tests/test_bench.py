@@ -2,6 +2,8 @@
 
 import json
 
+import pytest
+
 from typer.testing import CliRunner
 
 from orchestrator.cli import app
@@ -15,6 +17,17 @@ def test_bench_train_prints_collection_and_iteration_rates():
     assert len(result.stdout.strip().splitlines()) == 1
     assert row["num_envs"] == 8 and row["steps_per_iteration"] == 8 * 24
     assert 0 < row["ratio"] <= 1.0 and row["iteration_steps_per_s"] <= row["collect_steps_per_s"]
+    # bare physics of the same world, in the same run; one round: its range is the median
+    assert row["physics_steps_per_s"] > 0 and row["physics_threads"] == 1
+    expected = row["iteration_steps_per_s"] / row["physics_steps_per_s"]
+    assert row["iteration_to_physics"]["median"] == pytest.approx(expected, abs=2e-3)
+    assert row["iteration_to_physics"]["range"] == [row["iteration_to_physics"]["median"]] * 2
+    assert 0 < row["iteration_to_physics_cpu"]["median"] and row["cpu_model"] and row["load_1m"] >= 0
+
+
+def test_bench_train_names_a_bad_ppo_override():
+    bad = CliRunner().invoke(app, ["bench", "train", "--symmetry-fraction", "0.7"])
+    assert bad.exit_code == 2 and "symmetry_fraction must be 1 or at most 0.5" in bad.output
 
 
 def test_bench_train_names_a_stage_that_is_not_an_expert():

@@ -57,12 +57,15 @@ def register(app: typer.Typer) -> None:
         stage: str = typer.Option(None, "--stage", help="the expert stage of the --config pipeline to time"),
         num_envs: int = typer.Option(None, "--num-envs", help="override the config's num_envs"),
         iterations: int = typer.Option(5, "--iterations", help="PPO iterations to time (after one warm-up)"),
-        threads: int = typer.Option(2, "--threads", help="torch threads for the update"),
-        mixed_precision: bool = typer.Option(False, "--mixed-precision", help="bf16 update (ppo.mixed_precision)"),
+        threads: int = typer.Option(2, "--threads", help="threads for the update and (unless env.nthread) physics"),
+        mixed_precision: bool = typer.Option(None, "--mixed-precision/--fp32",
+                                             help="bf16 or fp32 update (default: ppo.mixed_precision, 'auto')"),
+        symmetry_fraction: float = typer.Option(None, "--symmetry-fraction",
+                                                help="ppo.symmetry_fraction: 1, or a share <= 0.5 mirrored"),
         as_json: bool = typer.Option(False, "--json", help="print one JSON line"),
     ) -> None:
-        """Steps/s of collection and of the whole PPO iteration (default: walk, 256 envs); target: iteration >= 0.6 x
-        collection."""
+        """Steps/s of collection, of the whole PPO iteration and of bare physics of the same world, in alternating
+        rounds (default: walk, 256 envs); targets: iteration >= 0.6 x collection and >= 0.6 x bare physics."""
         import contextlib
         import sys
         import tempfile
@@ -79,8 +82,13 @@ def register(app: typer.Typer) -> None:
             fail(str(e))
         if num_envs:
             cfg = cfg.model_copy(update={"num_envs": num_envs})
-        if mixed_precision:
-            cfg = cfg.model_copy(update={"ppo": cfg.ppo.model_copy(update={"mixed_precision": True})})
+        ppo = {k: v for k, v in (("mixed_precision", mixed_precision), ("symmetry_fraction", symmetry_fraction))
+               if v is not None}
+        if ppo:
+            try:
+                cfg = cfg.model_copy(update={"ppo": type(cfg.ppo)(**{**cfg.ppo.model_dump(), **ppo})})
+            except ValueError as e:  # pydantic's: the field's own message
+                raise typer.BadParameter(e.errors()[0]["msg"] if hasattr(e, "errors") else str(e)) from None
         with tempfile.TemporaryDirectory(prefix="parkour-bench-") as wd, \
                 contextlib.redirect_stdout(sys.stderr):  # rsl_rl prints its models: keep stdout to the result
             result = bench_train(cfg, WorkerContext(Path(wd), {}, threads), iterations=iterations)
