@@ -166,7 +166,14 @@ def lineage_cmd(ref: str = _REF, as_json: bool = _JSON) -> None:
     from rich.console import Console
     from rich.tree import Tree
 
+    shown: set[tuple[str, str]] = set()
+
     def add(parent, node) -> None:
+        key = (node["ref"], node.get("content_key", ""))
+        if key in shown and node["parents"]:  # a shared ancestor: its tree once
+            parent.add(lineage_label(node) + "  [dim](ancestors as above)[/]")
+            return
+        shown.add(key)
         branch = parent.add(lineage_label(node))
         for p in node["parents"]:
             add(branch, p)
@@ -174,7 +181,8 @@ def lineage_cmd(ref: str = _REF, as_json: bool = _JSON) -> None:
     root = Tree(lineage_label(tree, root=True))
     for p in tree["parents"]:
         add(root, p)
-    Console(highlight=False, soft_wrap=True).print(root)
+    console = Console(highlight=False)
+    _print_trimmed(Console(highlight=False, width=10_000, force_terminal=console.is_terminal), root)  # never cut
 
 
 @app.command("promote")
