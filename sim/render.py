@@ -96,12 +96,20 @@ def contact_sheet(frames: list[np.ndarray], columns: int = 4) -> np.ndarray:
 
 
 def write_video(frames: list[np.ndarray], path: str, fps: float) -> None:
-    import cv2
+    """H.264 in MP4 (yuv420p, the index up front): what browsers play. Encoded by the system's `ffmpeg` (Debian's
+    has libx264; the encoders in OpenCV's wheel write MPEG-4 part 2, which browsers do not play)."""
+    import shutil
+    import subprocess
 
+    exe = shutil.which("ffmpeg")
+    if exe is None:
+        raise RuntimeError(f"{path}: H.264 needs ffmpeg (apt-get install ffmpeg); or write a .png contact sheet")
     h, w, _ = frames[0].shape
-    writer = cv2.VideoWriter(path, cv2.VideoWriter_fourcc(*"mp4v"), fps, (w, h))
-    if not writer.isOpened():
-        raise RuntimeError(f"{path}: OpenCV cannot write this video format (use .mp4)")
-    for f in frames:
-        writer.write(f[:, :, ::-1])  # OpenCV wants BGR
-    writer.release()
+    cmd = [exe, "-v", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{w}x{h}", "-r", f"{fps:g}",
+           "-i", "-", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2",  # yuv420p needs even sides
+           "-c:v", "libx264", "-preset", "veryfast", "-crf", "26", "-pix_fmt", "yuv420p", "-movflags", "+faststart",
+           "-f", "mp4", path]
+    done = subprocess.run(cmd, input=np.ascontiguousarray(np.stack(frames), dtype=np.uint8).tobytes(),
+                          capture_output=True)
+    if done.returncode:
+        raise RuntimeError(f"{path}: ffmpeg failed: {done.stderr.decode(errors='replace').strip().splitlines()[-1:]}")

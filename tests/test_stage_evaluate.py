@@ -168,7 +168,8 @@ def test_evaluate_stage_writes_matrix(expert_dir, tmp_path):
     (tmp_path / "arts").mkdir()
     for name, src in (("evaluate", out.path), ("expert_walk", expert_dir)):
         (tmp_path / "arts" / name).symlink_to(src)
-    res = CliRunner().invoke(app, ["report", str(tmp_path / "arts"), "--out", str(tmp_path / "report")])
+    res = CliRunner().invoke(app, ["report", str(tmp_path / "arts"), "--out", str(tmp_path / "report"),
+                                   "--no-media"])
     assert res.exit_code == 0, res.output
     md = (tmp_path / "report" / "report.md").read_text()
     assert "| `walk` |" in md and "curves_expert_walk.png" in md

@@ -47,9 +47,17 @@ def test_contact_sheet_rows_and_the_mp4_reads_back(tmp_path):
     assert sheet.shape == (24, 20, 3)
     assert sheet[0, 10, 0] == 40 and sheet[16, 0, 0] == 160 and sheet[16, 10].max() == 0  # padded black
     video = tmp_path / "x.mp4"
-    write_video([np.full((64, 64, 3), 30 * k, np.uint8) for k in range(6)], str(video), fps=25.0)
+    write_video([np.full((63, 64, 3), 30 * k, np.uint8) for k in range(6)], str(video), fps=25.0)  # odd height
     cap = cv2.VideoCapture(str(video))
     assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == 6 and cap.get(cv2.CAP_PROP_FPS) == 25.0
+    ok, last = cap.read()
+    assert ok and last.shape == (64, 64, 3)
+    # H.264 with 4:2:0 chroma: what a browser's <video> plays (OpenCV's own mp4v is MPEG-4 part 2, which none do)
+    import subprocess
+
+    probe = subprocess.run(["ffprobe", "-v", "error", "-select_streams", "v:0", "-show_entries",
+                            "stream=codec_name,pix_fmt", "-of", "csv=p=0", str(video)], capture_output=True, text=True)
+    assert probe.stdout.strip() == "h264,yuv420p"
 
 
 def test_cli_video_follows_one_episode_to_its_end(expert_dir, tmp_path):
@@ -74,7 +82,7 @@ def test_cli_video_ends_with_the_episode(expert_dir, tmp_path, stand_here):
                                    "--out", str(out), "--max-seconds", "5"])
     assert res.exit_code == 0, res.output
     # t* = 1 s on this terrain, the episode 1 s more: it ends by then (earlier only with a fall)
-    outcome, seconds = res.output.split(": ")[1].split(" after ")[0], float(res.output.split(" after ")[1][:3])
+    outcome, seconds = res.stdout.split(": ")[1].split(" after ")[0], float(res.stdout.split(" after ")[1][:3])
     assert (outcome in ("success", "timeout") and seconds == 2.0) or (outcome == "fell" and seconds < 2.0)
     assert out.stat().st_size > 1000
 
@@ -87,7 +95,8 @@ def test_cli_video_refuses_bad_input_in_one_line(expert_dir, tmp_path):
     assert res.exit_code != 0 and "--out" in res.output and ".mp4" in res.output
     res = runner.invoke(app, ["video", str(expert_dir), "--terrain", "no_such_terrain", "--out",
                               str(tmp_path / "x.png")])
-    assert res.exit_code != 0 and "no_such_terrain" in res.output and len(res.output.strip().splitlines()) == 1
+    error = [line for line in res.output.strip().splitlines() if not line.startswith("video: ")]  # not progress
+    assert res.exit_code != 0 and "no_such_terrain" in res.output and len(error) == 1
     res = runner.invoke(app, ["video", str(expert_dir), "--terrain", "walk", "--env-index", "9", "--out",
                               str(tmp_path / "x.png")])
     assert res.exit_code != 0 and "env index 9" in res.output

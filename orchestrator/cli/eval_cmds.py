@@ -105,8 +105,11 @@ def evaluate_cmd(refs: list[str] = typer.Argument(..., help="Policies: name@v3, 
 
 
 def report_cmd(pipeline: str = typer.Argument(..., help="Pipeline YAML, pipeline name, or a directory of artifacts."),
-               out: Path = typer.Option(..., "--out", help="Directory for report.md, report.html and PNGs.")) -> None:
-    """The pipeline's success matrix and training curves as Markdown + HTML."""
+               out: Path = typer.Option(..., "--out", help="Directory for report.md, report.html and pictures."),
+               media: bool = typer.Option(True, "--media/--no-media", help="Watch one episode of each policy "
+                                          "(video or contact sheet, a student's depth view).")) -> None:
+    """The pipeline's success matrices (heat-map with intervals), lineage, training curves and one episode of each
+    policy: report.md and one self-contained report.html."""
     from stages.evaluate.report import artifacts_in_dir, write_report
 
     src = Path(pipeline)
@@ -117,16 +120,17 @@ def report_cmd(pipeline: str = typer.Argument(..., help="Pipeline YAML, pipeline
         artifacts, title = _pipeline_artifacts(pipeline)
     if not artifacts:
         fail(f"{pipeline}: no registered artifacts found (run the pipeline first)")
-    written = write_report(artifacts, out, title)
-    for name, _, d in artifacts:  # the success table on the terminal too (what `make demo` shows)
-        if (d / "matrix.md").is_file():
-            typer.echo(f"Success rate (%) — {name}\n{(d / 'matrix.md').read_text()}")
-    typer.echo(f"report: {written}")
+    written = write_report(artifacts, out, title, media=media, say=lambda t: typer.echo(f"report: {t}", err=True))
+    for art in artifacts:  # the success table on the terminal too (what `make demo` shows)
+        if (art.path / "matrix.md").is_file():
+            typer.echo(f"Success rate (%) — {art.name}\n{(art.path / 'matrix.md').read_text()}")
+    typer.echo(f"report: {written} and {written.with_suffix('.html')}")
 
 
-def _pipeline_artifacts(pipeline: str) -> tuple[list[tuple[str, str, Path]], str]:
-    """(name, kind, dir) of the newest version of each artifact the pipeline registered."""
+def _pipeline_artifacts(pipeline: str) -> tuple[list, str]:
+    """The newest version of each artifact the pipeline registered (`report.ReportArtifact`s)."""
     from registry import Registry
+    from stages.evaluate.report import from_record
 
     name = pipeline
     if Path(pipeline).is_file():  # each stage's artifact by content key; a stage without one is named, not dropped
@@ -137,8 +141,7 @@ def _pipeline_artifacts(pipeline: str) -> tuple[list[tuple[str, str, Path]], str
         found = []
         for row in plan(loaded, registry):
             if row.status == "cached":
-                rec = registry.resolve(row.artifact)
-                found.append((rec.name, rec.kind, Path(rec.path)))
+                found.append(from_record(registry.resolve(row.artifact)))
             else:
                 typer.echo(f"report: stage {row.id} has no artifact ({row.status}: {row.reason})", err=True)
         return found, loaded.name
@@ -146,7 +149,7 @@ def _pipeline_artifacts(pipeline: str) -> tuple[list[tuple[str, str, Path]], str
     for rec in Registry().list():
         if rec.pipeline == name and (rec.name not in newest or rec.version > newest[rec.name].version):
             newest[rec.name] = rec
-    return [(r.name, r.kind, Path(r.path)) for r in sorted(newest.values(), key=lambda r: r.created)], name
+    return [from_record(r) for r in sorted(newest.values(), key=lambda r: r.created)], name
 
 
 def video_cmd(ref: str = typer.Argument(..., help="Policy: name@v3, name@alias, a bare name or a dir."),
@@ -185,13 +188,14 @@ def video_cmd(ref: str = typer.Argument(..., help="Policy: name@v3, name@alias, 
     try:
         rec = record(policy.path, terrain, difficulty, name=label, env_overrides=_overrides(env), env_index=env_index,
                      num_envs=num_envs, tiles=tiles, seed=seed, max_seconds=max_seconds, size=(width, height),
-                     view=VIEWS[view])
+                     view=VIEWS[view], say=lambda text: typer.echo(f"video: {text}", err=True))
     except (ValueError, KeyError, FileNotFoundError, RuntimeError) as e:
         fail(f"video: {e}", 1)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.stem}.partial{out.suffix}")  # nothing half-written under the real name
     try:
         if out.suffix == ".mp4":
+            typer.echo(f"video: encoding {len(rec.frames)} frames as H.264", err=True)
             write_video(rec.frames, str(tmp), rec.fps)
         else:
             picks = np.unique(np.linspace(0, len(rec.frames) - 1, frames).round().astype(int))

@@ -1,107 +1,203 @@
-"""`parkour report`: a pipeline's success matrices and training curves as Markdown + HTML (PNG plots).
+"""`parkour report`: a pipeline's success matrices, its policies' lineage, training curves and one watched episode
+per policy, as report.md (with PNG files) and one self-contained report.html.
 
-Artifacts are (name, kind, directory) triples: evaluation artifacts contribute their matrix.json, policy artifacts
-their curves.csv (one row per training iteration).
+Artifacts come from the registry (a pipeline's newest version of each) or from a directory of artifact directories:
+evaluations hold matrix.json, policies curves.csv (one row per training iteration) and, when packed, lineage.json.
 """
 
 from __future__ import annotations
 
-import csv
-import html
-import math
+import json
+import platform
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
 from pathlib import Path
+from typing import Callable
 
+from stages.evaluate.report_html import data_uri, esc, lineage_html, matrix_html, page
+from stages.evaluate.report_media import Episode, plot_curves, read_curves, terrain_success, watch
 from stages.evaluate.table import SuccessMatrix
 
-# Curves worth a glance per stage; any other numeric column is left to MLflow.
-CURVE_KEYS = ("mean_step_reward", "success", "episode_success_mean", "loss_value", "loss_surrogate",
-              "loss_behavior", "action_std", "mean_row", "steps_per_s")
+
+@dataclass(frozen=True)
+class ReportArtifact:
+    name: str
+    kind: str  # expert | foundation | finetuned | evaluation | policy
+    path: Path
+    ref: str = ""  # name@vN in the registry
+    parents: tuple[str, ...] = ()
+    made_by: str = ""  # "distill stage `distill`", "imported from checkpoints/lt_expert_climb", ...
+    imported: bool = False
+    extra: dict = field(default_factory=dict)
 
 
-def artifacts_in_dir(root: Path) -> list[tuple[str, str, Path]]:
-    """Every artifact directory directly under `root` (or `root` itself): evaluations hold matrix.json."""
+def _lineage_head(d: Path) -> dict:
+    try:
+        return json.loads((d / "lineage.json").read_text())[0]
+    except (OSError, ValueError, IndexError, KeyError):
+        return {}
+
+
+def artifacts_in_dir(root: Path) -> list[ReportArtifact]:
+    """Every artifact directory directly under `root` (or `root` itself)."""
     dirs = [root, *sorted(p for p in root.iterdir() if p.is_dir())]
     found = []
     for d in dirs:
         if (d / "matrix.json").is_file():
-            found.append((d.name, "evaluation", d))
-        elif (d / "curves.csv").is_file():
-            found.append((d.name, "policy", d))
+            found.append(ReportArtifact(d.name, "evaluation", d))
+        elif (d / "curves.csv").is_file() or (d / "policy.pt").is_file():
+            head = _lineage_head(d)
+            made = f"{head['stage_kind']} stage `{head.get('stage_id', '')}` of {head.get('pipeline', '?')}" \
+                if head.get("stage_kind") else ""
+            found.append(ReportArtifact(d.name, head.get("kind", "policy"), d, head.get("ref", ""),
+                                        tuple(head.get("parents", ())), made))
     return found
 
 
-def _read_curves(path: Path) -> dict[str, list[float]]:
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    cols: dict[str, list[float]] = {}
-    for key in CURVE_KEYS:
-        values = []
-        for row in rows:
-            try:
-                values.append(float(row.get(key) or "nan"))
-            except ValueError:
-                values.append(math.nan)
-        if any(math.isfinite(v) for v in values):
-            cols[key] = values
-    return cols
+def from_record(rec) -> ReportArtifact:
+    """A registry record (registry.record.ArtifactRecord) as the report sees it."""
+    src = rec.metadata.get("imported_from")
+    made = (f"imported from {src}" + (f" ({rec.metadata['origin']})" if rec.metadata.get("origin") else "")
+            if src else f"{rec.stage_kind} stage `{rec.stage_id}`")
+    return ReportArtifact(rec.name, rec.kind, Path(rec.path), rec.ref, tuple(rec.parents), made, bool(src))
 
 
-def plot_curves(name: str, curves: dict[str, list[float]], png: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    n = len(curves)
-    fig, axes = plt.subplots(1, n, figsize=(3.2 * n, 2.6), squeeze=False)
-    for ax, (key, values) in zip(axes[0], curves.items()):
-        ax.plot(range(len(values)), values)
-        ax.set_title(key, fontsize=9)
-        ax.set_xlabel("iteration", fontsize=8)
-        ax.tick_params(labelsize=7)
-    fig.suptitle(name, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(png, dpi=80)
-    plt.close(fig)
+def trained_on(d: Path) -> dict[str, tuple[float, float]]:
+    """Terrain -> difficulty range a policy trained on (its stage config)."""
+    try:
+        stage = json.loads((d / "config.json").read_text())["stage"]
+    except (OSError, ValueError, KeyError):
+        return {}
+    env = stage.get("env", {}) or {}
+    default = tuple(env.get("difficulty_range", (0.0, 1.0)))
+    ranges = env.get("difficulty_ranges", {}) or {}
+    return {t: tuple(ranges.get(t, default)) for t in (stage.get("terrains") or {})}
 
 
-def matrix_html(matrix: SuccessMatrix) -> str:
-    head = "".join(f"<th>{html.escape(p)}</th>" for p in matrix.policies)
-    rows = []
-    for gi, group in enumerate(matrix.groups):
-        for ti, t in enumerate(group):
-            cells = []
-            for p in matrix.policies:
-                r = matrix.rate(p, t)
-                text = "–" if r is None else f"{r:.1f}"
-                cells.append(f"<td><b>{text}</b></td>" if r is not None and matrix.bold(p, t) else f"<td>{text}</td>")
-            style = ' style="border-top:2px solid #444"' if gi and ti == 0 else ""
-            rows.append(f"<tr{style}><td><code>{html.escape(t)}</code></td>{''.join(cells)}</tr>")
-    return f"<table border=1 cellpadding=4><tr><th>Terrain</th>{head}</tr>{''.join(rows)}</table>"
+def zero_notes(matrix: SuccessMatrix, labels: dict[str, ReportArtifact], difficulty: Callable[[str], float]) -> list:
+    """A sentence for each expert at 0 % on a terrain it trained on: the range it trained on and how its training
+    ended there (a 0 % reads otherwise as a broken evaluation)."""
+    notes = []
+    for label, art in labels.items():
+        if art.kind != "expert":
+            continue
+        curves = terrain_success(read_curves(art.path / "curves.csv")) if (art.path / "curves.csv").is_file() else {}
+        for terrain, (lo, hi) in trained_on(art.path).items():
+            c = matrix.cells.get((label, terrain))
+            if c is None or c.successes:
+                continue
+            end = curves.get(terrain, [])
+            ended = f", and its training ended at {100 * end[-1]:.0f} % success there" if end else ""
+            notes.append(f"{label} scores 0 % on its own terrain {terrain} at difficulty {difficulty(terrain):g}: it "
+                         f"trained on {terrain} over difficulties {lo:g}–{hi:g}{ended}.")
+    return notes
 
 
-def write_report(artifacts: list[tuple[str, str, Path]], out: Path, title: str) -> Path:
-    """Write report.md, report.html and curves_<name>.png into `out`; return the Markdown file."""
+def _matrix_section(art: ReportArtifact, by_ref: dict[str, ReportArtifact], md: list, body: list) -> None:
+    found = SuccessMatrix.from_json((art.path / "matrix.json").read_text())
+    try:
+        config = json.loads((art.path / "config.json").read_text())
+    except (OSError, ValueError):
+        config = {}
+    stage, label_refs = config.get("stage", {}), config.get("policies", {})
+    labels = {label: by_ref[ref] for label, ref in label_refs.items() if ref in by_ref}
+    groups = {}
+    if any(a.imported for a in labels.values()):
+        groups = {label: ("imported" if a.imported else "trained here") for label, a in labels.items()}
+    matrix = SuccessMatrix(list(found.cells.values()), found.policies, found.terrains, groups)
+    own = stage.get("terrain_difficulty", {})
+    base = stage.get("difficulty", 0.9)
+    diff = ", ".join(f"{t} {own.get(t, base):g}" for t in matrix.terrains)
+    episodes = stage.get("episodes", "?")
+    caption = (f"{episodes} roll-outs a cell (the paper: 1000), each on a course of its own; the deterministic "
+               f"policy. Difficulty per terrain: {diff}. Under each rate its 95 % Wilson interval; hover a cell for "
+               "its counts.")
+    notes = zero_notes(matrix, labels, lambda t: own.get(t, base))
+    md += [f"## Success rate (%): `{art.name}`", "", caption, "", matrix.to_markdown(), *[f"> {n}" for n in notes],
+           ""]
+    body += [f"<h2>Success rate (%): {esc(art.name)}</h2><p class=note>{esc(caption)}</p>", matrix_html(matrix),
+             *[f"<p class=warn>{esc(n)}</p>" for n in notes]]
+
+
+def _eval_difficulty(evals: list[ReportArtifact]) -> Callable[[str], float]:
+    """The difficulty the (first) evaluation judged a terrain at: where a watched episode is run."""
+    for art in evals:
+        try:
+            stage = json.loads((art.path / "config.json").read_text())["stage"]
+        except (OSError, ValueError, KeyError):
+            continue
+        return lambda t, s=stage: float(s.get("terrain_difficulty", {}).get(t, s.get("difficulty", 0.9)))
+    return lambda t: 0.0
+
+
+def write_report(artifacts: list[ReportArtifact], out: Path, title: str, *, media: bool = True,
+                 say: Callable[[str], None] | None = None) -> Path:
+    """Write report.md, report.html and its pictures into `out`; return the Markdown file."""
+    say = say or (lambda text: None)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    md = [f"# Report: {title}", ""]
-    body = [f"<h1>Report: {html.escape(title)}</h1>"]
-    for name, kind, d in artifacts:
-        if (d / "matrix.json").is_file():
-            matrix = SuccessMatrix.from_json((d / "matrix.json").read_text())
-            md += [f"## Success rate (%): `{name}`", "", matrix.to_markdown()]
-            body += [f"<h2>Success rate (%): {html.escape(name)}</h2>", matrix_html(matrix)]
+    made = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    from stages.evaluate.results import cpu_model
+
+    subtitle = f"Generated {made} on {platform.node() or 'this machine'} ({cpu_model()})."
+    md, body = [f"# Report: {title}", "", subtitle, ""], []
+    by_ref = {a.ref: a for a in artifacts if a.ref}
+    by_ref.update({f"{a.name}@v0": a for a in artifacts})  # `parkour evaluate` on plain directories
+    evals = [a for a in artifacts if a.kind == "evaluation"]
+    policies = [a for a in artifacts if a.kind != "evaluation"]
+    for art in evals:
+        say(f"matrix of {art.name}")
+        _matrix_section(art, by_ref, md, body)
+
+    rows = [{"name": a.name, "kind": a.kind, "made_by": a.made_by, "parents": a.parents,
+             "trained_on": ", ".join(f"{t} {lo:g}–{hi:g}" for t, (lo, hi) in trained_on(a.path).items())}
+            for a in policies]
+    if rows:
+        body += ["<h2>Policies and their lineage</h2>", lineage_html(rows)]
+        md += ["## Policies", "", "| policy | kind | made by | parents |", "|---|---|---|---|",
+               *[f"| {r['name']} | {r['kind']} | {r['made_by']} | {', '.join(r['parents']) or '–'} |" for r in rows],
+               ""]
+
     md += ["## Training curves", ""]
     body.append("<h2>Training curves</h2>")
-    for name, kind, d in artifacts:
-        curves = _read_curves(d / "curves.csv") if (d / "curves.csv").is_file() else {}
-        if not curves:
-            continue
-        png = out / f"curves_{name}.png"
-        plot_curves(f"{name} ({kind})", curves, png)
-        md += [f"### `{name}` ({kind})", "", f"![{name}]({png.name})", ""]
-        body += [f"<h3>{html.escape(name)} ({html.escape(kind)})</h3>", f'<img src="{png.name}">']
+    for art in policies:
+        png = out / f"curves_{art.name}.png"
+        if (art.path / "curves.csv").is_file() and plot_curves(f"{art.name} ({art.kind})",
+                                                                read_curves(art.path / "curves.csv"), png):
+            md += [f"### `{art.name}` ({art.kind})", "", f"![{art.name}]({png.name})", ""]
+            body += [f"<h3>{esc(art.name)} ({esc(art.kind)})</h3>", f'<img alt="curves of {esc(art.name)}" '
+                     f'src="{data_uri(png)}">']
+
+    if media and policies:
+        difficulty = _eval_difficulty(evals)
+        md += ["## One episode of each policy", ""]
+        body.append("<h2>One episode of each policy</h2><p class=note>The evaluation's env on the policy's first "
+                    "training terrain, at the difficulty the matrix judges it at.</p>")
+        for art in policies:
+            terrains = list(trained_on(art.path)) or ["walk"]
+            d = difficulty(terrains[0])
+            say(f"watching {art.name} on {terrains[0]} @ {d:g}")
+            try:
+                ep = watch(art.path, art.name, terrains[0], d, out, say=lambda t, n=art.name: say(f"{n}: {t}"))
+            except (RuntimeError, ValueError, KeyError, FileNotFoundError) as e:
+                body.append(f"<p class=warn>{esc(art.name)}: not watched ({esc(e)})</p>")
+                continue
+            body.append(_episode_html(art.name, ep))
+            md += [f"- `{art.name}` on {ep.terrain} @ {ep.difficulty:g}: {ep.outcome} after {ep.seconds:.1f} s "
+                   f"([contact sheet]({ep.sheet.name})" + (f", [video]({ep.video.name})" if ep.video else "") +
+                   (f", [depth]({ep.depth.name})" if ep.depth else "") + ")"]
+    say("writing report.html")
     (out / "report.md").write_text("\n".join(md) + "\n")
-    (out / "report.html").write_text("<!doctype html><meta charset=utf-8><title>" + html.escape(title) +
-                                     "</title><body>" + "\n".join(body) + "</body>")
+    (out / "report.html").write_text(page(f"Report: {title}", body, subtitle))
     return out / "report.md"
+
+
+def _episode_html(name: str, ep: Episode) -> str:
+    head = f"<h3>{esc(name)}: {esc(ep.outcome)} after {ep.seconds:.1f} s ({esc(ep.terrain)} @ {ep.difficulty:g})</h3>"
+    if ep.video is not None:
+        view = (f'<video controls muted loop playsinline width=320 src="{data_uri(ep.video)}"></video>'
+                f'<br><img alt="contact sheet of {esc(name)}" width=640 src="{data_uri(ep.sheet)}">')
+    else:
+        view = f'<img alt="contact sheet of {esc(name)}" width=640 src="{data_uri(ep.sheet)}">'
+    depth = (f'<br><img alt="depth view of {esc(name)}" src="{data_uri(ep.depth)}">' if ep.depth else "")
+    return f"<div class=policy>{head}{view}{depth}</div>"

@@ -20,6 +20,8 @@ class Recording:
     seconds: float = 0.0
     distance: float = float("nan")  # to the target at the end, m
     fps: float = 0.0
+    # what a depth student saw: (time s, (cameras, H, W) metres) every `depth_every` s, empty for an expert
+    depth: list[tuple[float, np.ndarray]] = field(default_factory=list)
 
 
 def single_policy_env(artifact_dir: str | Path, terrain: str, difficulty: float, num_envs: int, *, name: str = "",
@@ -41,9 +43,10 @@ def single_policy_env(artifact_dir: str | Path, terrain: str, difficulty: float,
 def record(artifact_dir: str | Path, terrain: str, difficulty: float, *, name: str = "",
            env_overrides: dict[str, Any] | None = None,
            env_index: int = 0, num_envs: int = 4, tiles: int = 4, seed: int = 0, every: int = 2,
-           max_seconds: float = 30.0, size: tuple[int, int] = (480, 360), view=None) -> Recording:
+           max_seconds: float = 30.0, size: tuple[int, int] = (480, 360), view=None, depth_every: float = 1.0,
+           say=None) -> Recording:
     """Frames of env `env_index` (its robot, every `every`-th policy step) until its first episode ends; `name`
-    labels the frames (default: the policy's own name, else its directory's)."""
+    labels the frames (default: the policy's own name, else its directory's). `say(text)` hears how far it is."""
     import torch
 
     from sim.math import mat_yaw, wrap_angle
@@ -51,8 +54,11 @@ def record(artifact_dir: str | Path, terrain: str, difficulty: float, *, name: s
 
     if not 0 <= env_index < num_envs:
         raise ValueError(f"env index {env_index} is outside the {num_envs} envs")
+    say = say or (lambda text: None)
+    say(f"building the evaluation env ({terrain} @ {difficulty:g}, {num_envs} envs)")
     art, env, policy = single_policy_env(artifact_dir, terrain, difficulty, num_envs, name=name, tiles=tiles,
                                          seed=seed, overrides=env_overrides)
+    say(f"rendering env {env_index}'s first episode (at most {max_seconds:g} s)")
     recorder = Recorder(env.backend.model, *size, view=view or View())
     rec = Recording(fps=1.0 / (env.dt * every))
     obs = env.reset()
@@ -60,8 +66,12 @@ def record(artifact_dir: str | Path, terrain: str, difficulty: float, *, name: s
     try:
         with torch.inference_mode():
             for step in range(int(max_seconds / env.dt)):
+                t = step * env.dt
+                if "depth" in obs.keys() and step % max(1, round(depth_every / env.dt)) == 0:
+                    rec.depth.append((t, obs["depth"][i].numpy().copy()))
+                if step and step % round(5.0 / env.dt) == 0:
+                    say(f"{t:.0f} s of the episode rendered")
                 if step % every == 0:
-                    t = step * env.dt
                     img = recorder.frame(env.backend.qpos(i))
                     rec.frames.append(caption(img, f"{art.name}  {terrain} @ {difficulty:g}  t {t:4.1f} s"))
                 prev, target, psi = env._state, env.target_pos[i].copy(), env.target_heading[i]
