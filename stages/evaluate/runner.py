@@ -9,8 +9,9 @@ every roll-out (`courses.CoursePlan`: roll-out e of a cell runs on course e), an
 random draw of the turn (pushes, observation and depth noise) and the per-env domain randomization (drawn once when
 the env is built). What is not identical across slices of one turn: the draws themselves, since one generator
 serves all envs in env order (slice 2's noise is other numbers than slice 1's, from the same distributions), and
-the friction / mass / motor strength of their envs. Rates are therefore comparable in distribution, not roll-out by roll-out, and a
-cell can move when its neighbours change (another policy ends its episodes at other steps, so later draws differ).
+the friction / mass / motor strength of their envs. Rates are therefore comparable in distribution, not roll-out
+by roll-out, and a cell can move when its neighbours change (another policy ends its episodes at other steps, so
+later draws differ).
 `max_envs: <num_envs>` runs every policy in its own turn, on the same envs from the same seed: its cells then do not
 depend on what else is evaluated, at the price of the shared steps.
 
