@@ -2,13 +2,14 @@
 
 Actuators and sensors are generated from the RobotSpec rather than written in the robot's MJCF, so another robot
 only needs its bodies, joints and geoms. Robot geoms collide with the terrain only (no self-collision: contype 1 /
-conaffinity 0 against the terrain's 0 / 1), which keeps contact counts and cost low.
+conaffinity 0 against the terrain's 0 / 1), which keeps contact counts and cost low; a geom the robot's MJCF gives
+contype = conaffinity = 0 stays out of collisions (e.g. `anymal_d(leg_capsules=False)`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, Literal
 
 import mujoco
 import numpy as np
@@ -16,6 +17,23 @@ import numpy as np
 from sim.robot import RobotSpec
 
 SIM_DT = 0.005
+
+
+@dataclass(frozen=True)
+class Solver:
+    """MuJoCo constraint-solver options of the compiled model; the defaults are the ones every committed policy was
+    trained with (Newton, implicit-fast integration). On the walk world Newton converges in 1-2 iterations on average
+    (5 at most), so fewer iterations buy nothing there; elliptic cones cost ~10 % more per step (issue 21's probe)."""
+
+    cone: Literal["pyramidal", "elliptic"] = "pyramidal"
+    iterations: int = 100
+    ls_iterations: int = 50
+    tolerance: float = 1e-8
+
+    def apply(self, option) -> None:
+        option.cone = {"pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL, "elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC}[
+            self.cone]
+        option.iterations, option.ls_iterations, option.tolerance = self.iterations, self.ls_iterations, self.tolerance
 
 
 def flat_ground(spec: mujoco.MjSpec) -> None:
@@ -58,17 +76,18 @@ def _sensor_slice(model: mujoco.MjModel, name: str) -> np.ndarray:
 
 
 def build_model(robot: RobotSpec, add_terrain: Callable[[mujoco.MjSpec], None] = flat_ground,
-                ) -> tuple[mujoco.MjModel, ModelIndex]:
+                solver: Solver = Solver()) -> tuple[mujoco.MjModel, ModelIndex]:
     xml = robot.mjcf.rstrip()
     if not xml.endswith("</mujoco>"):
         raise ValueError(f"robot {robot.name}: MJCF must end with </mujoco>")
     xml = xml[: -len("</mujoco>")] + _actuator_xml(robot) + _sensor_xml(robot) + "</mujoco>"
     spec = mujoco.MjSpec.from_string(xml)
     for geom in spec.geoms:
-        geom.contype, geom.conaffinity = 1, 0
+        if geom.contype or geom.conaffinity:
+            geom.contype, geom.conaffinity = 1, 0
     spec.option.timestep = SIM_DT
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-    spec.option.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL
+    solver.apply(spec.option)
     add_terrain(spec)
     model = spec.compile()
     joints = [model.joint(j) for j in robot.joint_names]

@@ -101,12 +101,13 @@ ANYMAL_D_MOUNTS = (
 )
 
 
-def _leg_xml(leg: str) -> str:
+def _leg_xml(leg: str, capsules: bool = True) -> str:
     fx = 1.0 if leg[1] == "F" else -1.0
     sy = 1.0 if leg[0] == "L" else -1.0
     lo, hi = _HAA_RANGE_LEFT if sy > 0 else (-_HAA_RANGE_LEFT[1], -_HAA_RANGE_LEFT[0])
     hx, hy = _HFE_OFFSET[0] * fx, _HFE_OFFSET[1] * sy
     m = _MASS
+    limb = "robot" if capsules else "visual"  # thigh and shank capsules: colliding, or drawn only
     return f"""
       <body name="{leg}_hip" pos="{_HIP_X * fx} {_HIP_Y * sy} 0">
         <inertial pos="{hx / 2} {hy / 2} 0" mass="{m['hip']}" diaginertia="0.004 0.004 0.004"/>
@@ -114,20 +115,20 @@ def _leg_xml(leg: str) -> str:
         <body name="{leg}_thigh" pos="{hx} {hy} 0">
           <inertial pos="0 0 {-_THIGH / 2}" mass="{m['thigh']}" diaginertia="0.015 0.015 0.002"/>
           <joint name="{leg}_HFE" axis="0 1 0" range="-9.42 9.42"/>
-          <geom name="{leg}_thigh" class="robot" type="capsule" fromto="0 0 -0.04 0 0 {-_THIGH + 0.04}" size="0.045"/>
+          <geom name="{leg}_thigh" class="{limb}" type="capsule" fromto="0 0 -0.04 0 0 {-_THIGH + 0.04}" size="0.045"/>
           <body name="{leg}_shank" pos="0 0 {-_THIGH}">
             <inertial pos="0 0 {-_SHANK / 2}" mass="{m['shank']}" diaginertia="0.008 0.008 0.0005"/>
             <joint name="{leg}_KFE" axis="0 1 0" range="-9.42 9.42"/>
             <geom name="{leg}_knee" class="robot" type="sphere" size="0.05"/>
-            <geom name="{leg}_shank" class="robot" type="capsule" fromto="0 0 -0.06 0 0 {-_SHANK + 0.07}" size="0.025"/>
+            <geom name="{leg}_shank" class="{limb}" type="capsule" fromto="0 0 -0.06 0 0 {-_SHANK + 0.07}" size="0.025"/>
             <geom name="{leg}_foot" class="foot" type="sphere" pos="0 0 {-_SHANK}" size="{_FOOT_R}"/>
           </body>
         </body>
       </body>"""
 
 
-def _anymal_mjcf() -> str:
-    legs = "".join(_leg_xml(leg) for leg in LEGS)
+def _anymal_mjcf(leg_capsules: bool = True) -> str:
+    legs = "".join(_leg_xml(leg, leg_capsules) for leg in LEGS)
     hx, hy, hz = _BASE_HALF
     cams = "\n".join(f'      <site name="cam_{c.name}" pos="{c.position[0]} {c.position[1]} {c.position[2]}"/>'
                      for c in ANYMAL_D_MOUNTS)
@@ -136,6 +137,7 @@ def _anymal_mjcf() -> str:
   <default>
     <joint damping="0.0" armature="0.06" frictionloss="0.0"/>
     <default class="robot"><geom contype="1" conaffinity="0" condim="3" friction="1 0.005 0.0001" rgba="0.8 0.5 0.2 1"/></default>
+    <default class="visual"><geom contype="0" conaffinity="0" rgba="0.8 0.5 0.2 1"/></default>
     <default class="foot"><geom contype="1" conaffinity="0" condim="3" friction="1 0.005 0.0001" rgba="0.1 0.1 0.1 1"/></default>
   </default>
   <worldbody>
@@ -150,14 +152,17 @@ def _anymal_mjcf() -> str:
 """
 
 
-def anymal_d(stiffness: float = 80.0, damping: float = 2.0, effort_limit: float = 80.0) -> RobotSpec:
+def anymal_d(stiffness: float = 80.0, damping: float = 2.0, effort_limit: float = 80.0,
+             leg_capsules: bool = True) -> RobotSpec:
+    """`leg_capsules=False`: only the sphere feet and knees (and the base) of the legs collide, as in MuJoCo's batch
+    Go1 example; ~1.1x faster physics on the walk world (issue 21's probe), not what the committed policies had."""
     return RobotSpec(
         name="anymal_d",
-        mjcf=_anymal_mjcf(),
+        mjcf=_anymal_mjcf(leg_capsules),
         base_body="base",
         joint_names=JOINT_NAMES,
         foot_geoms=tuple(f"{leg}_foot" for leg in LEGS),
-        collision_geoms=tuple(f"{leg}_{p}" for leg in LEGS for p in ("knee", "shank")),
+        collision_geoms=tuple(f"{leg}_{p}" for leg in LEGS for p in ("knee", "shank")[:1 + leg_capsules]),
         default_joint_pos=_DEFAULT_POSE,
         stiffness=stiffness,
         damping=damping,

@@ -1,0 +1,42 @@
+"""Physics options of issue 21: leg collision geometry and the solver, each leaving the default model as it was."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from sim.model import Solver, build_model
+from sim.robot import anymal_d
+
+
+def _contact_geoms(leg_capsules: bool) -> set[str]:
+    """Geoms that touch the ground while the robot, dropped on its side with straight legs, comes to rest."""
+    model, _ = build_model(anymal_d(leg_capsules=leg_capsules))
+    data = mujoco.MjData(model)
+    data.qpos[2] = 0.2
+    data.qpos[3:7] = [np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0]  # 90 deg about x: on its side
+    data.qpos[7:] = 0.0  # legs straight, sideways along the ground
+    touched = set()
+    for _ in range(400):
+        mujoco.mj_step(model, data)
+        touched |= {model.geom(int(g)).name for c in data.contact[:data.ncon] for g in (c.geom1, c.geom2)}
+    return touched - {"terrain_plane"}
+
+
+def test_without_leg_capsules_only_feet_knees_and_base_touch_the_ground():
+    with_capsules, without = _contact_geoms(True), _contact_geoms(False)
+    assert any(g.endswith(("_thigh", "_shank")) for g in with_capsules)
+    assert without and all(g.endswith(("_foot", "_knee")) or g == "base" for g in without)
+    spec = anymal_d(leg_capsules=False)
+    assert all(g.endswith("_knee") for g in spec.collision_geoms)  # no touch sensor on a geom that cannot touch
+
+
+def test_solver_options_reach_the_model_and_the_default_is_todays():
+    default, _ = build_model(anymal_d())
+    assert (default.opt.cone, default.opt.iterations, default.opt.ls_iterations, default.opt.tolerance) == (
+        mujoco.mjtCone.mjCONE_PYRAMIDAL, 100, 50, 1e-8)
+    assert default.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    other, _ = build_model(anymal_d(), solver=Solver(cone="elliptic", iterations=4, ls_iterations=6, tolerance=1e-6))
+    assert (other.opt.cone, other.opt.iterations, other.opt.ls_iterations) == (mujoco.mjtCone.mjCONE_ELLIPTIC, 4, 6)
+    assert other.opt.tolerance == pytest.approx(1e-6)
+    robot = [g for g in range(default.ngeom) if default.geom_bodyid[g] != 0]
+    assert all(default.geom_contype[g] == 1 and default.geom_conaffinity[g] == 0 for g in robot)
