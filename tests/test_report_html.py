@@ -91,3 +91,23 @@ def test_a_screenshot_shows_the_page(report, tmp_path):
     assert img.shape[:2] == (1800, 1300)
     green = ((img[:, :, 1].astype(int) - img[:, :, 2]) > 30).mean()  # the heat-map's cells and the curves
     assert img.std() > 20 and green > 0.0005
+
+
+def test_the_table_separates_imported_from_trained_and_explains_an_experts_zero(tmp_path):
+    """The committed tables expert never learned its skill (its training ended at 0 %): its 0 % on tables comes
+    with the range it trained on and how its training ended, and the imported column is marked as such."""
+    from stages.evaluate.config import EvaluateConfig
+    from stages.evaluate.policy import trained_env
+    from stages.evaluate.stage import EvaluateStage
+
+    dirs = [CHECKPOINTS / "lt_expert_tables", CHECKPOINTS / "lt_expert_climb"]
+    inputs = [InputArtifact("lt_expert_tables", 1, "expert", dirs[0], ("tables",),
+                            metadata={"imported_from": "checkpoints/lt_expert_tables"}),
+              InputArtifact("expert_climb", 1, "expert", dirs[1], ("climb",))]
+    cfg = EvaluateConfig(terrains=["tables"], episodes=4, num_envs=4, difficulty=0.15, env=trained_env(dirs))
+    out = EvaluateStage(cfg).run(WorkerContext(tmp_path / "wd", {"policies": inputs}, 1))
+    md = (out.path / "matrix.md").read_text()
+    assert "| *policy* | *imported* | *trained here* |" in md
+    assert ("lt_expert_tables scores 0 % on its own terrain tables at difficulty 0.15: it trained on tables over "
+            "difficulties 0–0.5, and its training ended at 0 % success there.") in md
+    assert "expert_climb scores" not in md  # climb is not its terrain: no note

@@ -74,15 +74,16 @@ def trained_on(d: Path) -> dict[str, tuple[float, float]]:
     return {t: tuple(ranges.get(t, default)) for t in (stage.get("terrains") or {})}
 
 
-def zero_notes(matrix: SuccessMatrix, labels: dict[str, ReportArtifact], difficulty: Callable[[str], float]) -> list:
-    """A sentence for each expert at 0 % on a terrain it trained on: the range it trained on and how its training
-    ended there (a 0 % reads otherwise as a broken evaluation)."""
+def zero_notes(matrix: SuccessMatrix, labels: dict[str, tuple[str, Path]], difficulty: Callable[[str], float]
+               ) -> list[str]:
+    """A sentence for each expert (label -> (kind, directory)) at 0 % on a terrain it trained on: the range it
+    trained on and how its training ended there (a 0 % reads otherwise as a broken evaluation)."""
     notes = []
-    for label, art in labels.items():
-        if art.kind != "expert":
+    for label, (kind, path) in labels.items():
+        if kind != "expert":
             continue
-        curves = terrain_success(read_curves(art.path / "curves.csv")) if (art.path / "curves.csv").is_file() else {}
-        for terrain, (lo, hi) in trained_on(art.path).items():
+        curves = terrain_success(read_curves(path / "curves.csv")) if (path / "curves.csv").is_file() else {}
+        for terrain, (lo, hi) in trained_on(path).items():
             c = matrix.cells.get((label, terrain))
             if c is None or c.successes:
                 continue
@@ -112,7 +113,7 @@ def _matrix_section(art: ReportArtifact, by_ref: dict[str, ReportArtifact], md: 
     caption = (f"{episodes} roll-outs a cell (the paper: 1000), each on a course of its own; the deterministic "
                f"policy. Difficulty per terrain: {diff}. Under each rate its 95 % Wilson interval; hover a cell for "
                "its counts.")
-    notes = zero_notes(matrix, labels, lambda t: own.get(t, base))
+    notes = zero_notes(matrix, {k: (a.kind, a.path) for k, a in labels.items()}, lambda t: own.get(t, base))
     md += [f"## Success rate (%): `{art.name}`", "", caption, "", matrix.to_markdown(), *[f"> {n}" for n in notes],
            ""]
     body += [f"<h2>Success rate (%): {esc(art.name)}</h2><p class=note>{esc(caption)}</p>", matrix_html(matrix),

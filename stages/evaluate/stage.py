@@ -46,6 +46,7 @@ class EvaluateStage(Stage):
 
     def run(self, ctx: StageContext) -> StageOutput:
         from stages.evaluate.policy import read_policy
+        from stages.evaluate.report import zero_notes
 
         cfg: EvaluateConfig = self.config
         policies = ctx.inputs.get("policies")
@@ -78,9 +79,14 @@ class EvaluateStage(Stage):
                 metrics[f"success/{p.label}/{terrain}"] = rec.success_rate
                 per_policy[p.ref][terrain] = rec.success_rate
 
-        matrix = SuccessMatrix(cells, policies=labels, terrains=list(cfg.terrains))
+        # a pipeline that imports checkpoints: which columns it trained itself, which it only evaluates
+        imported = {label: bool(p.metadata.get("imported_from")) for label, p in zip(labels, policies)}
+        groups = {k: "imported" if v else "trained here" for k, v in imported.items()} if any(imported.values()) else {}
+        matrix = SuccessMatrix(cells, policies=labels, terrains=list(cfg.terrains), column_groups=groups)
+        notes = zero_notes(matrix, {label: (p.kind, Path(p.path)) for label, p in zip(labels, policies)},
+                           cfg.difficulty_of)
         out = Path(ctx.output_dir)
-        write_matrix(matrix, out, difficulty_note(cfg))
+        write_matrix(matrix, out, difficulty_note(cfg) + "".join(f"\n{n}\n" for n in notes))
         (out / "config.json").write_text(json.dumps({"stage": cfg.model_dump(mode="json"),
                                                      "policies": dict(zip(labels, (p.ref for p in policies)))},
                                                     indent=2))
