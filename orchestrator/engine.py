@@ -31,6 +31,7 @@ from registry.store import Registry, RegistryError
 from stages.base import STAGE_KINDS
 
 POLL_S = 0.5
+DISK_LOW = 4 << 20  # bytes free below which a failed stage blames the disk
 
 
 @dataclass
@@ -113,7 +114,7 @@ class Engine:
                 rec = self._register(r, result)
                 out.artifact, out.status = rec.ref, "done"
             else:
-                out.error = result.error
+                out.error = result.error + self._disk_hint()
         except Exception as e:  # noqa: BLE001 — a registry failure fails this stage, not the run
             out.error = f"registering failed: {type(e).__name__}: {e}"
         try:
@@ -128,6 +129,15 @@ class Engine:
                 shutil.rmtree(wd, ignore_errors=True)  # registered: a forced rerun must start fresh
             r.claim.release()
         return out, rec
+
+    def _disk_hint(self) -> str:
+        """A stage that failed on a (nearly) full disk says so: its own error is often a side effect (no log, a
+        worker that could not even report)."""
+        try:
+            free = shutil.disk_usage(self.registry.home).free
+        except OSError:
+            return ""
+        return f" (the disk holding {self.registry.home} is full: {free // 1024} kB free)" if free < DISK_LOW else ""
 
     def _register(self, r: _Running, result: TaskResult) -> ArtifactRecord:
         st, output = r.stage, result.output
@@ -149,6 +159,7 @@ class Engine:
         if unknown:
             raise KeyError(f"--force: no stage {', '.join(sorted(unknown))} in {p.file}")
         self.check_registry_inputs()
+        self.registry.check_usable()
         kind = executor or p.executor.kind
         pool = None
         outcomes: dict[str, StageOutcome] = {}
@@ -335,9 +346,12 @@ class Engine:
         if self._pipeline_run is None:
             return
         ok = all(o.status in ("cached", "done") for o in outcomes.values())
-        with self.registry.writing() as m:
-            m.client.set_tag(self._pipeline_run, "parkour.summary",
-                             json.dumps({o.id: o.status for o in outcomes.values()})[:5000])
-            m.end_run(self._pipeline_run, "FINISHED" if ok else "FAILED")
+        try:
+            with self.registry.writing() as m:
+                m.client.set_tag(self._pipeline_run, "parkour.summary",
+                                 json.dumps({o.id: o.status for o in outcomes.values()})[:5000])
+                m.end_run(self._pipeline_run, "FINISHED" if ok else "FAILED")
+        except RegistryError as e:  # a mirror: the artifacts stand; `registry gc` closes the run later
+            self.display.event(self.pipeline.name, "warning", f"closing the MLflow pipeline run failed: {e}")
         self._pipeline_run = None
 

@@ -6,6 +6,6 @@ queried.
 
 from registry.record import ArtifactRecord
 from registry.refs import Ref, parse_ref
-from registry.store import Registry, RegistryError
+from registry.store import DamagedArtifact, Registry, RegistryError, StoreError
 
-__all__ = ["ArtifactRecord", "Ref", "Registry", "RegistryError", "parse_ref"]
+__all__ = ["ArtifactRecord", "DamagedArtifact", "Ref", "Registry", "RegistryError", "StoreError", "parse_ref"]

@@ -11,7 +11,6 @@ Work directories of stages that are not registered hold resumable checkpoints: r
 
 from __future__ import annotations
 
-import json
 import os
 import shutil
 import socket

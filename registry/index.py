@@ -11,6 +11,7 @@ import json
 import sqlite3
 from pathlib import Path
 
+from registry.errors import StoreError, database_error
 from registry.record import ArtifactRecord
 
 _SCHEMA = """
@@ -49,20 +50,36 @@ def local_path(home: Path, stored: str) -> str:
     return str(p)
 
 
+def check_home(home: Path) -> None:
+    """`home`, or the nearest part of its path that exists, is a directory."""
+    existing = next(p for p in (home, *home.parents) if p.exists())
+    if not existing.is_dir():
+        raise StoreError(f"$PARKOUR_HOME {home} is not a directory" if existing == home else
+                         f"$PARKOUR_HOME {home} is not usable: {existing} is not a directory")
+
+
 class Index:
     def __init__(self, path: Path):
         self.path = Path(path)
         self.home = self.path.parent
 
     def _connect(self, write: bool) -> sqlite3.Connection | None:
+        check_home(self.home)  # reads would say "empty" where no store can ever be
         if not write and not self.path.exists():
             return None
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        conn = sqlite3.connect(self.path, timeout=60.0)
-        conn.row_factory = sqlite3.Row
-        if write:
-            conn.executescript(_SCHEMA)
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            conn = sqlite3.connect(self.path, timeout=60.0)
+            conn.row_factory = sqlite3.Row
+            if write:
+                conn.executescript(_SCHEMA)
+        except sqlite3.DatabaseError as e:
+            raise self._damaged(e) from None
         return conn
+
+    def _damaged(self, e: Exception) -> StoreError:
+        return database_error("the registry index", self.path, e, "rebuild it from MLflow with "
+                              "`parkour registry rebuild-index`")
 
     def _query(self, sql: str, args: tuple = ()) -> list[sqlite3.Row]:
         conn = self._connect(write=False)
@@ -73,7 +90,9 @@ class Index:
         except sqlite3.OperationalError as e:  # index file exists but tables not yet created by the first writer
             if "no such table" in str(e):
                 return []
-            raise
+            raise self._damaged(e) from None
+        except sqlite3.DatabaseError as e:
+            raise self._damaged(e) from None
         finally:
             conn.close()
 
@@ -117,6 +136,16 @@ class Index:
             sql, args = sql + " and name = ?", [*args, name]
         return [self._record(r) for r in self._query(sql + " order by name, version", tuple(args))]
 
+    def _execute(self, sql: str, args: tuple | list) -> None:
+        conn = self._connect(write=True)
+        try:
+            with conn:
+                conn.execute(sql, args)
+        except sqlite3.DatabaseError as e:
+            raise self._damaged(e) from None
+        finally:
+            conn.close()
+
     def manifest(self, name: str, version: int) -> dict[str, list[int]] | None:
         """Size and mtime of each file when registered (registry.contract.manifest); None for older rows."""
         rows = self._query("select manifest from files where name = ? and version = ?", (name, version))
@@ -129,43 +158,23 @@ class Index:
             v = getattr(rec, k)
             values.append(json.dumps(list(v) if isinstance(v, tuple) else v, sort_keys=True) if k in _JSON else v)
         values[_COLUMNS.index("path")] = stored_path(self.home, rec.path)
-        conn = self._connect(write=True)
-        try:
-            with conn:
-                conn.execute(f"insert or replace into artifacts ({', '.join(_COLUMNS)}) values "
-                             f"({', '.join('?' * len(_COLUMNS))})", values)
-        finally:
-            conn.close()
+        self._execute(f"insert or replace into artifacts ({', '.join(_COLUMNS)}) values "
+                      f"({', '.join('?' * len(_COLUMNS))})", values)
 
     def set_manifest(self, name: str, version: int, manifest: dict[str, list[int]]) -> None:
-        conn = self._connect(write=True)
-        try:
-            with conn:
-                conn.execute("insert or replace into files (name, version, manifest) values (?, ?, ?)",
-                             (name, version, json.dumps(manifest, sort_keys=True)))
-        finally:
-            conn.close()
+        self._execute("insert or replace into files (name, version, manifest) values (?, ?, ?)",
+                      (name, version, json.dumps(manifest, sort_keys=True)))
 
     def set_alias(self, name: str, alias: str, version: int) -> None:
-        conn = self._connect(write=True)
-        try:
-            with conn:
-                conn.execute("insert or replace into aliases (name, alias, version) values (?, ?, ?)",
-                             (name, alias, version))
-        finally:
-            conn.close()
+        self._execute("insert or replace into aliases (name, alias, version) values (?, ?, ?)",
+                      (name, alias, version))
 
     def merge_metrics(self, name: str, version: int, metrics: dict[str, float]) -> None:
         rec = self.get(name, version)
         if rec is None:
             raise KeyError(f"{name}@v{version}")
         merged = {**rec.metrics, **{k: float(v) for k, v in metrics.items()}}
-        conn = self._connect(write=True)
-        try:
-            with conn:
-                conn.execute("update artifacts set metrics = ? where name = ? and version = ?",
-                             (json.dumps(merged, sort_keys=True), name, version))
-        finally:
-            conn.close()
+        self._execute("update artifacts set metrics = ? where name = ? and version = ?",
+                      (json.dumps(merged, sort_keys=True), name, version))
 
 

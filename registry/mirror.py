@@ -118,6 +118,8 @@ class MlflowMirror:
         if self._client is None:
             logging.getLogger("mlflow").setLevel(logging.WARNING)
             logging.getLogger("alembic").setLevel(logging.WARNING)
+            # it logs each database error with its traceback before raising it; Registry.writing says it in one line
+            logging.getLogger("mlflow.store.db.utils").setLevel(logging.CRITICAL)
             self._create_sqlite_store()
             self._relocate()
             self._client = MlflowClient(tracking_uri=self.tracking_uri, registry_uri=self.tracking_uri)

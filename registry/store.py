@@ -7,6 +7,7 @@ registry lock; cache lookups read the index, so a crash anywhere before the last
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import time
 from contextlib import contextmanager
@@ -15,20 +16,17 @@ from typing import Any, Iterator
 
 from registry.contract import damage as files_damage
 from registry.contract import manifest
+from registry.errors import DamagedArtifact, RegistryError, StoreError, database_error
 from registry.home import artifact_root, index_path, is_embedded, lock_root, parkour_home, tracking_uri
-from registry.index import Index
+from registry.index import Index, check_home
 from registry.locks import FileLock
 from registry.mirror import MlflowMirror, flatten_params, local_path
 from registry.record import ArtifactRecord
 from registry.refs import LATEST, Ref, check_alias, parse_ref
 
-
-class RegistryError(LookupError):
-    pass
+__all__ = ["DamagedArtifact", "Registry", "RegistryError", "StoreError"]
 
 
-class DamagedArtifact(RegistryError):
-    """A registered artifact whose files are gone or changed: the message names it and how to rebuild it."""
 
 
 class Registry:
@@ -51,9 +49,42 @@ class Registry:
 
     @contextmanager
     def writing(self) -> Iterator[MlflowMirror]:
-        """Hold the single-writer lock for MLflow and the index (across processes)."""
-        with self.lock:
-            yield self.mirror
+        """Hold the single-writer lock for MLflow and the index (across processes). A damaged MLflow database, a
+        read-only store or a full disk becomes one StoreError line."""
+        self.check_usable()
+        try:
+            with self.lock:
+                yield self.mirror
+        except StoreError:
+            raise
+        except OSError as e:
+            raise StoreError(f"writing the store {self.home} failed: {e.filename or ''} {e.strerror or e}".strip()
+                             ) from None
+        except Exception as e:
+            chain = [e]
+            while chain[-1].__cause__ is not None and len(chain) < 8:
+                chain.append(chain[-1].__cause__)
+            text = " ".join(str(x) for x in chain)
+            if "disk is full" in text or "No space left" in text:
+                raise StoreError(f"the disk holding {self.home} is full (writing MLflow's database); free space and "
+                                 f"run again: registered artifacts are kept, stages resume from their checkpoints"
+                                 ) from None
+            if is_embedded() and any(type(x).__name__ in ("DatabaseError", "OperationalError") for x in chain):
+                raise database_error("the MLflow database", self.home / "mlflow.db", chain[-1],
+                                     "restore it from a backup (index.db and artifacts/ are intact; a new "
+                                     "database would reuse version numbers the index already holds)") from None
+            raise
+
+    def check_usable(self) -> None:
+        """`$PARKOUR_HOME` is (or can be made) a directory this process can write: said once, up front."""
+        check_home(self.home)
+        try:
+            self.home.mkdir(parents=True, exist_ok=True)
+            probe = self.home / f".write-probe.{os.getpid()}"
+            probe.write_bytes(b"")
+            probe.unlink()
+        except OSError as e:
+            raise StoreError(f"$PARKOUR_HOME {self.home} is not usable: {e.strerror or e}") from None
 
     # -- reads ---------------------------------------------------------------------------------------------------
     def _with_latest(self, rec: ArtifactRecord) -> ArtifactRecord:
@@ -216,15 +247,34 @@ class Registry:
             return None
         return self._adopt(f"name = '{r.name}'", version=int(mv.version))
 
+    def rebuild_index(self) -> tuple[int, list[str]]:
+        """A new index from MLflow's model versions (the old file, if any, kept beside it as index.db.damaged-N):
+        returns (versions adopted, refs skipped because their files are damaged). What only the index held — the
+        per-version metadata (thread count, where an import came from) — is not in MLflow and stays empty."""
+        with self.writing() as mirror:
+            versions = [mv for mv in mirror.find_versions("") if "content_key" in mv.tags]
+            if self.index.path.exists():
+                os.replace(self.index.path, self.index.path.with_name(f"index.db.damaged-{int(time.time())}"))
+            adopted, skipped = 0, []
+            for mv in sorted(versions, key=lambda m: (m.creation_timestamp, m.name, int(m.version))):
+                if self._adopt_version(mv) is None:
+                    skipped.append(f"{mv.name}@v{mv.version}")
+                else:
+                    adopted += 1
+        return adopted, skipped
+
     def _adopt(self, filter_string: str, version: int | None = None) -> ArtifactRecord | None:
         versions = [mv for mv in self.mirror.find_versions(filter_string)
                     if "content_key" in mv.tags and (version is None or int(mv.version) == version)]
         if not versions:
             return None
-        mv = max(versions, key=lambda m: int(m.version))
+        return self._adopt_version(max(versions, key=lambda m: int(m.version)))
+
+    def _adopt_version(self, mv) -> ArtifactRecord | None:
         t = mv.tags
         model_id = mv.source.removeprefix("models:/")
-        path = local_path(self.mirror.client.get_logged_model(model_id).artifact_location)
+        model = self.mirror.client.get_logged_model(model_id)
+        path = local_path(model.artifact_location)
         if path is None or not path.is_dir():
             path = self.mirror.download(model_id, self.home / "cache" / mv.name / f"v{mv.version}")
         rec = ArtifactRecord(name=mv.name, version=int(mv.version), kind=t["kind"], content_key=t["content_key"],
@@ -232,7 +282,9 @@ class Registry:
                              "[]"))), env_spec=json.loads(t.get("env_spec", "{}")),
                              parents=tuple(json.loads(t.get("parents", "[]"))), stage_kind=t.get("stage_kind", ""),
                              stage_id=t.get("stage_id", ""), pipeline=t.get("pipeline", ""), model_id=model_id,
-                             run_id=mv.run_id or "", created=mv.creation_timestamp / 1000.0)
+                             run_id=mv.run_id or "", created=mv.creation_timestamp / 1000.0,
+                             metrics={m.key: m.value for m in model.metrics or []},
+                             metadata={"same_as": t["same_as"]} if "same_as" in t else {})
         if files_damage(Path(path), rec.digest, None, full=True):  # e.g. registered, then cut short by a full disk
             return None
         with self.writing():

@@ -147,7 +147,7 @@ def test_pipelines_with_other_prefixes_share_artifacts_under_their_own_names(tmp
 
     # the report lists each stage under this pipeline's names, and names a stage that has no artifact
     found, _ = _pipeline_artifacts(str(b))
-    assert [n for n, _, _ in found] == ["b_expert_a", "b_finetune", "b_evaluate"]
+    assert [a.name for a in found] == ["b_expert_a", "b_finetune", "b_evaluate"]
     longer = write(tmp_path, b.read_text() + '  more: {kind: t_finetune, inputs: {start: "${finetune}"}}\n', "c.yaml")
     found, _ = _pipeline_artifacts(str(longer))
     assert len(found) == 3 and "report: stage more has no artifact (run: not cached)" in capsys.readouterr().err
@@ -199,7 +199,8 @@ def test_debris_of_crashes_is_cleaned_by_a_rerun_and_by_gc(tmp_path, store_home)
     dry = invoke(store_home, "registry", "gc", "--dry-run", "--json")
     assert dry.exit_code == 0, dry.output
     found = json.loads(dry.output)
-    assert any(pending.model_id in r for r in found["removed"]) and any(ghost.info.run_id in r for r in found["removed"])
+    assert any(pending.model_id in r for r in found["removed"])
+    assert any(ghost.info.run_id in r for r in found["removed"])
     assert any("checkpoint.tmp" in r for r in found["removed"]) and any("resumable" in k for k in found["kept"])
     assert any(stale in r for r in found["removed"])  # RUNNING, and no driver holds its key
     assert (unfinished / "checkpoint.tmp").exists() and client.get_run(ghost.info.run_id).info.status == "RUNNING"
@@ -215,3 +216,64 @@ def test_debris_of_crashes_is_cleaned_by_a_rerun_and_by_gc(tmp_path, store_home)
                                                                   "again": "cached"}
     assert "unfinished stage's work" in invoke(store_home, "registry", "gc", "--work").output
     assert not unfinished.exists()
+
+
+@pytest.fixture
+def small_disk(tmp_path, _mlflow_template):
+    """A 4 MB tmpfs holding a store (needs the right to mount: root here, skipped elsewhere)."""
+    import subprocess
+
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=4m", "tmpfs", str(disk)], capture_output=True).returncode:
+        pytest.skip("cannot mount a tmpfs here")
+    try:
+        (disk / "home").mkdir()
+        shutil.copyfile(_mlflow_template, disk / "home" / "mlflow.db")
+        yield disk
+    finally:
+        subprocess.run(["umount", "-l", str(disk)], capture_output=True)
+
+
+def cli(capsys, *args) -> tuple[int, str, str]:
+    """The `parkour` app as its console script calls it (OneLineErrors included): exit code, stdout, stderr."""
+    capsys.readouterr()
+    try:
+        app(list(args))
+        code = 0
+    except SystemExit as e:
+        code = e.code or 0
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_a_full_disk_and_an_unusable_store_are_one_line_each(tmp_path, small_disk, monkeypatch, capsys):
+    home = small_disk / "home"
+    monkeypatch.setenv("PARKOUR_HOME", str(home))
+    path = write(tmp_path, CHAIN)
+    filler = small_disk / "filler"
+    with filler.open("wb") as f:  # leave 24 kB
+        f.write(b"\0" * (shutil.disk_usage(small_disk).free - (24 << 10)))
+
+    code, _, err = cli(capsys, "pipeline", "run", str(path))
+    assert code == 1 and "Traceback" not in err, err
+    assert err.splitlines()[-1] == (f"error: the disk holding {home} is full (writing MLflow's database); free space "
+                                    "and run again: registered artifacts are kept, stages resume from their "
+                                    "checkpoints")
+    assert Registry().list() == []  # nothing registered as if valid
+    filler.unlink()
+    assert cli(capsys, "pipeline", "run", str(path))[0] == 0
+    assert statuses(plan(load_pipeline(path), Registry())) == {"expert_a": "cached", "finetune": "cached"}
+
+    for bad_home, words in ((path, "is not a directory"), (path / "sub", "p.yaml is not a directory")):
+        monkeypatch.setenv("PARKOUR_HOME", str(bad_home))
+        for args in (["pipeline", "plan", str(path)], ["pipeline", "run", str(path)], ["registry", "list"]):
+            code, _, err = cli(capsys, *args)
+            assert code == 1 and err.count("\n") == 1 and words in err, (args, err)
+    monkeypatch.setenv("PARKOUR_HOME", str(home))
+    (home / "index.db").write_bytes(b"not a database")
+    code, _, err = cli(capsys, "pipeline", "plan", str(path))
+    assert code == 1 and "index.db is damaged" in err and "rebuild-index" in err and err.count("\n") == 1
+    code, out, err = cli(capsys, "registry", "rebuild-index")
+    assert code == 0 and "2 version(s)" in out, err
+    assert statuses(plan(load_pipeline(path), Registry())) == {"expert_a": "cached", "finetune": "cached"}

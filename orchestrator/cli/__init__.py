@@ -4,9 +4,10 @@ so `parkour --help` stays well under a second."""
 import typer
 
 from orchestrator.cli import bench, bench_sim, eval_cmds, pipeline, registry_cmds, sim_cmds, stage_cmds, terrain_cmds
+from orchestrator.cli import store_cmds
 
-app = typer.Typer(help="Train, distil, fine-tune and evaluate parkour policies as versioned experiments.",
-                  no_args_is_help=True, pretty_exceptions_enable=False)
+app = store_cmds.OneLineErrors(help="Train, distil, fine-tune and evaluate parkour policies as versioned experiments.",
+                               no_args_is_help=True, pretty_exceptions_enable=False)
 
 
 def _show_version(value: bool) -> None:
@@ -39,6 +40,7 @@ def _flags_without_a_value_type() -> None:
 
 _flags_without_a_value_type()
 app.add_typer(pipeline.app, name="pipeline", help="Run, plan and inspect pipeline DAGs.")
+store_cmds.register(registry_cmds.app)  # registry gc, rebuild-index
 app.add_typer(registry_cmds.app, name="registry", help="Browse, promote and export registered artifacts.")
 app.add_typer(terrain_cmds.app, name="terrain", help="List and render terrains.")
 app.add_typer(sim_cmds.app, name="sim", help="Simulation utilities (depth demo).")

@@ -35,5 +35,41 @@ def gc_cmd(dry_run: bool = typer.Option(False, "--dry-run", help="Report only; r
         typer.echo(f"{registry.home}: nothing to clean")
 
 
+def rebuild_index_cmd() -> None:
+    """Rebuild the registry index (lineage, aliases, fast lookups) from MLflow's model versions: for an index.db
+    that is damaged or lost. The old file is kept beside it."""
+    from registry import Registry, RegistryError
+
+    try:
+        adopted, skipped = Registry().rebuild_index()
+    except RegistryError as e:
+        fail(str(e), 1)
+    typer.echo(f"index rebuilt from MLflow: {adopted} version(s)")
+    for ref in skipped:
+        typer.echo(f"skipped {ref}: its files are damaged or missing (rebuild it with `--force` on its stage)",
+                   err=True)
+
+
+class OneLineErrors(typer.Typer):
+    """The `parkour` app: an unusable store (a damaged index or MLflow database, `$PARKOUR_HOME` not a writable
+    directory) or a failed file operation (a full disk) that reaches the top of any command is printed as one
+    `error:` line naming the file, exit status 1, instead of a traceback."""
+
+    def __call__(self, *args, **kwargs):
+        from registry.errors import StoreError
+
+        try:
+            return super().__call__(*args, **kwargs)
+        except (StoreError, OSError) as e:
+            if isinstance(e, OSError) and e.strerror:
+                where = f"{e.filename}: " if e.filename else ""
+                message = f"{where}{e.strerror}"
+            else:
+                message = str(e)
+            typer.echo(f"error: {' '.join(message.split())}", err=True)
+            raise SystemExit(1) from None
+
+
 def register(app: typer.Typer) -> None:
     app.command("gc")(gc_cmd)
+    app.command("rebuild-index")(rebuild_index_cmd)
