@@ -17,10 +17,9 @@ import math
 import sys
 from pathlib import Path
 
-import numpy as np
+import warnings
 
-from orchestrator.loader import load_pipeline
-from registry import Registry
+import numpy as np
 
 RL_PHASES = ("critic_warmup", "ppo")
 METHODS = {  # method -> start -> the stages whose RL curves it is
@@ -54,13 +53,7 @@ def smooth(x: np.ndarray, window: int) -> np.ndarray:
     return out
 
 
-def main() -> None:
-    pipeline = load_pipeline(sys.argv[1])
-    out = Path(sys.argv[2] if len(sys.argv) > 2 else "reports/baselines")
-    window = int(sys.argv[3]) if len(sys.argv) > 3 else 5
-    reg = Registry()
-    art = {sid: Path(reg.resolve(f"{s.artifact_name}@latest").path) for sid, s in pipeline.stages.items()}
-
+def draw_figure(arts: dict[str, Path], png: Path, window: int = 5) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -72,38 +65,58 @@ def main() -> None:
         for col, name in enumerate(CURVE_SETS):
             ax = axes[row][col]
             for method, arms in METHODS.items():
-                curves = rl_curves(art[arms[start]])
-                per = np.stack([smooth(curves[t], window) for t in SETS[name] if t in curves])
+                curves = rl_curves(arts[arms[start]])
+                per = [smooth(curves[t], window) for t in SETS[name] if t in curves]
+                if not per:
+                    continue
+                per = np.stack(per)
                 x = np.arange(per.shape[1])
-                with np.errstate(all="ignore"):
+                with np.errstate(all="ignore"), warnings.catch_warnings():
+                    warnings.simplefilter("ignore", RuntimeWarning)  # iterations where no episode of a set ended
                     line = ax.plot(x, np.nanmean(per, 0), label=method)[0]
                     ax.fill_between(x, np.nanmin(per, 0), np.nanmax(per, 0), color=line.get_color(), alpha=0.2)
             ax.set_title(f"{name} ({start})", fontsize=9)
             ax.set_xlabel("RL iteration", fontsize=8)
             ax.set_ylim(-0.02, 1.02)
-    axes[0][0].set_ylabel("training success")
-    axes[1][0].set_ylabel("training success")
+        axes[row][0].set_ylabel("training success")
     axes[0][0].legend(fontsize=7)
     fig.tight_layout()
-    out.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out / "skill_combination.png", dpi=90)
+    png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(png, dpi=90)
+    plt.close(fig)
 
+
+def evaluation_table(pipeline, arts: dict[str, Path]) -> str:
+    """Per evaluate stage: each method's and start's mean success (%) over the terrains of each set."""
     lines = []
     for sid in [s for s, st in pipeline.stages.items() if st.kind == "evaluate"]:
-        matrix = json.loads((art[sid] / "matrix.json").read_text())
+        matrix = json.loads((arts[sid] / "matrix.json").read_text())
         rates = {(c["policy"], c["terrain"]): c["success_rate"] for c in matrix}
-        labels = json.loads((art[sid] / "config.json").read_text())["policies"]
-        by_stage = {ref.split("@")[0]: label for label, ref in labels.items()}
-        lines += [f"### {sid}", "", "| method | start | " + " | ".join(SETS) + " |",
-                  "|---|---|" + "---|" * len(SETS)]
+        labels = json.loads((arts[sid] / "config.json").read_text())["policies"]
+        by_name = {ref.split("@")[0]: label for label, ref in labels.items()}
+        lines += [f"### {sid}", "", "| method | start | " + " | ".join(SETS) + " |", "|---|---|" + "---|" * len(SETS)]
         for method, arms in METHODS.items():
             for start, stage in arms.items():
-                label = by_stage[pipeline.stages[stage].artifact_name]
+                label = by_name[pipeline.stages[stage].artifact_name]
                 cells = [np.mean([rates[(label, t)] for t in ts]) for ts in SETS.values()]
                 lines.append(f"| {method} | {start} | " + " | ".join(f"{100 * c:.0f}" for c in cells) + " |")
         lines.append("")
-    (out / "skill_combination.md").write_text("\n".join(lines))
-    print("\n".join(lines))
+    return "\n".join(lines)
+
+
+def main() -> None:
+    from orchestrator.loader import load_pipeline
+    from registry import Registry
+
+    pipeline = load_pipeline(sys.argv[1])
+    out = Path(sys.argv[2] if len(sys.argv) > 2 else "reports/baselines")
+    window = int(sys.argv[3]) if len(sys.argv) > 3 else 5
+    reg = Registry()
+    arts = {sid: Path(reg.resolve(f"{s.artifact_name}@latest").path) for sid, s in pipeline.stages.items()}
+    draw_figure(arts, out / "skill_combination.png", window)
+    table = evaluation_table(pipeline, arts)
+    (out / "skill_combination.md").write_text(table)
+    print(table)
     print(f"figure: {out / 'skill_combination.png'}")
 
 

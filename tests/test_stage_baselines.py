@@ -298,3 +298,35 @@ def test_the_smoke_pipeline_runs(store_home):
         rec = reg.resolve(f"smoke_{kind}@latest")
         assert rec.kind == kind and sorted(rec.parents) == sorted(
             reg.resolve(f"smoke_expert_{t}@latest").ref for t in ("walk", "climb", "low_wall"))
+
+
+def test_the_figure_script_averages_each_terrain_set_per_method_and_start(tmp_path):
+    import importlib.util
+
+    from orchestrator.loader import load_pipeline
+
+    spec = importlib.util.spec_from_file_location("baselines_plot", ROOT / "scripts" / "baselines_plot.py")
+    plot = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(plot)
+    p = load_pipeline(ROOT / "pipelines" / "baselines.yaml")
+    arts, labels, cells = {}, {}, []
+    for n, (sid, stage) in enumerate(p.stages.items()):
+        d = arts.setdefault(sid, tmp_path / sid)
+        d.mkdir()
+        if stage.kind in ("finetune", "hierarchical", "vae"):  # the pre-training rows are left out of the curves
+            rows = ["phase,success_walk,success_climb", "pretrain,0.9,0.9", "ppo,0.2,0.4", "ppo,0.4,"]
+            (d / "curves.csv").write_text("\n".join(rows) + "\n")
+            labels[sid] = f"{stage.artifact_name}@v1"
+            cells += [{"policy": sid, "terrain": t, "success_rate": (n % 5) / 10 + (0.1 if t == "jump" else 0.0)}
+                      for t in ("walk", "climb", "jump", "parkour_line", "gap_climb", "climb_down_stones")]
+    for sid in ("evaluate_50", "evaluate_100"):
+        (arts[sid] / "matrix.json").write_text(json.dumps(cells))
+        (arts[sid] / "config.json").write_text(json.dumps({"policies": labels}))
+    curves = plot.rl_curves(arts["hier_pre"])
+    assert curves["walk"].tolist() == [0.2, 0.4] and curves["climb"][0] == 0.4 and not curves["climb"][1] == 0.4
+    plot.draw_figure(arts, tmp_path / "fig.png")
+    assert (tmp_path / "fig.png").stat().st_size > 10_000
+    table = plot.evaluation_table(p, arts)
+    n = list(p.stages).index("vae_scratch")
+    base = 100 * ((n % 5) / 10)
+    assert f"| VAE | from scratch | {base + 100 / 30:.0f} | {base:.0f} | {base:.0f} | {base:.0f} |" in table
