@@ -92,8 +92,8 @@ class WarpBackend:
             return np.asarray(x)
         import torch
 
-        return torch.as_tensor(np.asarray(x), device=like.device, dtype=like.dtype if np.asarray(x).dtype.kind == "f"
-                               else None)
+        x = np.ascontiguousarray(x)  # broadcast (zero-stride) arrays become real ones before the copy to the GPU
+        return torch.as_tensor(x, device=like.device, dtype=like.dtype if x.dtype.kind == "f" else None)
 
     def _host(self, x) -> np.ndarray:
         return x if self.device == "cpu" else x.cpu().numpy()
