@@ -10,6 +10,7 @@ written atomically.
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 from typing import Any
@@ -17,7 +18,7 @@ from typing import Any
 import yaml
 
 from orchestrator.errors import PipelineError
-from orchestrator.loader import load_pipeline, parse_pipeline
+from orchestrator.loader import load_pipeline
 from orchestrator.schema import Pipeline
 from orchestrator.yamlsrc import load_yaml
 
@@ -100,6 +101,39 @@ def _insert(text: str, file: str, entries: dict[str, Any], comment: str) -> str:
     return "".join(lines[:at] + block + (["\n"] if lines[at:] else []) + lines[at:])
 
 
+def _path_nodes(node) -> list:
+    """The scalars of a pipeline document that hold paths relative to its file: `include` and each `import`
+    stage's `config.path`."""
+    def get(mapping, key):
+        return next((v for k, v in mapping.value if getattr(k, "value", None) == key), None) \
+            if isinstance(mapping, yaml.MappingNode) else None
+
+    out = []
+    include = get(node, "include")
+    out += include.value if isinstance(include, yaml.SequenceNode) else [include] if include is not None else []
+    stages = get(node, "stages")
+    for _, stage in stages.value if isinstance(stages, yaml.MappingNode) else []:
+        kind = get(stage, "kind")
+        if kind is not None and kind.value == "import":
+            out.append(get(get(stage, "config"), "path"))
+    return [n for n in out if isinstance(n, yaml.ScalarNode)]
+
+
+def rebase_paths(text: str, source_dir: Path, target_dir: Path) -> str:
+    """`text` with its relative paths (`_path_nodes`) rewritten to hold from `target_dir` instead of
+    `source_dir`, so a pipeline written elsewhere (`--out`) still finds its checkpoints and profiles."""
+    if source_dir.resolve() == target_dir.resolve():
+        return text
+    spans = []
+    for n in _path_nodes(yaml.compose(text)):
+        if not Path(n.value).expanduser().is_absolute():
+            new = os.path.relpath((source_dir / n.value).resolve(), target_dir.resolve())
+            spans.append((n.start_mark.index, n.end_mark.index, json.dumps(new)))
+    for start, end, new in sorted(spans, reverse=True):
+        text = text[:start] + new + text[end:]
+    return text
+
+
 def write_atomic(path: Path, text: str) -> None:
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     tmp.write_text(text)
@@ -113,10 +147,20 @@ def extend_pipeline(path: Path, terrain: str, fraction: float, out: Path | None 
     pipeline = load_pipeline(path)
     entries = new_entries(pipeline, terrain, fraction)
     target = path if in_place else Path(out) if out else path.with_name(f"{path.stem}_{terrain}.yaml")
+    if target.is_dir() or not target.parent.is_dir():
+        raise PipelineError(f"--out {target}: {'a directory' if target.is_dir() else 'no such directory'}; name a "
+                            "file in an existing directory", str(target))
     text = _insert(path.read_text(), str(path), entries,
                    f"repeated fine-tuning on {terrain} (parkour add-terrain {terrain} --mix {fraction:g})")
-    parse_pipeline(text, str(target), pipeline.name)  # the result must load; raises before anything is written
+    text = rebase_paths(text, path.parent, target.parent)
     if target.exists() and target != path and not in_place and out is None and target.read_text() != text:
         raise PipelineError(f"{target} exists; pass --out FILE or --in-place", str(target))
-    write_atomic(target, text)
+    # validated where it will live (relative paths resolve from there), then moved into place: nothing half-written
+    tmp = target.with_name(f".{target.stem}.{os.getpid()}.tmp{target.suffix}")
+    try:
+        tmp.write_text(text)
+        load_pipeline(tmp)
+        os.replace(tmp, target)
+    finally:
+        tmp.unlink(missing_ok=True)
     return target, list(entries)

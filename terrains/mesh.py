@@ -154,3 +154,41 @@ def top_surface(tile: Tile) -> np.ndarray:
     """Height raster on the tile's grid including box tops; used for elevation maps."""
     x0 = tile.grid[0]
     return top_surface_raster(tile.heights, tile.boxes, x0, x0, tile.resolution)
+
+
+_UNITS = ((100.0, "millimetres", 0.001), (10.0, "centimetres", 0.01))  # span in tiles above which, unit, --scale
+
+
+def mesh_checks(vertices: np.ndarray, scale: float, up: str, tile_size: float) -> tuple[list[str], list[str]]:
+    """What a scan's extent says before it becomes a terrain: (problems that refuse it, hints). `vertices` are the
+    file's, before `--up`/`--scale`. Hints name the `--scale` or `--up` that would fit: a span of hundreds of tiles
+    reads as centimetres or millimetres, an "up" extent far above the thinnest one as a Y-up export; a scan larger
+    than a tile is cropped to its centre."""
+    axes = "xyz"
+    if not np.isfinite(scale) or scale <= 0:
+        return [f"--scale must be > 0 (mesh units to metres), got {scale:g}"], []
+    v = np.asarray(vertices, float)
+    if v.ndim != 2 or len(v) < 3 or not np.isfinite(v).all():
+        return ["degenerate mesh: fewer than 3 finite vertices"], []
+    extent = (v.max(0) - v.min(0)) * scale
+    k = axes.index(up)
+    height, footprint = extent[k], np.delete(extent, k)
+    if np.sort(extent)[1] <= 0:
+        return [f"degenerate mesh: extent {' x '.join(f'{e:.3g}' for e in extent)} m (flat in two axes)"], []
+    hints = []
+    flattest = axes[int(np.argmin(extent))]
+    if flattest != up and height > 4 * extent.min():
+        hints.append(f"with --up {up} the mesh stands {height:.3g} m tall on a {footprint[0]:.3g} x "
+                     f"{footprint[1]:.3g} m footprint: its up axis looks like {flattest} (--up {flattest})")
+    span = footprint.max()
+    unit = next(((u, fix) for factor, u, fix in _UNITS if span > factor * tile_size), None)
+    if unit:
+        hints.append(f"the mesh spans {span:.4g} m at --scale {scale:g} ({span / tile_size:.0f} tiles of "
+                     f"{tile_size:g} m): in {unit[0]}? (--scale {scale * unit[1]:g})")
+    if span > tile_size:
+        hints.append(f"the mesh spans {footprint[0]:.3g} x {footprint[1]:.3g} m and a tile {tile_size:g} m: only its "
+                     f"central {tile_size:g} x {tile_size:g} m become the terrain")
+    elif span < tile_size / 8:
+        hints.append(f"the mesh spans only {footprint[0]:.3g} x {footprint[1]:.3g} m of a {tile_size:g} m tile "
+                     f"(metres expected: is --scale {scale:g} right?)")
+    return [], hints

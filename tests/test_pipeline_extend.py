@@ -103,7 +103,7 @@ def test_add_terrain_from_a_mesh_extends_the_pipeline(tmp_path, parkour_home, te
     assert all(grown[s] == k for s, k in base.items())  # every existing stage keeps its key (and so its cache)
 
     again = CliRunner().invoke(app, ["add-terrain", "site_scan", "--mesh", str(mesh), "--pipeline",
-                                     str(original), "--in-place", "--mix", "1"])
+                                     str(original), "--in-place", "--mix", "1", "--replace"])
     assert again.exit_code == 0, again.output
     in_place = load_pipeline(original)
     assert in_place.stages["finetune_site_scan"].config.terrains == {"site_scan": 1.0}

@@ -132,49 +132,7 @@ def status_cmd(file: Path = _FILE, as_json: bool = _JSON) -> None:
     Console().print(table)
 
 
-def add_terrain(name: str = typer.Argument(..., help="New terrain name (lowercase, digits, _)."),
-                mesh: Optional[Path] = typer.Option(None, "--mesh", help="A mesh file (.ply, .obj, .stl, ...)."),
-                spec: Optional[Path] = typer.Option(None, "--spec", help="A terrain spec YAML."),
-                pipeline: Optional[Path] = typer.Option(None, "--pipeline", help="Extend this pipeline."),
-                mix: float = typer.Option(0.03, "--mix", help="Sample fraction of the new terrain (1: alone)."),
-                out: Optional[Path] = typer.Option(None, "--out", help="Write the extended pipeline here."),
-                in_place: bool = typer.Option(False, "--in-place", help="Edit --pipeline itself."),
-                scale: float = typer.Option(1.0, "--scale", help="Mesh units to metres."),
-                up: str = typer.Option("z", "--up", help="The mesh's up axis.")) -> None:
-    """Add a terrain to the catalogue; with --pipeline, append a repeated fine-tune on it (and its evaluation)."""
-    if (mesh is None) == (spec is None):
-        fail("give exactly one of --mesh FILE or --spec FILE.yaml")
-    if not 0.0 < mix <= 1.0:
-        fail(f"--mix must be in (0, 1], got {mix}")
-    base = load_or_fail(pipeline) if pipeline else None
-    if base is not None:
-        from orchestrator.errors import PipelineError
-        from orchestrator.extend import new_entries
-
-        try:
-            new_entries(base, name, mix)  # fail before touching the catalogue
-        except PipelineError as e:
-            fail(str(e))
-    try:
-        from terrains.catalogue import register_user_terrain
-    except ImportError as e:
-        fail(f"the terrain catalogue is not available: {e}")
-    try:
-        info = register_user_terrain(name, mesh=mesh, spec=spec, scale=scale, up=up)
-    except (ValueError, OSError) as e:
-        fail(str(e))
-    typer.echo(f"terrain {info.name} added ({info.source})")
-    if base is None:
-        return
-    from orchestrator.errors import PipelineError
-    from orchestrator.extend import extend_pipeline
-
-    try:
-        target, ids = extend_pipeline(pipeline, name, mix, out=out, in_place=in_place)
-    except PipelineError as e:
-        fail(str(e))
-    typer.echo(f"{target}: added stages {', '.join(ids)} — run it with `parkour pipeline run {target}`")
-
-
 def register_top_level(root: typer.Typer) -> None:
+    from orchestrator.cli.terrain_cmds import add_terrain
+
     root.command("add-terrain")(add_terrain)

@@ -108,5 +108,93 @@ def _draw_box(ax, b) -> None:
                                          alpha=0.9))
 
 
+def _fail(message: str, code: int = 2):
+    from orchestrator.clitools import fail
+
+    fail(message, code)
+
+
+def _snapshot(home: Path, name: str) -> dict[Path, bytes]:
+    """The files a user terrain `name` has now (its spec and mesh), to put back if replacing it fails."""
+    return {p: p.read_bytes() for p in home.glob(f"{name}.*")} if home.is_dir() else {}
+
+
+def _restore(home: Path, name: str, before: dict[Path, bytes]) -> None:
+    for p in home.glob(f"{name}.*"):
+        if p not in before:
+            p.unlink()
+    for p, data in before.items():
+        p.write_bytes(data)
+
+
+def add_terrain(name: str = typer.Argument(..., help="New terrain name (lowercase, digits, _)."),
+                mesh: Path | None = typer.Option(None, "--mesh", help="A mesh file (.ply, .obj, .stl, ...)."),
+                spec: Path | None = typer.Option(None, "--spec", help="A terrain spec YAML."),
+                pipeline: Path | None = typer.Option(None, "--pipeline", help="Extend this pipeline."),
+                mix: float = typer.Option(0.03, "--mix", help="Sample fraction of the new terrain (1: alone)."),
+                out: Path | None = typer.Option(None, "--out", help="Write the extended pipeline here (relative "
+                                                "paths in it are rewritten to hold from there)."),
+                in_place: bool = typer.Option(False, "--in-place", help="Edit --pipeline itself."),
+                scale: float = typer.Option(1.0, "--scale", help="Mesh units to metres (0.01: centimetres)."),
+                up: str = typer.Option("z", "--up", help="The mesh's up axis (x, y or z)."),
+                replace: bool = typer.Option(False, "--replace", help="Overwrite a user terrain of this name."),
+                preview: Path | None = typer.Option(None, "--preview", help="PNG of the new terrain's tile "
+                                                    "[default: next to its spec in $PARKOUR_HOME/terrains].")) -> None:
+    """Add a terrain to the catalogue (checked: units and up axis from the mesh's extent, a tile generated, a
+    preview rendered); with --pipeline, append a repeated fine-tune on it (and its evaluation)."""
+    import numpy as np
+
+    from orchestrator.clitools import load_or_fail
+    from orchestrator.errors import PipelineError
+    from orchestrator.extend import extend_pipeline, new_entries
+
+    if (mesh is None) == (spec is None):
+        _fail("give exactly one of --mesh FILE or --spec FILE.yaml")
+    if not 0.0 < mix <= 1.0:
+        _fail(f"--mix must be in (0, 1], got {mix}")
+    base = load_or_fail(pipeline) if pipeline else None
+    try:
+        if base is not None:
+            new_entries(base, name, mix)  # fail before touching the catalogue
+    except PipelineError as e:
+        _fail(str(e))
+    from terrains import catalogue, scan
+    from terrains.mesh import mesh_checks
+    from terrains.tile import TILE_SIZE
+
+    existing = {i.name: i for i in catalogue.list_terrains()}
+    if name in existing and existing[name].set == "user" and not replace:
+        _fail(f"terrain {name!r} exists ({existing[name].source}); pass --replace to overwrite it")
+    hints: list[str] = []
+    if mesh is not None:
+        try:
+            errors, hints = mesh_checks(scan.load_mesh(mesh, 1.0, "z").vertices, scale, up, TILE_SIZE)
+        except ValueError as e:  # unreadable, empty, non-finite
+            _fail(str(e))
+        if errors:
+            _fail(f"{mesh}: {errors[0]}")
+        for h in hints:
+            typer.echo(f"warning: {mesh}: {h}", err=True)
+    home = catalogue.terrains_home()
+    before = _snapshot(home, name)
+    try:
+        info = catalogue.register_user_terrain(name, mesh=mesh, spec=spec, scale=scale, up=up)
+        tile = catalogue.generate(name, 0.5, np.random.default_rng(0))  # what `terrain show` and training will do
+    except (ValueError, OSError) as e:
+        _restore(home, name, before)
+        message = str(e).replace(str(home / f"{name}{mesh.suffix.lower()}"), str(mesh)) if mesh else str(e)
+        _fail(f"{message}{'; ' + '; '.join(hints) if hints else ''}")
+    target = preview or home / f"{name}.png"
+    render_tile(tile, target)
+    typer.echo(f"terrain {info.name} added ({info.source}); preview: {target}")
+    if base is None:
+        return
+    try:
+        written, ids = extend_pipeline(pipeline, name, mix, out=out, in_place=in_place)
+    except PipelineError as e:
+        _fail(str(e))
+    typer.echo(f"{written}: added stages {', '.join(ids)} — run it with `parkour pipeline run {written}`")
+
+
 def register_top_level(root: typer.Typer) -> None:
-    """No top-level commands from this module (`add-terrain` lives with the pipeline commands)."""
+    """`add-terrain` (registered by orchestrator.cli.pipeline's register_top_level, beside the pipeline commands)."""
