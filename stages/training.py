@@ -80,9 +80,11 @@ def run_iterations(runner, env, total: int, ctx, checkpoint: Path, curves: list[
         env.desynchronize()
     obs = env.get_observations()
     alg.train_mode()
+    nan_seen = 0.0  # the env's running count of simulations reset after diverging, at the last iteration's end
     for it in range(start_it, total):
         t0 = time.perf_counter()
         rewards_sum = 0.0
+        nan_total = nan_seen
         env_logs: dict[str, float] = defaultdict(float)
         torch.set_num_threads(1)
         with torch.inference_mode():
@@ -95,6 +97,7 @@ def run_iterations(runner, env, total: int, ctx, checkpoint: Path, curves: list[
                 for k, v in extras.get("log", {}).items():
                     if isinstance(v, float) and k.startswith(_CURVE_LOGS):
                         env_logs[k] += v
+                nan_total = extras.get("log", {}).get("/sim/nan_resets", nan_total)
             alg.compute_returns(obs)
         t1 = time.perf_counter()
         torch.set_num_threads(threads)
@@ -109,6 +112,7 @@ def run_iterations(runner, env, total: int, ctx, checkpoint: Path, curves: list[
                else 0.0}
         row.update({k.strip("/").replace("/", "_"): v / cfg["num_steps_per_env"] for k, v in env_logs.items()})
         row.update({f"loss_{k}": float(v) for k, v in losses.items()})
+        row["sim_nan_resets"], nan_seen = float(nan_total - nan_seen), nan_total  # this iteration's: curves, MLflow
         rates = tracker.rates()
         row.update({f"success_{k}": v for k, v in rates.items()})
         if rates:
