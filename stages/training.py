@@ -54,12 +54,18 @@ def save_atomic(obj: Any, path: Path) -> None:
     os.replace(tmp, path)  # a crash mid-write never leaves a truncated checkpoint
 
 
+def policy_device(env) -> str:
+    """Where policy, rollout storage and updates live: the GPU when the env's physics runs on one, else the CPU."""
+    return "cuda" if getattr(env, "sim_device", "cpu") == "cuda" else "cpu"
+
+
 def resume(runner, path: Path, env=None) -> list[dict]:
     """Load a checkpoint if one exists; return the curve rows recorded so far. With `env`, its training state
-    (curriculum rows, shaping progress) comes back too, so a resumed run does not restart on the easiest row."""
+    (curriculum rows, shaping progress) comes back too, so a resumed run does not restart on the easiest row.
+    Tensors go to the runner's device, whichever device wrote the file."""
     if not path.exists():
         return []
-    infos = runner.load(str(path))
+    infos = runner.load(str(path), map_location=runner.device)
     if env is not None:
         state = torch.load(path, map_location="cpu", weights_only=False).get("env_state")
         if state:
@@ -71,14 +77,14 @@ def run_iterations(runner, env, total: int, ctx, checkpoint: Path, curves: list[
                    update: Callable[[], dict] | None = None, checkpoint_every: int = 10,
                    extra_infos: dict | None = None) -> list[dict]:
     """Run PPO-style iterations from `runner.current_learning_iteration` up to `total`."""
-    alg, cfg = runner.alg, runner.cfg
+    alg, cfg, device = runner.alg, runner.cfg, runner.device
     update = update or alg.update
     tracker = EpisodeTracker(list(env.world.terrain_names))
     threads = max(1, getattr(ctx, "num_threads", 1))
     start_it = runner.current_learning_iteration
     if start_it == 0 and hasattr(env, "desynchronize"):
         env.desynchronize()
-    obs = env.get_observations()
+    obs = env.get_observations().to(device)
     alg.train_mode()
     nan_seen = 0.0  # the env's running count of simulations reset after diverging, at the last iteration's end
     for it in range(start_it, total):
@@ -91,6 +97,7 @@ def run_iterations(runner, env, total: int, ctx, checkpoint: Path, curves: list[
             for _ in range(cfg["num_steps_per_env"]):
                 actions = alg.act(obs)
                 obs, rewards, dones, extras = env.step(actions)
+                obs, rewards, dones = obs.to(device), rewards.to(device), dones.to(device)  # no-ops on one device
                 alg.process_env_step(obs, rewards, dones, extras)
                 tracker.add(extras)
                 rewards_sum += float(rewards.mean())

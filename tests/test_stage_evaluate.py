@@ -369,7 +369,7 @@ class ConstantArtifact:
     def __init__(self, value: float):
         self.value = value
 
-    def build(self, obs, what: str = "", actuation=None, sample_seed=None) -> Constant:
+    def build(self, obs, what: str = "", actuation=None, sample_seed=None, device="cpu") -> Constant:
         return Constant(self.value)
 
 
@@ -401,7 +401,7 @@ class Recorder(Constant):
 
 
 class RecorderArtifact(ConstantArtifact):
-    def build(self, obs, what: str = "", actuation=None, sample_seed=None) -> Recorder:
+    def build(self, obs, what: str = "", actuation=None, sample_seed=None, device="cpu") -> Recorder:
         self.policy = Recorder(self.value)
         return self.policy
 

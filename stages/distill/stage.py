@@ -19,7 +19,7 @@ from stages.models_io import (check_layout, load_student_weights, policy_infos, 
                                student_start)
 from stages.rl_config import distill_cfg, student_env_obs
 from stages.teacher import ExpertCheckpoint, load_teacher, read_expert
-from stages.training import recent_means, resume, run_iterations
+from stages.training import policy_device, recent_means, resume, run_iterations
 
 
 def expert_inputs(ctx: StageContext, stage: str = "distill") -> list[InputArtifact]:
@@ -51,14 +51,14 @@ def world_terrains(cfg: DistillConfig, experts: list[ExpertCheckpoint]) -> dict[
     return terrains
 
 
-def deterministic_envs(cfg: DistillConfig, num_envs: int) -> torch.Tensor | None:
-    """A fixed, seeded share of the envs that act without noise (None for none)."""
+def deterministic_envs(cfg: DistillConfig, num_envs: int, device: str = "cpu") -> torch.Tensor | None:
+    """A fixed, seeded share of the envs that act without noise (None for none), the same on every device."""
     k = round(cfg.deterministic_fraction * num_envs)
     if k == 0:
         return None
     mask = torch.zeros(num_envs, dtype=torch.bool)
     mask[torch.randperm(num_envs, generator=torch.Generator().manual_seed(cfg.seed))[:k]] = True
-    return mask
+    return mask.to(device)
 
 
 class DistillStage(Stage):
@@ -89,8 +89,8 @@ class DistillStage(Stage):
         names = list(env.world.terrain_names)
         train_cfg = distill_cfg(cfg.settings(), cfg.student, [e.spec for e in experts], names,
                                 start_model_cfg=start_info and start_info["model_cfg"])
-        runner = DistillationRunner(env, train_cfg, log_dir=None)
-        runner.alg.deterministic_envs = deterministic_envs(cfg, env.num_envs)
+        runner = DistillationRunner(env, train_cfg, log_dir=None, device=policy_device(env))
+        runner.alg.deterministic_envs = deterministic_envs(cfg, env.num_envs, runner.device)
         infos = policy_infos("student", train_cfg["student"], train_cfg["obs_groups"]["student"], obs, tuple(terrains),
                              actuation=env.actuation)
         ctx.log_params({"terrains": ",".join(terrains), "experts": ",".join(e.name for e in experts),

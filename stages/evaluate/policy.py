@@ -46,16 +46,17 @@ class PolicyArtifact:
         return tuple(dict.fromkeys(self.obs_groups + list(CRITIC_OBS)))
 
     def build(self, obs: TensorDict, what: str = "", actuation: dict | None = None,
-              sample_seed: int | None = None) -> "LoadedPolicy":
+              sample_seed: int | None = None, device: str = "cpu") -> "LoadedPolicy":
+        """The policy with its weights on `device` (`stages.training.policy_device` of the env it will act in)."""
         from rsl_rl.utils import resolve_class
 
         what = what or str(self.path)
         check_layout(self.info, obs, what, actuation)
         cls, cfg = resolve_class(dict(self.info["model_cfg"]))
         model = cls(obs, {ACTOR_SET: self.obs_groups}, ACTOR_SET, 12, **cfg)
-        model.load_state_dict(self.state_dict, strict=True)
-        model.eval()
-        return LoadedPolicy(model, self, sample_seed)
+        model.load_state_dict(self.state_dict, strict=True)  # copies the (CPU-loaded) weights onto the device
+        model.to(device).eval()
+        return LoadedPolicy(model, self, sample_seed, device)
 
 
 def read_policy(artifact_dir: str | Path, name: str = "") -> PolicyArtifact:
@@ -109,10 +110,12 @@ def trained_env(artifact_dirs: list[str | Path]) -> dict[str, Any]:
 
 class LoadedPolicy:
     """`policy(obs) -> actions` and `policy.reset(dones)` for recurrent students. Actions are the mean, or with a
-    `sample_seed` drawn from the policy's Gaussian by its own generator (evaluation threads share torch's)."""
+    `sample_seed` drawn from the policy's Gaussian by its own generator (evaluation threads share torch's). The
+    model runs on `device`; observations go there, actions come back on the CPU, where the env reads them."""
 
-    def __init__(self, model: nn.Module, artifact: PolicyArtifact, sample_seed: int | None = None):
-        self.model = model
+    def __init__(self, model: nn.Module, artifact: PolicyArtifact | None, sample_seed: int | None = None,
+                 device: str = "cpu"):
+        self.model, self.device = model, torch.device(device)
         self.artifact = artifact
         self.is_recurrent = bool(getattr(model, "is_recurrent", False))
         self.generator = None
@@ -122,13 +125,15 @@ class LoadedPolicy:
             self.generator = torch.Generator().manual_seed(sample_seed)
 
     def __call__(self, obs: TensorDict) -> torch.Tensor:
-        mean = self.model(obs)
+        mean = self.model(obs.to(self.device))
         if self.generator is None:
-            return mean
+            return mean.cpu()
         dist = self.model.distribution
         dist.update(mean)
-        return mean + dist.std * torch.randn(mean.shape, generator=self.generator)
+        # drawn on the CPU: the same noise whichever device the model is on
+        noise = torch.randn(mean.shape, generator=self.generator).to(self.device)
+        return (mean + dist.std * noise).cpu()
 
     def reset(self, dones: torch.Tensor) -> None:
         if self.is_recurrent:
-            self.model.reset(dones)
+            self.model.reset(dones.to(self.device))

@@ -39,6 +39,7 @@ from stages.evaluate.cells import CellRecord, CellStore
 from stages.evaluate.config import EvaluateConfig
 from stages.evaluate.courses import CoursePlan
 from stages.evaluate.rollout import success_rates
+from stages.training import policy_device
 
 
 @dataclass(frozen=True)
@@ -104,8 +105,8 @@ class _Matrix:
                 env = self.env_factory(cfg.env_config(terrain, groups, m * len(turn), self.nthread))
             obs = env.get_observations()[:m]
             seeds = [cfg.seed + i if cfg.actions == "sampled" else None for i in range(len(turn))]
-            built = [p.artifact.build(obs, f"policy {p.ref}", getattr(env, "actuation", None), s)
-                     for p, s in zip(turn, seeds)]
+            built = [p.artifact.build(obs, f"policy {p.ref}", getattr(env, "actuation", None), s,
+                                      device=policy_device(env)) for p, s in zip(turn, seeds)]
             # episode n of slice env j -> course n * m + j, from the reseed's reset on (so that nothing of the
             # previous turn's courses is left in the env), counted again from the roll-outs' own reset
             env.course_plan = plan = CoursePlan.for_env(env, m)

@@ -13,7 +13,7 @@ from stages.evaluate.rollout import success_rate
 from stages.expert.config import ExpertConfig
 from stages.models_io import check_layout, load_checkpoint, policy_infos, read_policy_infos, widen_inputs
 from stages.rl_config import expert_ppo_cfg
-from stages.training import resume, run_iterations
+from stages.training import policy_device, resume, run_iterations
 
 
 class ExpertStage(Stage):
@@ -29,7 +29,7 @@ class ExpertStage(Stage):
         torch.manual_seed(cfg.seed)
         env = ParkourEnv(cfg.env_config())
         train_cfg = expert_ppo_cfg(cfg.ppo, cfg.actor_obs)
-        runner = OnPolicyRunner(env, train_cfg, log_dir=None)
+        runner = OnPolicyRunner(env, train_cfg, log_dir=None, device=policy_device(env))
         obs = env.get_observations()
         infos = policy_infos("expert", train_cfg["actor"], cfg.actor_obs, obs, tuple(cfg.terrains),
                              actuation=env.actuation)
@@ -75,7 +75,9 @@ class ExpertStage(Stage):
         """Success per difficulty row with the deterministic policy: the curriculum's view of the expert."""
         if cfg.eval_episodes == 0:
             return {}
-        policy = runner.get_inference_policy()
+        from stages.evaluate.policy import LoadedPolicy
+
+        policy = LoadedPolicy(runner.get_inference_policy(), None, device=runner.device)
         metrics = {}
         env.curriculum.enabled = False
         for row in range(env.world.num_rows):

@@ -21,7 +21,7 @@ from stages.finetune.config import FinetuneConfig
 from stages.models_io import (check_layout, load_checkpoint, load_student_weights, policy_infos, read_student_start,
                                student_start)
 from stages.rl_config import critic_warmup, finetune_cfg, hold
-from stages.training import recent_means, resume, run_iterations
+from stages.training import policy_device, recent_means, resume, run_iterations
 
 WARMUP, PPO = "critic_warmup", "ppo"
 
@@ -72,7 +72,7 @@ class FinetuneStage(Stage):
 
         settings = cfg.settings()
         train_cfg = finetune_cfg(settings, start_model_cfg=start_info["model_cfg"])
-        runner = OnPolicyRunner(env, train_cfg, log_dir=None)
+        runner = OnPolicyRunner(env, train_cfg, log_dir=None, device=policy_device(env))
         alg = runner.alg
         checkpoint = ctx.checkpoint_path()
         phase = stored_phase(checkpoint)

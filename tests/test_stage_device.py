@@ -1,0 +1,111 @@
+"""Stages on the env's device: a checkpoint written on a GPU resumes, evaluates and fine-tunes on the CPU.
+
+No GPU here: a "GPU checkpoint" is a real checkpoint whose tensors are tagged `cuda:0`, as torch.save writes them
+on a GPU (torch refuses to load it on a CPU-only machine unless told where to map it).
+"""
+
+from __future__ import annotations
+
+import shutil
+import zipfile
+from pathlib import Path
+
+import pytest
+import torch
+
+from orchestrator.context import CHECKPOINT_FILE, WorkerContext
+from stages.models_io import load_checkpoint
+
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
+
+TINY = dict(terrains={"walk": 1.0}, num_envs=4, eval_episodes=0, env={"num_rows": 1},
+            ppo={"num_steps_per_env": 4, "actor_hidden_dims": [16], "critic_hidden_dims": [16],
+                 "num_mini_batches": 1, "num_learning_epochs": 1})
+
+
+def as_if_on_gpu(src: Path, dst: Path) -> Path:
+    """A copy of a torch checkpoint with every storage tagged as saved from `cuda:0`."""
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_STORED) as zout:
+        for info in zin.infolist():
+            data = zin.read(info)
+            if info.filename.endswith("data.pkl"):  # protocol-2 pickle: the location string, memoised once
+                assert data.count(b"X\x03\x00\x00\x00cpu") == 1
+                data = data.replace(b"X\x03\x00\x00\x00cpu", b"X\x06\x00\x00\x00cuda:0")
+            zout.writestr(info, data)
+    with pytest.raises(RuntimeError, match="CUDA"):  # what a plain torch.load does with it here
+        torch.load(dst, weights_only=False)
+    return dst
+
+
+def test_policy_device_follows_the_physics():
+    from types import SimpleNamespace
+
+    from stages.training import policy_device
+
+    assert policy_device(SimpleNamespace(sim_device="cuda")) == "cuda"
+    assert policy_device(SimpleNamespace(sim_device="cpu")) == "cpu"
+    assert policy_device(SimpleNamespace()) == "cpu"  # a wrapper env without physics of its own
+
+
+def test_a_gpu_checkpoint_resumes_and_acts_the_same_on_the_cpu(tmp_path):
+    from sim.env import ParkourEnv
+    from stages.evaluate.policy import read_policy
+    from stages.expert.config import ExpertConfig
+    from stages.expert.stage import ExpertStage
+
+    first = ExpertStage(ExpertConfig(**TINY, iterations=1)).run(WorkerContext(tmp_path / "a", {}, 1))
+    saved = tmp_path / "a" / CHECKPOINT_FILE
+    # the same run, its checkpoint from a GPU: resumed on the CPU, nothing left to train, the same policy
+    as_if_on_gpu(saved, tmp_path / "b" / CHECKPOINT_FILE)
+    again = ExpertStage(ExpertConfig(**TINY, iterations=1)).run(WorkerContext(tmp_path / "b", {}, 1))
+    ours, theirs = (load_checkpoint(Path(o.path) / "policy.pt") for o in (first, again))
+    assert theirs["iter"] == 1 and len(theirs["infos"]["curves"]) == 1
+    for k, v in ours["actor_state_dict"].items():
+        torch.testing.assert_close(theirs["actor_state_dict"][k], v, rtol=0, atol=0)
+    assert theirs["actor_state_dict"]["mlp.0.weight"].device.type == "cpu"
+
+    env = ParkourEnv(ExpertConfig(**TINY, iterations=1).env_config())
+    obs = env.get_observations()
+    act = [read_policy(o.path).build(obs, device="cpu")(obs) for o in (first, again)]
+    torch.testing.assert_close(act[1], act[0], rtol=0, atol=0)
+    # the evaluation loads the GPU file itself on the CPU (map_location), acting as the CPU-trained policy
+    gpu_dir = tmp_path / "gpu_policy"
+    as_if_on_gpu(Path(first.path) / "policy.pt", gpu_dir / "policy.pt")
+    gpu_policy = read_policy(gpu_dir).build(obs, device="cpu")
+    torch.testing.assert_close(gpu_policy(obs), act[0], rtol=0, atol=0)
+    assert gpu_policy(obs).device.type == "cpu"
+
+    # and it trains on: a second iteration from the GPU checkpoint
+    as_if_on_gpu(saved, tmp_path / "c" / CHECKPOINT_FILE)
+    more = ExpertStage(ExpertConfig(**TINY, iterations=2)).run(WorkerContext(tmp_path / "c", {}, 1))
+    curves = load_checkpoint(Path(more.path) / "policy.pt")["infos"]["curves"]
+    assert [r["iteration"] for r in curves] == [0, 1]
+
+
+def test_a_gpu_student_fine_tunes_on_the_cpu(tmp_path):
+    from test_stage_evaluate import tiny_expert, tiny_student
+
+    from stages.base import InputArtifact
+    from stages.finetune.config import FinetuneConfig
+    from stages.finetune.stage import FinetuneStage
+
+    student = tiny_student(tmp_path, tiny_expert(tmp_path))
+    gpu_dir = tmp_path / "gpu_student"
+    as_if_on_gpu(student / "policy.pt", gpu_dir / "policy.pt")
+    for f in student.iterdir():  # the rest of the artifact as it is
+        if f.is_file() and f.name != "policy.pt":
+            shutil.copy(f, gpu_dir / f.name)
+    cfg = FinetuneConfig(terrains={"walk": 1.0}, num_envs=4, critic_warmup_iterations=1, iterations=1,
+                         env={"num_rows": 1}, ppo={"num_steps_per_env": 4, "critic_hidden_dims": [16],
+                                                   "num_mini_batches": 1, "num_learning_epochs": 1})
+    inputs = {"start": InputArtifact("foundation", 1, "foundation", gpu_dir, ("walk",))}
+    ctx = WorkerContext(tmp_path / "ft", inputs, 1)
+    out = FinetuneStage(cfg).run(ctx)
+    curves = load_checkpoint(Path(out.path) / "policy.pt")["infos"]["curves"]
+    assert [r["phase"] for r in curves] == ["critic_warmup", "ppo"]
+    # its own checkpoint, written on a GPU, resumes here too (nothing left to train)
+    as_if_on_gpu(ctx.checkpoint_path(), tmp_path / "ft2" / CHECKPOINT_FILE)
+    again = FinetuneStage(cfg).run(WorkerContext(tmp_path / "ft2", inputs, 1))
+    redo = load_checkpoint(Path(again.path) / "policy.pt")
+    assert len(redo["infos"]["curves"]) == 2
