@@ -7,7 +7,9 @@ writes the registry.
 
 from __future__ import annotations
 
+import json
 import os
+import re
 import shutil
 import sys
 import threading
@@ -114,10 +116,35 @@ def run_task(task: StageTask) -> TaskResult:
                           seconds=time.monotonic() - start)
     except BaseException as e:  # noqa: BLE001 — reported to the driver, which decides
         first = str(e).strip().splitlines()[0] if str(e).strip() else ""
-        return TaskResult(task.stage_id, False, error=f"{type(e).__name__}: {first}".rstrip(": "),
-                          traceback=traceback.format_exc(), seconds=time.monotonic() - start)
+        error = diverged(e, workdir) or f"{type(e).__name__}: {first}".rstrip(": ")
+        return TaskResult(task.stage_id, False, error=error, traceback=traceback.format_exc(),
+                          seconds=time.monotonic() - start)
     finally:
         lock.release()
+
+
+_INVALID = re.compile(r"Expected parameter (\w+) .* of distribution (\w+)|(\w+) expects all elements of (\w+)")
+
+
+def diverged(e: BaseException, workdir: Path) -> str:
+    """A training that diverged, said as such: torch's distribution check (an action std < 0 or NaN) names the
+    quantity; the iteration is the one after the last the stage logged (metrics.jsonl)."""
+    m = _INVALID.search(str(e))
+    if not m:
+        return ""
+    quantity = f"{m[2]} {m[1]}" if m[1] else f"{m[3]} {m[4]}"
+    quantity = {"Normal scale": "the action std", "Normal loc": "the action mean", "normal std": "the action std"
+                }.get(quantity, quantity)
+    steps = [json.loads(line)["step"] for line in _lines(workdir / "metrics.jsonl")]
+    return (f"training diverged at iteration {max(steps, default=0) + 1}: {quantity} is NaN or out of range "
+            f"({type(e).__name__})")
+
+
+def _lines(path: Path) -> list[str]:
+    try:
+        return [ln for ln in path.read_text().splitlines() if ln.startswith("{") and ln.endswith("}")]
+    except OSError:
+        return []
 
 
 def process_main(task: StageTask, conn) -> None:
