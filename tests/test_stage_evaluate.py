@@ -389,7 +389,7 @@ def test_policies_beyond_max_envs_take_turns_on_one_env(stand_here, tmp_path, mo
                                        progress=lambda done, total, fields: seen.append((done, total)))
         assert sizes == turn_sizes  # turns of 2, of 1, all at once: one env each time, reseeded between turns
         assert [cells[(p.ref, stand_here)].success_rate for p in policies] == [1.0, 0.0, 0.0, 1.0]
-    assert seen == [(4, 4)] * 3
+    assert seen == [(2, 4), (4, 4), (1, 4), (2, 4), (3, 4), (4, 4), (4, 4)]  # cells done / total after each turn
 
 
 class Recorder(Constant):
