@@ -101,6 +101,7 @@ def run_task(task: StageTask) -> TaskResult:
     try:
         lock.acquire()
         _prepare(workdir, task.fresh)
+        resumed_at = _resumed_at(workdir)
         set_thread_budget(task.num_threads)
         stage_cls = _load(task.stage_path)
         set_thread_budget(task.num_threads)
@@ -112,6 +113,8 @@ def run_task(task: StageTask) -> TaskResult:
             raise FileNotFoundError(f"stage output directory {output.path} does not exist")
         # torch's reductions split by thread: a rerun reproduces these files bit for bit only at this count
         output.metadata.setdefault("num_threads", task.num_threads)
+        if resumed_at:  # not bit-identical to an uninterrupted run: the record says so (docs/design.md, resume)
+            output.metadata.setdefault("resumed_at_iteration", resumed_at)
         return TaskResult(task.stage_id, True, output=output, digest=dir_digest(output.path),
                           seconds=time.monotonic() - start)
     except BaseException as e:  # noqa: BLE001 — reported to the driver, which decides
@@ -138,6 +141,15 @@ def diverged(e: BaseException, workdir: Path) -> str:
     steps = [json.loads(line)["step"] for line in _lines(workdir / "metrics.jsonl")]
     return (f"training diverged at iteration {max(steps, default=0) + 1}: {quantity} is NaN or out of range "
             f"({type(e).__name__})")
+
+
+def _resumed_at(workdir: Path) -> int:
+    """The iterations an earlier attempt logged, when it left a checkpoint this attempt resumes from; else 0."""
+    from orchestrator.context import CHECKPOINT_FILE
+
+    if not (workdir / CHECKPOINT_FILE).exists():
+        return 0
+    return max((json.loads(line)["step"] for line in _lines(workdir / "metrics.jsonl")), default=0)
 
 
 def _lines(path: Path) -> list[str]:

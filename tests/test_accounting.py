@@ -65,3 +65,27 @@ def test_a_diverged_training_names_stage_iteration_and_quantity(tmp_path, store_
     [outcome] = report.stages
     assert (outcome.id, outcome.status) == ("expert_jump", "failed")
     assert outcome.error == "training diverged at iteration 4: the action std is NaN or out of range (ValueError)"
+
+
+def test_a_resumed_artifact_says_where_it_resumed(tmp_path, store_home, monkeypatch):
+    import test_pipeline_kinds  # noqa: F401 — registers the t_* stage kinds
+
+    from orchestrator.engine import Engine
+    from orchestrator.loader import load_pipeline
+    from orchestrator.plan import plan, workdir
+    from registry import Registry
+
+    monkeypatch.setenv("PARKOUR_CODE_VERSION", "orchestrator-tests")
+    path = tmp_path / "p.yaml"
+    path.write_text("stages:\n  a: {kind: t_expert, config: {steps: 4}}\n  b: {kind: t_expert, config: {steps: 4, "
+                    "value: 2}}\n")
+    reg = Registry()
+    wd = workdir(reg, plan(load_pipeline(path), reg)[0].key)  # a's: an attempt killed after two iterations
+    wd.mkdir(parents=True)
+    (wd / "checkpoint.pt").write_text('{"step": 2}')
+    (wd / "metrics.jsonl").write_text("".join(json.dumps({"step": s, "metrics": {"reward": s}}) + "\n"
+                                              for s in (1, 2)))
+    assert Engine(load_pipeline(path), reg).run().ok
+    a, b = reg.resolve("a@v1"), reg.resolve("b@v1")
+    assert a.metadata["resumed_from"] == 2 and a.metadata["resumed_at_iteration"] == 2
+    assert "resumed_at_iteration" not in b.metadata
