@@ -95,11 +95,29 @@ def terrain_fingerprints(config: StageConfig) -> dict[str, str]:
     return {n: terrain_fingerprint(n) for n in terrain_names(config)}
 
 
+SIM_DEFAULTS = {"backend": "batch", "device": "cpu"}  # sim.config.EnvConfig's: mujoco.batch on CPU threads
+
+
+def resolved_sim(env: dict[str, Any]) -> dict[str, Any]:
+    """A stage's `env` overrides with the physics it runs on as it will resolve on this machine: `device: auto` keyed
+    by what it becomes (warp/cuda on a GPU, else the configured backend on the CPU), since their floats differ;
+    values equal to the defaults dropped, so a CPU artifact keeps its key however its config spells it."""
+    if env.get("device") == "auto":
+        from sim.backend import resolve_backend  # mujoco (and warp): only for a config that asks for auto
+
+        backend, device = resolve_backend(env.get("backend", SIM_DEFAULTS["backend"]), "auto", say=lambda _: None)
+        env = {**env, "backend": backend, "device": device}
+    return {k: v for k, v in env.items() if not (k in SIM_DEFAULTS and v == SIM_DEFAULTS[k])}
+
+
 def content_key(kind: str, config: StageConfig, input_digests: dict[str, str | list[str]]) -> str:
+    dumped = config.model_dump(mode="json", exclude_defaults=True)
+    if isinstance(dumped.get("env"), dict) and (env := resolved_sim(dumped["env"])) != dumped["env"]:
+        dumped = {**dumped, "env": env} if env else {k: v for k, v in dumped.items() if k != "env"}
     payload = {
         "kind": kind,
         # defaults are code (hashed below): a new optional field leaves existing keys as they were
-        "config": config.model_dump(mode="json", exclude_defaults=True),
+        "config": dumped,
         "inputs": input_digests,
         "env_spec": sha(config.env_spec()),
         "libraries": library_versions(),

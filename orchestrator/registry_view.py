@@ -184,3 +184,14 @@ def success_table(kind: str, metrics: dict[str, float], metadata: dict[str, Any]
     for t, v in per_terrain.items():
         table.add_row(t, pct(v))
     return table
+
+
+def physics_line(rec) -> str | None:
+    """'backend on device' an artifact was built with: as its stage recorded them (an `auto` device resolved), else
+    its config's `env` (batch on cpu by default); None for a kind that ran no simulation of its own."""
+    env = rec.config.get("env") if isinstance(rec.config, dict) else None
+    if "backend" in rec.metadata:
+        return f"{rec.metadata['backend']} on {rec.metadata.get('device', 'cpu')}"
+    if not isinstance(env, dict):
+        return None
+    return f"{env.get('backend', 'batch')} on {env.get('device', 'cpu')}"

@@ -59,6 +59,11 @@ def policy_device(env) -> str:
     return "cuda" if getattr(env, "sim_device", "cpu") == "cuda" else "cpu"
 
 
+def physics(env) -> dict[str, str]:
+    """The backend and device an artifact's env resolved to (its metadata; `registry show` prints them)."""
+    return {"backend": getattr(env, "backend_name", "batch"), "device": getattr(env, "sim_device", "cpu")}
+
+
 def resume(runner, path: Path, env=None) -> list[dict]:
     """Load a checkpoint if one exists; return the curve rows recorded so far. With `env`, its training state
     (curriculum rows, shaping progress) comes back too, so a resumed run does not restart on the easiest row.

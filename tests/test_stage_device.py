@@ -59,6 +59,7 @@ def test_a_gpu_checkpoint_resumes_and_acts_the_same_on_the_cpu(tmp_path):
     # the same run, its checkpoint from a GPU: resumed on the CPU, nothing left to train, the same policy
     as_if_on_gpu(saved, tmp_path / "b" / CHECKPOINT_FILE)
     again = ExpertStage(ExpertConfig(**TINY, iterations=1)).run(WorkerContext(tmp_path / "b", {}, 1))
+    assert first.metadata == again.metadata == {"backend": "batch", "device": "cpu"}  # what registry show prints
     ours, theirs = (load_checkpoint(Path(o.path) / "policy.pt") for o in (first, again))
     assert theirs["iter"] == 1 and len(theirs["infos"]["curves"]) == 1
     for k, v in ours["actor_state_dict"].items():
@@ -109,3 +110,54 @@ def test_a_gpu_student_fine_tunes_on_the_cpu(tmp_path):
     again = FinetuneStage(cfg).run(WorkerContext(tmp_path / "ft2", inputs, 1))
     redo = load_checkpoint(Path(again.path) / "policy.pt")
     assert len(redo["infos"]["curves"]) == 2
+
+
+# --- the content key and the registry ---
+
+def _key(env: dict) -> str:
+    from orchestrator.keys import content_key
+    from stages.expert.config import ExpertConfig
+
+    return content_key("expert", ExpertConfig(env=env), {})
+
+
+def test_the_key_holds_the_physics_as_it_resolves(monkeypatch):
+    import sim.backend_warp
+
+    default = _key({})
+    # spelt-out defaults are the default physics: a CPU artifact stays cached however its config says so
+    assert _key({"backend": "batch", "device": "cpu"}) == default
+    assert _key({"device": "cpu", "num_rows": 1}) == _key({"num_rows": 1}) != default
+    warp_cpu, warp_cuda = _key({"backend": "warp"}), _key({"backend": "warp", "device": "cuda"})
+    assert len({default, warp_cpu, warp_cuda}) == 3  # their floats differ
+    # auto is keyed by what it becomes here: this machine has no GPU (no CUDA device with Warp), then one
+    assert not sim.backend_warp.cuda_available()
+    assert _key({"device": "auto"}) == default and _key({"backend": "warp", "device": "auto"}) == warp_cpu
+    monkeypatch.setattr(sim.backend_warp, "cuda_available", lambda: True)
+    assert _key({"device": "auto"}) == _key({"backend": "batch", "device": "auto"}) == warp_cuda
+
+
+def test_registry_show_prints_backend_and_device(store_home, tmp_path):
+    from typer.testing import CliRunner
+
+    from orchestrator.cli import app
+    from registry import Registry
+    from registry.contract import dir_digest
+    from stages.base import StageOutput
+
+    art = tmp_path / "art"
+    art.mkdir()
+    (art / "policy.pt").write_bytes(b"weights")
+    runs = {"gpu_expert": ({"backend": "warp", "device": "cuda"}, {"env": {"device": "auto"}}),  # as recorded
+            "old_expert": ({}, {"env": {}}),  # from before the stages recorded it: its config's (the defaults)
+            "packed": ({}, {"path": "x"})}  # a kind that ran no simulation: no line
+    for name, (metadata, config) in runs.items():
+        Registry().register(name=name, output=StageOutput(kind="expert", path=art, terrains=("walk",),
+                                                          metadata=metadata),
+                            content_key=f"key-{name}", digest=dir_digest(art), parents=[], config=config,
+                            stage_kind="expert", stage_id=name, pipeline="p")
+    shown = {name: CliRunner().invoke(app, ["registry", "show", name], env={"COLUMNS": "100"}) for name in runs}
+    assert all(r.exit_code == 0 for r in shown.values()), {n: r.output for n, r in shown.items()}
+    assert "physics: warp on cuda\n" in shown["gpu_expert"].stdout
+    assert "physics: batch on cpu\n" in shown["old_expert"].stdout
+    assert "physics:" not in shown["packed"].stdout

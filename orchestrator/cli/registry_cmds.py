@@ -115,7 +115,7 @@ def show_cmd(ref: str = _REF, as_json: bool = _JSON) -> None:
     from rich.markup import escape
     from rich.padding import Padding
 
-    from orchestrator.registry_view import other_metrics, success_table
+    from orchestrator.registry_view import other_metrics, physics_line, success_table
     from registry.mirror import flatten_params
 
     c = Console(highlight=False, soft_wrap=True)  # soft wrap: a path stays one line, pasteable
@@ -126,6 +126,8 @@ def show_cmd(ref: str = _REF, as_json: bool = _JSON) -> None:
             ("mlflow", f"model {rec.model_id}, run {rec.run_id}")]
     if rec.metadata.get("num_threads"):
         rows.append(("threads", f"{rec.metadata['num_threads']} (a rerun at another count draws other floats)"))
+    if (sim := physics_line(rec)) is not None:
+        rows.append(("physics", sim))
     if rec.metadata.get("imported_from"):
         rows.append(("imported", f"{rec.metadata['imported_from']} (was {rec.metadata.get('origin') or '?'})"))
     for label, value in rows:

@@ -19,7 +19,7 @@ from stages.models_io import (check_layout, load_student_weights, policy_infos, 
                                student_start)
 from stages.rl_config import distill_cfg, student_env_obs
 from stages.teacher import ExpertCheckpoint, load_teacher, read_expert
-from stages.training import policy_device, recent_means, resume, run_iterations
+from stages.training import physics, policy_device, recent_means, resume, run_iterations
 
 
 def expert_inputs(ctx: StageContext, stage: str = "distill") -> list[InputArtifact]:
@@ -114,7 +114,8 @@ class DistillStage(Stage):
                               {"stage": cfg.model_dump(mode="json"), "runner": train_cfg, "terrains": terrains})
         return StageOutput(kind="foundation", path=out, terrains=tuple(terrains), env_spec=policy_env_spec(infos),
                            metrics=self._metrics(curves, cfg.success_window),
-                           metadata={"parents": [a.ref for a in inputs] + ([start.ref] if start else [])})
+                           metadata={"parents": [a.ref for a in inputs] + ([start.ref] if start else []),
+                                     **physics(env)})
 
     @staticmethod
     def _metrics(curves: list[dict], window: int) -> dict[str, float]:

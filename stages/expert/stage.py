@@ -13,7 +13,7 @@ from stages.evaluate.rollout import success_rate
 from stages.expert.config import ExpertConfig
 from stages.models_io import check_layout, load_checkpoint, policy_infos, read_policy_infos, widen_inputs
 from stages.rl_config import expert_ppo_cfg
-from stages.training import policy_device, resume, run_iterations
+from stages.training import physics, policy_device, resume, run_iterations
 
 
 class ExpertStage(Stage):
@@ -47,7 +47,7 @@ class ExpertStage(Stage):
         write_policy_artifact(out, runner, infos, curves, {"stage": cfg.model_dump(mode="json"), "runner": train_cfg})
         metrics = self._final_success(runner, env, cfg)
         return StageOutput(kind="expert", path=out, terrains=tuple(cfg.terrains),
-                           env_spec=policy_env_spec(infos), metrics=metrics)
+                           env_spec=policy_env_spec(infos), metrics=metrics, metadata=physics(env))
 
     @staticmethod
     def _init_from(runner, start: InputArtifact, obs, actuation: dict, std: float | None,

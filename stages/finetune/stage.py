@@ -21,7 +21,7 @@ from stages.finetune.config import FinetuneConfig
 from stages.models_io import (check_layout, load_checkpoint, load_student_weights, policy_infos, read_student_start,
                                student_start)
 from stages.rl_config import critic_warmup, finetune_cfg, hold
-from stages.training import policy_device, recent_means, resume, run_iterations
+from stages.training import physics, policy_device, recent_means, resume, run_iterations
 
 WARMUP, PPO = "critic_warmup", "ppo"
 
@@ -112,7 +112,8 @@ class FinetuneStage(Stage):
         write_policy_artifact(out, runner, {**infos, "phase": PPO if cfg.iterations else WARMUP}, curves,
                               {"stage": cfg.model_dump(mode="json"), "runner": s.train_cfg})
         return StageOutput(kind="finetuned", path=out, terrains=tuple(cfg.terrains), env_spec=policy_env_spec(infos),
-                           metrics=self._metrics(curves, cfg.success_window), metadata={"parents": [s.start.ref]})
+                           metrics=self._metrics(curves, cfg.success_window),
+                           metadata={"parents": [s.start.ref], **physics(env)})
 
     @staticmethod
     def _metrics(curves: list[dict], window: int) -> dict[str, float]:
