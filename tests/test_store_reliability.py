@@ -277,3 +277,29 @@ def test_a_full_disk_and_an_unusable_store_are_one_line_each(tmp_path, small_dis
     code, out, err = cli(capsys, "registry", "rebuild-index")
     assert code == 0 and "2 version(s)" in out, err
     assert statuses(plan(load_pipeline(path), Registry())) == {"expert_a": "cached", "finetune": "cached"}
+
+    # a read-only store: named before any work (root writes through permissions, not through a read-only mount)
+    import subprocess
+
+    ro = small_disk / "ro"
+    ro.mkdir()
+    for cmd in (["mount", "--bind", str(home), str(ro)], ["mount", "-o", "remount,ro,bind", str(ro)]):
+        assert subprocess.run(cmd, capture_output=True).returncode == 0
+    try:
+        monkeypatch.setenv("PARKOUR_HOME", str(ro))
+        code, _, err = cli(capsys, "pipeline", "run", str(path), "--force", "finetune")
+        assert code == 1 and err == f"error: $PARKOUR_HOME {ro} is not usable: Read-only file system\n"
+    finally:
+        subprocess.run(["umount", str(ro)], capture_output=True)
+
+
+def test_evaluate_refuses_what_is_not_a_usable_policy_in_one_line(tmp_path, store_home, capsys):
+    path = write(tmp_path, CHAIN + '  evaluate: {kind: t_eval, inputs: {policies: ["${finetune}"]}}\n')
+    assert Engine(load_pipeline(path), Registry()).run().ok
+    for ref, words in (("nobody@v1", "no artifact nobody@v1"),
+                       ("evaluate@v1", "evaluate@v1 is an artifact of kind evaluation, not a policy")):
+        code, _, err = cli(capsys, "evaluate", ref, "--terrain", "walk")
+        assert code == 2 and err.count("\n") == 1 and words in err, err
+    (Path(Registry().resolve("finetune@v1").path) / "policy.json").unlink()
+    code, _, err = cli(capsys, "evaluate", "finetune@v1", "--terrain", "walk")
+    assert code == 2 and "finetune@v1 is damaged" in err and err.count("\n") == 1

@@ -30,7 +30,7 @@ def _input(ref: str):
     except (RegistryError, ValueError) as e:
         fail(str(e))
     if rec.kind not in POLICY_ARTIFACT_KINDS:
-        fail(f"{rec.ref} is a {rec.kind} artifact, not a policy ({', '.join(POLICY_ARTIFACT_KINDS)})")
+        fail(f"{rec.ref} is an artifact of kind {rec.kind}, not a policy ({', '.join(POLICY_ARTIFACT_KINDS)})")
     return input_artifact(rec)
 
 
