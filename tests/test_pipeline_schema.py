@@ -220,7 +220,7 @@ def real_or_stand_in_configs(monkeypatch) -> None:
             monkeypatch.setitem(STAGE_KINDS, kind, (STAGE_KINDS[kind][0], f"{__name__}:AnyConfig"))
 
 
-@pytest.mark.parametrize("name", ["full", "quickstart", "smoke", "down_stones"])
+@pytest.mark.parametrize("name", ["full", "quickstart", "smoke", "down_stones", "gpu"])
 def test_shipped_pipelines_form_valid_dags(name, monkeypatch):
     """Shipped pipelines use the real kinds, validated by their real configs where those exist (a permissive
     stand-in otherwise, so references, inputs and the DAG are still checked)."""
@@ -254,6 +254,21 @@ def test_down_stones_is_full_plus_the_add_terrain_entries(monkeypatch):
     assert list(extra) == list(expected)
     for sid, entry in expected.items():
         assert extra[sid].raw_config == entry["config"]
+
+
+def test_gpu_is_full_on_the_gpu(monkeypatch):
+    """pipelines/gpu.yaml: full.yaml's stages and settings, with the physics and the policies on a CUDA GPU."""
+    real_or_stand_in_configs(monkeypatch)
+    full, gpu = load_pipeline(PIPELINES / "full.yaml"), load_pipeline(PIPELINES / "gpu.yaml")
+    assert gpu.order == full.order
+    for sid in full.order:
+        ours, theirs = gpu.stages[sid], full.stages[sid]
+        assert ours.kind == theirs.kind and ours.inputs == theirs.inputs and ours.raw_config == theirs.raw_config
+        assert ours.config.env == {**theirs.config.env, "backend": "warp", "device": "cuda"}
+        gpu_only = {"env"} | ({"num_envs", "max_envs"} if ours.kind == "evaluate" else set())
+        assert ours.config.model_dump(exclude=gpu_only) == theirs.config.model_dump(exclude=gpu_only), sid
+        if ours.kind != "evaluate":
+            assert ours.config.num_envs == theirs.config.num_envs == 4096
 
 
 def test_unknown_terrain_is_a_load_error(tmp_path, monkeypatch):
