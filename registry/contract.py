@@ -93,25 +93,19 @@ class _Unpickler(pickle.Unpickler):
         return ["storage", *[p if isinstance(p, (str, int)) else type(p).__name__ for p in pid]]
 
 
-def _canon(obj: Any, out: list[str]) -> None:
+def _strip(obj: Any) -> Any:
+    """`obj` without wall-clock entries, in place (the unpickled copy is ours)."""
     if isinstance(obj, dict):
-        out.append(f"{{{type(obj).__name__}")
-        for k, v in obj.items():
-            if is_wall_clock(k):
-                continue
-            _canon(k, out)
-            out.append(":")
-            _canon(v, out)
-            out.append(",")
-        out.append("}")
+        for k in [k for k in obj if is_wall_clock(k)]:
+            del obj[k]
+        for v in obj.values():
+            if isinstance(v, (dict, list, tuple)):
+                _strip(v)
     elif isinstance(obj, (list, tuple)):
-        out.append("[")
         for v in obj:
-            _canon(v, out)
-            out.append(",")
-        out.append("]")
-    else:
-        out.append(repr(obj))
+            if isinstance(v, (dict, list, tuple)):
+                _strip(v)
+    return obj
 
 
 def _torch_digest(f: Path, h) -> bool:
@@ -126,9 +120,7 @@ def _torch_digest(f: Path, h) -> bool:
         if len(pkl) != 1:
             return False
         root = pkl[0][: -len("data.pkl")]
-        parts: list[str] = []
-        _canon(_Unpickler(io.BytesIO(z.read(pkl[0]))).load(), parts)
-        h.update("".join(parts).encode())
+        h.update(repr(_strip(_Unpickler(io.BytesIO(z.read(pkl[0]))).load())).encode())
         for n in sorted(names):
             rel = n[len(root):]
             if n != pkl[0] and n.startswith(root) and rel not in _TORCH_SKIP:

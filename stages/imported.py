@@ -15,7 +15,7 @@ from typing import Literal
 
 from pydantic import ValidationInfo, field_validator, model_validator
 
-from registry.contract import LINEAGE_FILE, POLICY_ARTIFACT_KINDS, POLICY_FILE, dir_digest, display_path, read_lineage
+from registry.contract import LINEAGE_FILE, POLICY_ARTIFACT_KINDS, POLICY_FILE, bytes_digest, display_path, read_lineage
 from stages.base import Stage, StageConfig, StageContext, StageOutput
 
 __all__ = ["LINEAGE_FILE", "ImportConfig", "ImportStage", "display_path", "read_lineage"]
@@ -30,7 +30,9 @@ class ImportConfig(StageConfig):
 
     path: str
     kind: PolicyKind | None = None  # default: the kind lineage.json records
-    digest: str = ""  # pin the files (dir_digest); empty: whatever the directory holds now
+    # pin the files (registry.contract.bytes_digest); empty: whatever the directory holds now. The source's bytes, not
+    # the behaviour digest: every load of the pipeline hashes each imported directory, and bytes are ~8x faster
+    digest: str = ""
 
     @field_validator("path")
     @classmethod
@@ -49,7 +51,7 @@ class ImportConfig(StageConfig):
         kind = self.kind or (lineage[0].get("kind") if lineage else None)
         if kind not in POLICY_ARTIFACT_KINDS:
             raise ValueError(f"{self.path}: set `kind` (expert, foundation or finetuned): no lineage.json names it")
-        actual = dir_digest(Path(self.path))
+        actual = bytes_digest(Path(self.path))
         if self.digest and not actual.startswith(self.digest):
             raise ValueError(f"{self.path}: files changed: digest {actual[:16]}, the pipeline pins {self.digest}")
         # frozen model: the resolved kind and digest become part of the config, i.e. of the content key
@@ -68,7 +70,7 @@ class ImportStage(Stage):
 
         cfg: ImportConfig = self.config
         src, out = Path(cfg.path), Path(ctx.output_dir)
-        if dir_digest(src) != cfg.digest:
+        if bytes_digest(src) != cfg.digest:
             raise ValueError(f"{src}: files changed since the pipeline was loaded")
         infos = (load_checkpoint(src / POLICY_FILE).get("infos") or {})
         if "policy" not in infos:

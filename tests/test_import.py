@@ -17,6 +17,7 @@ from orchestrator.engine import Engine
 from orchestrator.errors import PipelineError
 from orchestrator.loader import load_pipeline
 from registry import Registry
+from registry.contract import bytes_digest
 from registry.pack import pack
 from stages.artifacts import dir_digest
 from stages.base import StageOutput
@@ -84,7 +85,7 @@ def test_pack_then_import_keeps_the_lineage_and_feeds_a_later_stage(tmp_path, st
 def test_import_refuses_changed_or_missing_files(tmp_path, store_home, expert_dir):
     register("walk", expert_dir)
     packed = pack(Registry(), "walk", tmp_path / "ck" / "walk")
-    digest = dir_digest(packed)
+    digest = bytes_digest(packed)  # what a pipeline pins: the packed bytes
     ok = write(tmp_path / "ok.yaml", f"stages:\n  w: {{kind: import, config: {{path: ck/walk, digest: {digest[:12]}}}}}\n")
     load_pipeline(ok)
     (packed / "curves.csv").write_text("changed\n")
