@@ -33,20 +33,31 @@ def cpu_model() -> str:
 
 
 class Yardstick:
-    """Bare physics of `env`'s world: the default-compiled model of its robot, stepped as a batch of the same size."""
+    """Bare physics of `env`'s world: the default-compiled model of its robot, stepped as a batch of the same size.
+    On the warp backend: a second warp backend on the env's device, restarted each round from the env's poses and
+    targets at rest (Warp's arrays are not copied across)."""
 
     def __init__(self, env, nthread: int):
-        from mujoco.batch import Batch
-
         from sim.model import build_model
 
         self.env = env
-        self.batch = Batch(build_model(env.robot, env.world.add_to)[0], nsim=env.num_envs, nthread=nthread)
+        model, index = build_model(env.robot, env.world.add_to)
+        if env.backend_name != "batch":
+            from sim.backend import make_backend
+
+            self.warp = make_backend(env.backend_name, env.sim_device, model, index, env.robot, env.num_envs)
+            return
+        from mujoco.batch import Batch
+
+        self.warp = None
+        self.batch = Batch(model, nsim=env.num_envs, nthread=nthread)
         self.fields = ("qpos", "qvel", "ctrl")
         self._views = {k: self.batch.bind(k) for k in self.fields}
 
     def time(self, policy_steps: int) -> tuple[float, float]:
         """(wall s, process CPU s) of `policy_steps` steps from the env's current states."""
+        if self.warp is not None:
+            return self._time_warp(policy_steps)
         src = self.env.backend.batch
         for k in self.fields:
             self._views[k][:] = src.bind(k)
@@ -55,6 +66,16 @@ class Yardstick:
         t0, c0 = time.perf_counter(), time.process_time()
         for _ in range(policy_steps):
             self.batch.step(nstep=nstep, stage=mujoco.mjtStage.mjSTAGE_VEL)
+        return time.perf_counter() - t0, time.process_time() - c0
+
+    def _time_warp(self, policy_steps: int) -> tuple[float, float]:
+        s, nstep = self.env.backend.state(), self.env.cfg.decimation
+        self.warp.reset(np.arange(self.env.num_envs), s.base_pos, s.base_quat, s.joint_pos)
+        self.warp.set_targets(self.env.targets)
+        t0, c0 = time.perf_counter(), time.process_time()
+        for _ in range(policy_steps):
+            self.warp.bare_step(nstep)
+        self.warp.qpos(0)  # a host read: on a GPU the launches are asynchronous until then
         return time.perf_counter() - t0, time.process_time() - c0
 
 
@@ -71,7 +92,7 @@ def bench_train(cfg: ExpertConfig, ctx, iterations: int = 5) -> dict:
 
     from sim.env import ParkourEnv
     from stages.rl_config import expert_ppo_cfg
-    from stages.training import run_iterations
+    from stages.training import policy_device, run_iterations
 
     threads = max(1, int(ctx.num_threads))
     if "nthread" not in cfg.env:
@@ -80,7 +101,7 @@ def bench_train(cfg: ExpertConfig, ctx, iterations: int = 5) -> dict:
     t0 = time.perf_counter()
     env = ParkourEnv(cfg.env_config())
     train_cfg = expert_ppo_cfg(cfg.ppo, cfg.actor_obs)
-    runner = OnPolicyRunner(env, train_cfg, log_dir=None)
+    runner = OnPolicyRunner(env, train_cfg, log_dir=None, device=policy_device(env))
     yardstick = Yardstick(env, env.cfg.nthread)
     build_s = time.perf_counter() - t0
     n = cfg.ppo.num_steps_per_env
@@ -100,7 +121,8 @@ def bench_train(cfg: ExpertConfig, ctx, iterations: int = 5) -> dict:
     whole = [r["steps_per_s"] for r in rows]
     load = os.getloadavg()[0]
     return {
-        "num_envs": cfg.num_envs, "terrains": list(cfg.terrains), "symmetry": cfg.ppo.symmetry,
+        "num_envs": cfg.num_envs, "backend": env.backend_name, "device": env.sim_device,
+        "policy_device": runner.device, "terrains": list(cfg.terrains), "symmetry": cfg.ppo.symmetry,
         "symmetry_fraction": cfg.ppo.symmetry_fraction,
         "mixed_precision": bool(train_cfg["algorithm"]["use_mixed_precision"]), "threads": threads,
         "physics_threads": env.cfg.nthread, "iterations": iterations, "steps_per_iteration": steps,
@@ -116,4 +138,5 @@ def bench_train(cfg: ExpertConfig, ctx, iterations: int = 5) -> dict:
         "build_s": round(build_s, 2),
         "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
         "cpu_model": cpu_model(), "cpus": os.cpu_count(), "load_1m": round(load, 2),
+        **({"gpu": torch.cuda.get_device_name(0)} if runner.device == "cuda" else {}),
     }

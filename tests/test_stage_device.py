@@ -161,3 +161,42 @@ def test_registry_show_prints_backend_and_device(store_home, tmp_path):
     assert "physics: warp on cuda\n" in shown["gpu_expert"].stdout
     assert "physics: batch on cpu\n" in shown["old_expert"].stdout
     assert "physics:" not in shown["packed"].stdout
+
+
+# --- bench train on a backend and device ---
+
+def _bench_train(*args: str):
+    from typer.testing import CliRunner
+
+    from orchestrator.cli import app
+
+    return CliRunner().invoke(app, ["bench", "train", "--num-envs", "4", "--iterations", "1", "--threads", "1",
+                                    "--json", *args])
+
+
+def test_bench_train_prints_backend_and_device():
+    import json
+
+    result = _bench_train("--backend", "batch", "--device", "cpu")
+    assert result.exit_code == 0, result.output
+    row = json.loads(result.stdout.strip().splitlines()[-1])
+    assert (row["backend"], row["device"], row["policy_device"]) == ("batch", "cpu", "cpu") and "gpu" not in row
+    bad = _bench_train("--device", "cuda")  # before any world is built
+    assert bad.exit_code == 2 and "env.device: cuda needs env.backend: warp" in bad.stderr
+    assert len(bad.stderr.strip().splitlines()) == 1
+    no_gpu = _bench_train("--backend", "warp", "--device", "cuda")  # this machine: no GPU (or no gpu extra)
+    said = no_gpu.stderr.strip()
+    assert no_gpu.exit_code == 2 and len(said.splitlines()) == 1 and said.startswith("error: ")
+    assert "Warp finds no CUDA GPU" in said or "pip install -e '.[gpu]'" in said  # the extra missing
+
+
+@pytest.mark.warp
+def test_bench_train_on_warp_cpu():
+    import json
+
+    pytest.importorskip("mujoco_warp", reason="the gpu extra: pip install -e '.[gpu]'")
+    result = _bench_train("--backend", "warp", "--device", "cpu")
+    assert result.exit_code == 0, result.output
+    row = json.loads(result.stdout.strip().splitlines()[-1])
+    assert (row["backend"], row["device"], row["policy_device"]) == ("warp", "cpu", "cpu")
+    assert row["physics_steps_per_s"] > 0 and row["collect_steps_per_s"] > 0  # a second warp backend as yardstick

@@ -62,6 +62,8 @@ def register(app: typer.Typer) -> None:
                                              help="bf16 or fp32 update (default: ppo.mixed_precision, 'auto')"),
         symmetry_fraction: float = typer.Option(None, "--symmetry-fraction",
                                                 help="ppo.symmetry_fraction: 1, or a share <= 0.5 mirrored"),
+        backend: str = typer.Option(None, "--backend", help="env.backend: batch or warp (default: the config's)"),
+        device: str = typer.Option(None, "--device", help="env.device: cpu, cuda or auto (default: the config's)"),
         as_json: bool = typer.Option(False, "--json", help="print one JSON line"),
     ) -> None:
         """Steps/s of collection, of the whole PPO iteration and of bare physics of the same world, in alternating
@@ -74,6 +76,7 @@ def register(app: typer.Typer) -> None:
         from orchestrator.clitools import fail
         from orchestrator.context import WorkerContext
         from orchestrator.errors import PipelineError
+        from sim.backend import BackendError, resolve_backend
         from stages.bench_train import bench_train
 
         try:
@@ -82,6 +85,13 @@ def register(app: typer.Typer) -> None:
             fail(str(e))
         if num_envs:
             cfg = cfg.model_copy(update={"num_envs": num_envs})
+        sim = {k: v for k, v in (("backend", backend), ("device", device)) if v is not None}
+        if sim:
+            cfg = cfg.model_copy(update={"env": {**cfg.env, **sim}})
+        try:  # bad names fail before the world is built
+            resolve_backend(cfg.env.get("backend", "batch"), cfg.env.get("device", "cpu"), say=lambda _: None)
+        except BackendError as e:
+            fail(str(e))
         ppo = {k: v for k, v in (("mixed_precision", mixed_precision), ("symmetry_fraction", symmetry_fraction))
                if v is not None}
         if ppo:
@@ -91,7 +101,10 @@ def register(app: typer.Typer) -> None:
                 raise typer.BadParameter(e.errors()[0]["msg"] if hasattr(e, "errors") else str(e)) from None
         with tempfile.TemporaryDirectory(prefix="parkour-bench-") as wd, \
                 contextlib.redirect_stdout(sys.stderr):  # rsl_rl prints its models: keep stdout to the result
-            result = bench_train(cfg, WorkerContext(Path(wd), {}, threads), iterations=iterations)
+            try:
+                result = bench_train(cfg, WorkerContext(Path(wd), {}, threads), iterations=iterations)
+            except BackendError as e:  # the gpu extra missing, no GPU, Warp's buffers overflowing
+                fail(str(e))
         typer.echo(json.dumps(result) if as_json else "\n".join(f"{k}: {v}" for k, v in result.items()))
 
 
