@@ -23,7 +23,7 @@ from orchestrator.plan import Blocked, flat_records, resolve_inputs, stage_key, 
 from orchestrator.schema import Pipeline, Stage, StageRef
 from orchestrator.worker import StageTask, TaskResult, input_artifact
 from registry.contract import input_kind_error
-from registry.gc import DRIVER_TAG, driver_id
+from registry.gc import DRIVER_TAG, driver_alive, driver_id
 from registry.locks import FileLock, is_locked
 from registry.mirror import flatten_params
 from registry.record import ArtifactRecord
@@ -86,9 +86,12 @@ class Engine:
                                                  tags={"parkour.pipeline": self.pipeline.file,
                                                        DRIVER_TAG: driver_id()},
                                                  params={"file": self.pipeline.file})
-            for stale in m.client.search_runs([m.experiment_id(self.pipeline.name)], "attributes.status = 'RUNNING' "
-                                              f"and tags.`parkour.content_key` = '{key}'"):
-                m.end_run(stale.info.run_id, "KILLED")  # an earlier attempt whose driver died: we hold the claim
+            for stale in m.client.search_runs([m.experiment_id(self.pipeline.name)], "attributes.status = 'RUNNING'"):
+                tags = stale.data.tags
+                dead = tags.get("parkour.content_key") == key or (  # an earlier attempt: we hold its claim now
+                    DRIVER_TAG in tags and driver_alive(tags[DRIVER_TAG]) is False)  # a pipeline run whose driver died
+                if dead and stale.info.run_id != self._pipeline_run:
+                    m.end_run(stale.info.run_id, "KILLED")
             return m.start_run(self.pipeline.name, st.id, parent_run_id=self._pipeline_run,
                                tags={"parkour.stage_kind": st.kind, "parkour.content_key": key,
                                      "parkour.num_threads": str(task.num_threads)},

@@ -28,7 +28,7 @@ def driver_id() -> str:
     return f"{socket.gethostname()}:{os.getpid()}"
 
 
-def _alive(driver: str) -> bool | None:
+def driver_alive(driver: str) -> bool | None:
     """Whether the driver `host:pid` still runs; None when it ran on another host (cannot tell)."""
     host, _, pid = driver.rpartition(":")
     if host != socket.gethostname() or not pid.isdigit():
@@ -105,7 +105,7 @@ def _mlflow(registry, out: Debris, dry_run: bool) -> None:
         if key:
             gone = not is_locked(registry.home / "locks" / f"{key}.lock")
         elif driver:
-            gone = _alive(driver) is False
+            gone = driver_alive(driver) is False
         else:
             gone = False
         name = f"MLflow run {run.info.run_id} ({run.info.run_name})"

@@ -303,3 +303,22 @@ def test_evaluate_refuses_what_is_not_a_usable_policy_in_one_line(tmp_path, stor
     (Path(Registry().resolve("finetune@v1").path) / "policy.json").unlink()
     code, _, err = cli(capsys, "evaluate", "finetune@v1", "--terrain", "walk")
     assert code == 2 and "finetune@v1 is damaged" in err and err.count("\n") == 1
+
+
+def test_a_rerun_closes_the_pipeline_run_of_a_driver_that_died(tmp_path, store_home):
+    import socket
+    import subprocess
+    import sys
+
+    from mlflow import MlflowClient
+
+    from registry.gc import DRIVER_TAG
+
+    path = write(tmp_path, CHAIN)
+    assert Engine(load_pipeline(path), Registry()).run().ok
+    client = MlflowClient(tracking_uri=Registry().tracking_uri)
+    exp = client.get_experiment_by_name("p").experiment_id
+    pid = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    ghost = client.create_run(exp, run_name="p", tags={DRIVER_TAG: f"{socket.gethostname()}:{pid.stdout.strip()}"})
+    assert Engine(load_pipeline(path), Registry()).run(force={"finetune"}).ok
+    assert client.get_run(ghost.info.run_id).info.status == "KILLED"
