@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from test_stage_evaluate import stand_here  # noqa: F401  (a fixture: a flat terrain, short episodes)
 
 from orchestrator.context import CHECKPOINT_FILE, WorkerContext
 from stages.models_io import load_checkpoint
@@ -200,3 +201,41 @@ def test_bench_train_on_warp_cpu():
     row = json.loads(result.stdout.strip().splitlines()[-1])
     assert (row["backend"], row["device"], row["policy_device"]) == ("warp", "cpu", "cpu")
     assert row["physics_steps_per_s"] > 0 and row["collect_steps_per_s"] > 0  # a second warp backend as yardstick
+
+
+@pytest.mark.warp
+def test_expert_distill_finetune_evaluate_on_warp(stand_here, tmp_path):
+    """Every stage on the warp backend (Warp's CPU device here: the policies stay on the CPU), 2 iterations each."""
+    from stages.base import InputArtifact
+    from stages.distill.config import DistillConfig
+    from stages.distill.stage import DistillStage
+    from stages.evaluate.config import EvaluateConfig
+    from stages.evaluate.stage import EvaluateStage
+    from stages.expert.config import ExpertConfig
+    from stages.expert.stage import ExpertStage
+    from stages.finetune.config import FinetuneConfig
+    from stages.finetune.stage import FinetuneStage
+
+    pytest.importorskip("mujoco_warp", reason="the gpu extra: pip install -e '.[gpu]'")
+    warp, terrains = {"num_rows": 1, "backend": "warp", "device": "cpu"}, {stand_here: 1.0}
+    ppo = {**TINY["ppo"], "num_learning_epochs": 1}
+    expert = ExpertStage(ExpertConfig(terrains=terrains, num_envs=4, iterations=2, eval_episodes=0, env=warp,
+                                      ppo=ppo)).run(WorkerContext(tmp_path / "expert", {}, 1))
+    experts = [InputArtifact("expert", 1, "expert", expert.path, (stand_here,))]
+    student = DistillStage(DistillConfig(num_envs=4, iterations=2, env=warp,
+                                         distill={"num_steps_per_env": 4, "gradient_length": 4},
+                                         student={"cnn_channels": [4, 8, 8], "cnn_fc_dims": [32, 16],
+                                                  "memory_hidden_dim": 16, "hidden_dims": [16]})
+                           ).run(WorkerContext(tmp_path / "distill", {"experts": experts}, 1))
+    start = {"start": InputArtifact("distill", 1, "foundation", student.path, (stand_here,))}
+    tuned = FinetuneStage(FinetuneConfig(terrains=terrains, num_envs=4, critic_warmup_iterations=1, iterations=1,
+                                         env=warp, ppo={k: v for k, v in ppo.items() if k != "actor_hidden_dims"})
+                          ).run(WorkerContext(tmp_path / "finetune", start, 1))
+    for out in (expert, student, tuned):
+        assert (out.metadata["backend"], out.metadata["device"]) == ("warp", "cpu")
+    policies = [*experts, start["start"], InputArtifact("finetune", 1, "finetuned", tuned.path, (stand_here,))]
+    on_warp = {k: v for k, v in warp.items() if k != "num_rows"}  # the evaluation sets its own rows
+    table = EvaluateStage(EvaluateConfig(terrains=[stand_here], episodes=2, num_envs=2, env=on_warp)).run(
+        WorkerContext(tmp_path / "evaluate", {"policies": policies}, 1))
+    rates = [table.metrics[f"success/{p.name}/{stand_here}"] for p in policies]
+    assert len(rates) == 3 and all(0.0 <= r <= 1.0 for r in rates)
