@@ -61,6 +61,7 @@ class ParkourEnv(VecEnv):
         self.push_steps = max(1, int(round(cfg.randomization.push_interval_s / self.dt)))
         self.common_step = 0
         self.nan_reset_count = 0
+        self.nan_action_count = 0  # actions that were NaN or infinite, counted in nan_resets too
         self.success_mean = 0.0  # running S_L over recent episodes (horizon: a few hundred episodes)
         self.shaping_progress = 0.0  # 0 -> 1 as the task gets solved: see RewardConfig.exploration_fade_success
         self._reset_envs(np.arange(n))
@@ -75,6 +76,9 @@ class ParkourEnv(VecEnv):
     def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
         cfg = self.cfg
         a = np.clip(actions.detach().cpu().numpy().astype(np.float64), -100.0, 100.0)
+        # A non-finite action would poison the physics and the reward: the env holds the pose and resets it.
+        bad_action = ~np.isfinite(a).all(1)
+        a[bad_action] = 0.0
         self.prev_targets = self.targets
         self.targets = self.default_pose + self.robot.action_scale * a
         self.backend.set_targets(self.targets)
@@ -88,7 +92,7 @@ class ParkourEnv(VecEnv):
         self.episode_length_buf += 1
         steps = self.episode_length_buf.numpy()
 
-        nan = self.backend.nan_resets
+        nan = self.backend.nan_resets | bad_action
         heading = mat_yaw(state.rot)
         time_left = (self.time_limit - steps) * self.dt - cfg.episode_margin_s
         at_target = success(state.base_pos[:, :2], heading, self.target_pos[:, :2], self.target_heading)
@@ -124,7 +128,9 @@ class ParkourEnv(VecEnv):
             self._track_success(won)
             log["/curriculum/mean_row"] = float(self.curriculum.rows.mean())
         self.nan_reset_count += int(nan.sum())
+        self.nan_action_count += int(bad_action.sum())
         log["/sim/nan_resets"] = float(self.nan_reset_count)
+        log["/sim/nan_actions"] = float(self.nan_action_count)
         log["/episode/termination_rate"] = float(terminated.mean())
         log["/episode/success_mean"] = self.success_mean
         log["/curriculum/shaping_progress"] = self.shaping_progress

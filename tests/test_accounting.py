@@ -35,6 +35,22 @@ def test_nan_resets_reach_the_curves(tmp_path):
     assert all("sim_nan_resets" in m for m in logged)  # what the driver mirrors into MLflow
 
 
+def test_a_nan_action_is_counted_and_reset_not_fed_to_the_physics():
+    import torch
+
+    from sim.config import EnvConfig
+    from sim.env import ParkourEnv
+
+    env = ParkourEnv(EnvConfig(terrains={"walk": 1.0}, num_envs=3, num_rows=1))
+    actions = torch.zeros(3, 12)
+    actions[2, 5] = float("nan")
+    obs, reward, done, extras = env.step(actions)
+    assert extras["log"]["/sim/nan_actions"] == 1.0 and extras["log"]["/sim/nan_resets"] == 1.0
+    assert done.tolist() == [False, False, True] and torch.isfinite(reward).all()
+    assert all(torch.isfinite(v).all() for v in obs.values())
+    assert np.isfinite(env.backend.state().joint_pos).all()
+
+
 class DivergingStage:
     """Logs three iterations, then samples actions from a std that went negative: torch's own check fails."""
 
