@@ -40,3 +40,15 @@ def test_solver_options_reach_the_model_and_the_default_is_todays():
     assert other.opt.tolerance == pytest.approx(1e-6)
     robot = [g for g in range(default.ngeom) if default.geom_bodyid[g] != 0]
     assert all(default.geom_contype[g] == 1 and default.geom_conaffinity[g] == 0 for g in robot)
+
+
+@pytest.mark.parametrize("given, kept", [(None, "PASSIVE"), ("ACTIVE", "ACTIVE")])
+def test_the_cli_lets_idle_openmp_threads_sleep_unless_told_otherwise(given, kept):
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"} | ({"OMP_WAIT_POLICY": given} if given else {})
+    out = subprocess.run([sys.executable, "-c", "import os, orchestrator.cli; print(os.environ['OMP_WAIT_POLICY'])"],
+                         env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == kept

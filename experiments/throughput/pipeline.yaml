@@ -1,11 +1,14 @@
 # Learning A/B of a cheaper PPO update (issue 21): today's update (fp32, every mini-batch doubled by its mirror image)
 # against bf16 autocast + `symmetry_fraction: 0.5` (half of each mini-batch and its mirror: the update costs what it
-# costs without symmetry), two seeds each, the walk expert from scratch at 128 envs for 100 iterations. Each pair
-# runs side by side (one core each, physics included: env.nthread 1), so their wall times see the same load.
+# costs without symmetry), on 128 envs at one core each (physics included: env.nthread 1), side by side so that
+# their wall times see the same load:
+#   today_s0 / fast_s0     the walk expert from scratch, 100 iterations (no curriculum row reached by either arm)
+#   cont_{today,fast}_s{0,1}  the committed walk expert continued for 60 iterations (init_from resets its curriculum
+#                          to the first row: how fast it climbs back is the signal), two seeds, all four at once
 # Rerun: PARKOUR_HOME=/tmp/tp parkour pipeline run experiments/throughput/pipeline.yaml
 name: throughput_ab
 name_prefix: tp_
-executor: {kind: local, max_workers: 2, threads: 2}
+executor: {kind: local, max_workers: 4, threads: 4}
 include: ../../pipelines/profiles/laptop.yaml
 
 defaults:
@@ -39,8 +42,11 @@ defaults:
 stages:
   today_s0: {kind: expert, config: {seed: 0}}
   fast_s0: {kind: expert, config: {seed: 0, ppo: {mixed_precision: true, symmetry_fraction: 0.5}}}
-  today_s1: {kind: expert, config: {seed: 1}}
-  fast_s1: {kind: expert, config: {seed: 1, ppo: {mixed_precision: true, symmetry_fraction: 0.5}}}
-  evaluate_ab:
-    kind: evaluate
-    inputs: {policies: ["${today_s0}", "${fast_s0}", "${today_s1}", "${fast_s1}"]}
+  walk: {kind: import, config: {path: ../../checkpoints/lt_expert_walk}}
+  cont_today_s0: &cont {kind: expert, config: {seed: 0, iterations: 60}, inputs: {init_from: "${walk}"}}
+  cont_fast_s0: &cont_fast
+    kind: expert
+    config: {seed: 0, iterations: 60, ppo: {mixed_precision: true, symmetry_fraction: 0.5}}
+    inputs: {init_from: "${walk}"}
+  cont_today_s1: {<<: *cont, config: {seed: 1, iterations: 60}}
+  cont_fast_s1: {<<: *cont_fast, config: {seed: 1, iterations: 60, ppo: {mixed_precision: true, symmetry_fraction: 0.5}}}
