@@ -282,6 +282,8 @@ def test_baselines_pipeline_gives_every_method_both_starts_the_same_experts_and_
     assert len({json.dumps(m, sort_keys=True) for m in mix.values()}) == 1  # one fine-tuning mix
     evals = [s for s in p.stages.values() if s.kind == "evaluate"]
     assert sorted(e.config.difficulty for e in evals) == [0.5, 1.0]
+    # the committed experts' joint PD reaches every stage that runs them (a stage refuses other gains)
+    assert {p.stages[s].config.env.get("pd_stiffness") for s in p.order if kinds[s] != "import"} == {150.0}
     assert all(set(e.upstream()) >= {*arms, "finetune", "rl_scratch"} for e in evals)
 
 

@@ -11,3 +11,7 @@ defaults:
     env: *robot
   evaluate:
     env: *robot
+  hierarchical:
+    env: *robot
+  vae:
+    env: *robot
