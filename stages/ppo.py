@@ -38,9 +38,9 @@ class ReusedMeansSymmetry(Symmetry):
 
     def augment_batch(self, batch, original_batch_size: int) -> None:
         self._originals = None
-        if self.fraction == 1.0 or not self.use_data_augmentation:
+        k = int(self.fraction * original_batch_size)  # 2k <= the mini-batch: PPO slices that many rows
+        if self.fraction == 1.0 or not self.use_data_augmentation or k == 0:
             return super().augment_batch(batch, original_batch_size)
-        k = max(1, round(self.fraction * original_batch_size))
         start = (self._calls // self.num_mini_batches) * k  # the window moves once per epoch
         self._calls += 1
         idx = (torch.arange(k, device=batch.actions.device) + start) % original_batch_size

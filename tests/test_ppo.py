@@ -44,7 +44,8 @@ def _collected(alg_class, ppo: PPOSettings):
 @pytest.mark.parametrize("mirror_loss", [0.0, 0.5])
 def test_expert_ppo_updates_exactly_like_rsl_rl(mirror_loss):
     ppo = PPOSettings(num_steps_per_env=T, num_learning_epochs=2, num_mini_batches=2, actor_hidden_dims=(32, 16),
-                      critic_hidden_dims=(32, 16), init_std=0.3, mirror_loss_coeff=mirror_loss, mixed_precision=False)
+                      critic_hidden_dims=(32, 16), init_std=0.3, mirror_loss_coeff=mirror_loss, mixed_precision=False,
+                      symmetry_fraction=1.0)
     ours, theirs = _collected(ExpertPPO, ppo), _collected(PPO, ppo)
     assert type(ours.symmetry) is not type(theirs.symmetry)
     torch.manual_seed(2)  # the mini-batch order
