@@ -219,6 +219,7 @@ def results_cmd(spec: Path = typer.Option(Path("checkpoints/matrix.yaml"), "--sp
     written into the results page with the command, date and machine. Finished cells are kept under
     $PARKOUR_HOME/results, so an interrupted run resumes."""
     import json
+    import os
     import time
     from datetime import datetime, timezone
 
@@ -247,7 +248,7 @@ def results_cmd(spec: Path = typer.Option(Path("checkpoints/matrix.yaml"), "--sp
     spent.write_text(json.dumps(total))
     command = "make results" if episodes is None else f"parkour results --episodes {episodes}"
     text = section(s, matrix, command=command, date=datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
-                   seconds=total, cores=threads, tiles=cfg.num_tiles)
+                   seconds=total, cores=threads, tiles=cfg.num_tiles, load=os.getloadavg()[2])
     write_between_markers(into, text)
     typer.echo(matrix.to_markdown(), nl=False)
     typer.echo(f"results: {into} ({time.monotonic() - t0:.0f} s)")

@@ -72,13 +72,14 @@ def load_spec(path: Path, episodes: int | None = None) -> MatrixSpec:
 
 
 def workdir_key(spec: MatrixSpec) -> str:
-    """Changes with the spec's content and the checkpoints' files (a retrained checkpoint: its cells again)."""
-    from stages.artifacts import dir_digest
-
+    """Changes with the spec's content and the bytes of the checkpoints' files (a retrained checkpoint: its cells
+    again)."""
     h = hashlib.sha256(json.dumps([spec.policies, spec.terrains, spec.difficulty, spec.terrain_difficulty,
                                    spec.episodes], sort_keys=True).encode())
     for d in spec.dirs:
-        h.update(dir_digest(d).encode())
+        for f in sorted(p for p in d.rglob("*") if p.is_file()):
+            h.update(f"{f.relative_to(d.parent)}\0".encode())
+            h.update(hashlib.sha256(f.read_bytes()).digest())
     return h.hexdigest()[:16]
 
 
@@ -99,7 +100,7 @@ def difficulty_line(spec: MatrixSpec) -> str:
 
 
 def section(spec: MatrixSpec, matrix: SuccessMatrix, *, command: str, date: str, seconds: float, cores: int,
-            tiles: int) -> str:
+            tiles: int, load: float | None = None) -> str:
     """The generated part of the page: what was run, where, and the matrix."""
     courses = sorted({c.distinct_courses for c in matrix.cells.values() if c.distinct_courses is not None})
     return "\n".join([
@@ -111,7 +112,8 @@ def section(spec: MatrixSpec, matrix: SuccessMatrix, *, command: str, date: str,
         "row and every rate within 0.5 points of it.",
         "",
         f"Measured by `{command}` on {date}, {cores} cores of an {cpu_model()}, in {seconds / 60:.1f} min "
-        f"(spec: `{spec.path.name}` in `checkpoints/`).",
+        + (f"(the machine's 15-minute load average at the end: {load:.1f}; other work shares its cores) " if load
+           else "") + f"(spec: `{spec.path.name}` in `checkpoints/`).",
         "",
         matrix.to_markdown().rstrip("\n"),
         END,
