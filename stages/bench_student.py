@@ -1,6 +1,6 @@
 """`parkour bench student`: the foundation student's forward pass for a batch of envs, as in a roll-out step.
 
-Target (issue 5): <= 10 ms for 256 envs. Depth comes at 15 Hz against the 50 Hz policy, so per step about a third
+Target: <= 10 ms for 256 envs. Depth comes at 15 Hz against the 50 Hz policy, so per step about a third
 of the (env, camera) frames are new (`new_fraction`); the student re-encodes only those (stages.models_encoder).
 The model is the default `StudentSettings` architecture on the layout of sim/layout.py, with random inputs.
 """

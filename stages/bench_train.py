@@ -1,7 +1,7 @@
 """`parkour bench train`: PPO iteration throughput of the expert training path against collection alone and against
 bare physics of the same world.
 
-Targets: a whole iteration (collect + update) >= 0.6 x collection (issue 5) and >= 0.6 x bare physics (issue 21). The
+Targets: a whole iteration (collect + update) >= 0.6 x collection and >= 0.6 x bare physics. The
 yardstick is `mujoco.batch` stepping the model `sim.model.build_model` compiles by default for the same robot and
 world, with as many robots on as many threads, from the training's own states (copied in before each round) and
 constant targets: no observations, rewards, resets or policy. Iterations and physics rounds alternate, so each ratio

@@ -2,7 +2,7 @@
 
 rsl_rl's `OnPolicyRunner.learn` has no per-iteration hook, so the same 20 lines live here with what a stage needs:
 metrics and progress through `ctx`, an atomic resumable checkpoint every few iterations that also carries the
-training curves, and torch on one thread while MuJoCo's threads step the batch (design §4: 2 threads fight the
+training curves, and torch on one thread while MuJoCo's threads step the batch (docs/design.md §4: 2 threads fight the
 simulation's).
 """
 
@@ -57,6 +57,13 @@ def save_atomic(obj: Any, path: Path) -> None:
 def policy_device(env) -> str:
     """Where policy, rollout storage and updates live: the GPU when the env's physics runs on one, else the CPU."""
     return "cuda" if getattr(env, "sim_device", "cpu") == "cuda" else "cpu"
+
+
+def stage_threads(env_cfg, ctx):
+    """The env config with MuJoCo's threads set to the stage's `threads:` (unless `env.nthread` is set): stages side by
+    side then share the cores instead of each stepping on all of them. The batch is bit-identical at any count."""
+    n = int(getattr(ctx, "num_threads", 0) or 0)
+    return env_cfg.model_copy(update={"nthread": n}) if env_cfg.nthread == 0 and n > 0 else env_cfg
 
 
 def physics(env) -> dict[str, str]:

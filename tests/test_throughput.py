@@ -52,3 +52,16 @@ def test_the_cli_lets_idle_openmp_threads_sleep_unless_told_otherwise(given, kep
     out = subprocess.run([sys.executable, "-c", "import os, orchestrator.cli; print(os.environ['OMP_WAIT_POLICY'])"],
                          env=env, capture_output=True, text=True, check=True)
     assert out.stdout.strip() == kept
+
+
+def test_a_stage_steps_its_physics_on_its_own_threads():
+    """Stages side by side share the cores: MuJoCo's threads follow the stage's `threads:` unless env.nthread is set."""
+    from types import SimpleNamespace
+
+    from sim.config import EnvConfig
+    from stages.training import stage_threads
+
+    ctx = SimpleNamespace(num_threads=3)
+    assert stage_threads(EnvConfig(terrains={"walk": 1.0}), ctx).nthread == 3
+    assert stage_threads(EnvConfig(terrains={"walk": 1.0}, nthread=1), ctx).nthread == 1
+    assert stage_threads(EnvConfig(terrains={"walk": 1.0}), SimpleNamespace()).nthread == 0

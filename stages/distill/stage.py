@@ -19,7 +19,7 @@ from stages.models_io import (check_layout, load_student_weights, policy_infos, 
                                student_start)
 from stages.rl_config import distill_cfg, student_env_obs
 from stages.teacher import ExpertCheckpoint, load_teacher, read_expert
-from stages.training import physics, policy_device, recent_means, resume, run_iterations
+from stages.training import physics, policy_device, recent_means, resume, run_iterations, stage_threads
 
 
 def expert_inputs(ctx: StageContext, stage: str = "distill") -> list[InputArtifact]:
@@ -79,8 +79,9 @@ class DistillStage(Stage):
         if start is not None:
             start_ckpt, start_info, start_path = read_student_start(start, "distill", POLICY_FILE)
         torch.manual_seed(cfg.seed)
-        env = ParkourEnv(cfg.env_config(terrains, expert_obs=tuple(g for e in experts for g in e.spec["obs_groups"]),
-                                        student_obs=start_info and student_env_obs(start_info["model_cfg"])))
+        env = ParkourEnv(stage_threads(cfg.env_config(
+            terrains, expert_obs=tuple(g for e in experts for g in e.spec["obs_groups"]),
+            student_obs=start_info and student_env_obs(start_info["model_cfg"])), ctx))
         obs = env.get_observations()
         for a, e in zip(inputs, experts):  # before building the teacher: name the artifact and its file
             check_layout(e.spec, obs, f"distill: expert {a.ref} ({Path(a.path) / POLICY_FILE})", env.actuation)

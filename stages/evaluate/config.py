@@ -34,7 +34,7 @@ class EvaluateConfig(StageConfig):
     workers: int = Field(2, ge=1, description="simulations stepped at once (threads sharing the stage's cores)")
     env: dict[str, Any] = Field(default_factory=dict, description="EnvConfig overrides (noise, terminations, ...)")
     # the paper's success rates are of the deterministic policy; "sampled" draws from its Gaussian instead (seeded),
-    # the check for a policy that relies on its exploration noise (docs/results.md: 94 % sampled, 0 % mean)
+    # the check for a policy that relies on its exploration noise (a jump expert measured 94 % sampled against 0 % with its mean)
     actions: Literal["mean", "sampled"] = "mean"
 
     @field_validator("terrains")

@@ -13,7 +13,7 @@ from stages.evaluate.rollout import success_rate
 from stages.expert.config import ExpertConfig
 from stages.models_io import check_layout, load_checkpoint, policy_infos, read_policy_infos, widen_inputs
 from stages.rl_config import expert_ppo_cfg
-from stages.training import physics, policy_device, resume, run_iterations
+from stages.training import physics, policy_device, resume, run_iterations, stage_threads
 
 
 class ExpertStage(Stage):
@@ -27,7 +27,7 @@ class ExpertStage(Stage):
 
         cfg: ExpertConfig = self.config
         torch.manual_seed(cfg.seed)
-        env = ParkourEnv(cfg.env_config())
+        env = ParkourEnv(stage_threads(cfg.env_config(), ctx))
         train_cfg = expert_ppo_cfg(cfg.ppo, cfg.actor_obs)
         runner = OnPolicyRunner(env, train_cfg, log_dir=None, device=policy_device(env))
         obs = env.get_observations()

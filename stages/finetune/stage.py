@@ -21,7 +21,7 @@ from stages.finetune.config import FinetuneConfig
 from stages.models_io import (check_layout, load_checkpoint, load_student_weights, policy_infos, read_student_start,
                                student_start)
 from stages.rl_config import critic_warmup, finetune_cfg, hold
-from stages.training import physics, policy_device, recent_means, resume, run_iterations
+from stages.training import physics, policy_device, recent_means, resume, run_iterations, stage_threads
 
 WARMUP, PPO = "critic_warmup", "ppo"
 
@@ -66,7 +66,7 @@ class FinetuneStage(Stage):
         start = student_start(ctx.inputs, "finetune")
         start_ckpt, start_info, start_path = read_student_start(start, "finetune", POLICY_FILE)
         torch.manual_seed(cfg.seed)
-        env = ParkourEnv(cfg.env_config(student_obs=tuple(start_info["obs_groups"])))
+        env = ParkourEnv(stage_threads(cfg.env_config(student_obs=tuple(start_info["obs_groups"])), ctx))
         obs = env.get_observations()
         check_layout(start_info, obs, f"finetune: inputs.start {start.ref} ({start_path})", env.actuation)
 
