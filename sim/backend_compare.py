@@ -24,7 +24,8 @@ def compare_backends(num_envs: int = 4, steps: int = 50, seed: int = 0, target_s
     from sim.math import mat_yaw, yaw_quat
     from sim.model import build_model
     from sim.robot import anymal_d
-    from sim.sensors.depth import ANYMAL_D_MOUNTS, DepthCameras
+    from sim.robot import ANYMAL_D_MOUNTS
+    from sim.sensors.depth import DepthCameras
     from sim.sensors.elevation import sample_elevation
     from sim.sensors.raycast import RayCaster
     from sim.sensors.warp_raycast import WarpRayCaster, top_surface

@@ -178,7 +178,8 @@ class ParkourEnv(VecEnv):
 
                 scan = LidarScan(caster)
             if "depth" in groups:
-                from sim.sensors.depth import CameraMount, DepthCameras
+                from sim.robot import CameraMount
+                from sim.sensors.depth import DepthCameras
                 from sim.sensors.noise import DepthNoiseModel
                 from sim.sensors.stream import DepthStream
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from sim.math import quat_to_mat
-from sim.robot import ANYMAL_D_MOUNTS, CameraMount  # noqa: F401 — the robot spec's, re-exported
+from sim.robot import ANYMAL_D_MOUNTS, CameraMount
 from sim.sensors.raycast import RayCaster
 
 
