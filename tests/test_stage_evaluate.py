@@ -152,6 +152,7 @@ def test_evaluate_stage_writes_matrix(expert_dir, tmp_path):
     assert 0.0 <= rate <= 1.0
     assert out.metadata["parents"] == ["expert_walk@v3"]
     assert out.metadata["per_policy"] == {"expert_walk@v3": {"walk": rate}}
+    assert out.metadata["policy_metrics"] == {"expert_walk@v3": {"eval_success_walk": rate}}  # the engine attaches
     rows = json.loads((out.path / "matrix.json").read_text())
     lo, hi = rows[0].pop("ci_low"), rows[0].pop("ci_high")
     assert rows == [{"policy": "expert_walk", "terrain": "walk", "success_rate": rate, "episodes": 4,

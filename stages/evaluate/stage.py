@@ -92,6 +92,9 @@ class EvaluateStage(Stage):
                                                     indent=2))
         return StageOutput(kind="evaluation", path=out, terrains=tuple(cfg.terrains), metrics=metrics,
                            metadata={"parents": [p.ref for p in policies], "per_policy": per_policy,
+                                     # what the driver attaches to each evaluated policy's own version
+                                     "policy_metrics": {ref: {f"eval_success_{t}": r for t, r in rates.items()}
+                                                        for ref, rates in per_policy.items()},
                                      "labels": dict(zip(labels, (p.ref for p in policies))),
                                      "difficulty": cfg.difficulty, "episodes": cfg.episodes, "tiles": cfg.num_tiles,
                                      "terrain_difficulty": dict(cfg.terrain_difficulty)})
