@@ -206,8 +206,10 @@ def test_cli_registry_export_of_a_foundation(foundation, store_home, tmp_path):
     from orchestrator.cli import app
     from registry import Registry
 
-    Registry().register(name="foundation", output=foundation, content_key="k" * 16, digest="d" * 16, parents=[],
-                        config={}, stage_kind="distill")
+    from registry.contract import dir_digest
+
+    Registry().register(name="foundation", output=foundation, content_key="k" * 16,
+                        digest=dir_digest(foundation.path), parents=[], config={}, stage_kind="distill")
     out = tmp_path / "student.pt"
     res = CliRunner().invoke(app, ["registry", "export", "foundation@v1", "--format", "torchscript", "--out", str(out)])
     assert res.exit_code == 0, res.output
