@@ -7,6 +7,7 @@ from pathlib import Path
 
 from typer.testing import CliRunner
 
+from stages.evaluate.config import EvaluateConfig
 from stages.evaluate.table import wilson_interval
 
 WALK_EXPERT = Path(__file__).resolve().parents[1] / "checkpoints" / "lt_expert_walk_tuned"
@@ -57,3 +58,35 @@ def test_seeds_build_other_courses_and_one_seed_the_same():
     w0, w0b, w1 = world(0), world(0), world(1)
     assert np.array_equal(w0.hfield, w0b.hfield) and not np.array_equal(w0.hfield, w1.hfield)
     assert w0.num_rows * w0.num_cols == 4
+
+
+def test_every_roll_out_of_a_cell_runs_on_a_course_of_its_own():
+    """Roll-out e = n * m + j (episode n of slice env j) runs on course e: the same for every slice, whatever order
+    the episodes end in; the first T roll-outs on T different tiles, T * lanes on different courses."""
+    import numpy as np
+
+    from stages.evaluate.courses import CoursePlan
+    from stages.evaluate.runner import make_env
+
+    cfg = EvaluateConfig(terrains=["walk"], difficulty=0.9, episodes=6, num_envs=3)
+    assert cfg.num_tiles == 6
+    env = make_env(cfg.env_config("walk", ("proprio", "command"), 6, 1))  # two slices of 3 envs
+    assert env.world.num_rows * env.world.num_cols == 6
+    heights = [env.world.tile(r, c).heights for r in range(env.world.num_rows) for c in range(env.world.num_cols)]
+    assert all(not np.array_equal(heights[0], h) for h in heights[1:])  # every tile is a draw of its own
+    env.course_plan = plan = CoursePlan.for_env(env, 3)
+    env.reset()
+    first = (env.curriculum.rows.copy(), env.curriculum.cols.copy(), env.target_pos.copy())
+    for k in range(2):
+        assert (first[0][:3] == first[0][3:]).all() and (first[1][:3] == first[1][3:]).all()  # slices alike
+        assert np.allclose(first[2][:3], first[2][3:])
+    # slice 2's env 0 ends before slice 1's: both still get course 3 for their second episode
+    env._reset_envs(np.array([3]))
+    env._reset_envs(np.array([0]))
+    assert env.curriculum.cols[0] == env.curriculum.cols[3] and np.allclose(env.target_pos[0], env.target_pos[3])
+    tiles = {(int(r), int(c)) for r, c in zip(env.curriculum.rows[[0, 1, 2]], env.curriculum.cols[[0, 1, 2]])}
+    assert len(tiles) == 3 and (int(env.curriculum.rows[0]), int(env.curriculum.cols[0])) not in {
+        (int(first[0][0]), int(first[1][0]))}
+    assert plan.distinct([2, 2, 2]) == 6 and plan.distinct([1, 1, 1]) == 3
+    many = CoursePlan(np.full((2, 3), 4), 10, 10)  # 6 tiles x 4 lanes: 24 courses
+    assert many.distinct([3] * 10) == 24 and many.distinct([2] * 10) == 20

@@ -1,4 +1,4 @@
-"""Slow learning check (issue 3): PPO on `walk` through the real expert stage raises the mean reward in 30 iterations.
+"""Slow learning check: PPO on `walk` through the real expert stage raises the mean reward in 30 iterations.
 
 Early on the reward is dominated by the termination penalty (the untrained robot flips over); PPO first learns to stop
 flailing, which is what this measures. Calibrated on 2 busy cores (64 envs, 30 iterations, 25-40 s per run): the

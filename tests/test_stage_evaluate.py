@@ -254,38 +254,6 @@ def test_policies_side_by_side_act_on_their_own_slices(stand_here):
     assert flail.resets[len(flail.batches)].all() and not torch.stack(stand.resets[1:len(flail.batches) + 1]).any()
 
 
-def test_every_roll_out_of_a_cell_runs_on_a_course_of_its_own():
-    """Roll-out e = n * m + j (episode n of slice env j) runs on course e: the same for every slice, whatever order
-    the episodes end in; the first T roll-outs on T different tiles, T * lanes on different courses."""
-    import numpy as np
-
-    from stages.evaluate.courses import CoursePlan
-    from stages.evaluate.runner import make_env
-
-    cfg = EvaluateConfig(terrains=["walk"], difficulty=0.9, episodes=6, num_envs=3)
-    assert cfg.num_tiles == 6
-    env = make_env(cfg.env_config("walk", ("proprio", "command"), 6, 1))  # two slices of 3 envs
-    assert env.world.num_rows * env.world.num_cols == 6
-    heights = [env.world.tile(r, c).heights for r in range(env.world.num_rows) for c in range(env.world.num_cols)]
-    assert all(not np.array_equal(heights[0], h) for h in heights[1:])  # every tile is a draw of its own
-    env.course_plan = plan = CoursePlan.for_env(env, 3)
-    env.reset()
-    first = (env.curriculum.rows.copy(), env.curriculum.cols.copy(), env.target_pos.copy())
-    for k in range(2):
-        assert (first[0][:3] == first[0][3:]).all() and (first[1][:3] == first[1][3:]).all()  # slices alike
-        assert np.allclose(first[2][:3], first[2][3:])
-    # slice 2's env 0 ends before slice 1's: both still get course 3 for their second episode
-    env._reset_envs(np.array([3]))
-    env._reset_envs(np.array([0]))
-    assert env.curriculum.cols[0] == env.curriculum.cols[3] and np.allclose(env.target_pos[0], env.target_pos[3])
-    tiles = {(int(r), int(c)) for r, c in zip(env.curriculum.rows[[0, 1, 2]], env.curriculum.cols[[0, 1, 2]])}
-    assert len(tiles) == 3 and (int(env.curriculum.rows[0]), int(env.curriculum.cols[0])) not in {
-        (int(first[0][0]), int(first[1][0]))}
-    assert plan.distinct([2, 2, 2]) == 6 and plan.distinct([1, 1, 1]) == 3
-    many = CoursePlan(np.full((2, 3), 4), 10, 10)  # 6 tiles x 4 lanes: 24 courses
-    assert many.distinct([3] * 10) == 24 and many.distinct([2] * 10) == 20
-
-
 def test_reseed_in_place_repeats_every_draw(stand_here):
     """The sensors hold the env's Generator: reseeding it in place gives the next turn the same noise and resets."""
     from stages.evaluate.rollout import success_rates

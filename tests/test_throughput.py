@@ -1,4 +1,4 @@
-"""Physics options of issue 21: leg collision geometry and the solver, each leaving the default model as it was."""
+"""Physics options for a faster step: leg collision geometry and the solver, each leaving the default model as it was."""
 
 import mujoco
 import numpy as np
