@@ -20,7 +20,7 @@ from stages.base import Stage, StageConfig, StageContext, StageOutput
 
 __all__ = ["LINEAGE_FILE", "ImportConfig", "ImportStage", "display_path", "read_lineage"]
 
-PolicyKind = Literal["expert", "foundation", "finetuned"]
+PolicyKind = Literal[POLICY_ARTIFACT_KINDS]  # a tuple subscript: Literal["expert", "foundation", ...]
 
 
 class ImportConfig(StageConfig):
@@ -50,7 +50,7 @@ class ImportConfig(StageConfig):
         lineage = read_lineage(Path(self.path))
         kind = self.kind or (lineage[0].get("kind") if lineage else None)
         if kind not in POLICY_ARTIFACT_KINDS:
-            raise ValueError(f"{self.path}: set `kind` (expert, foundation or finetuned): no lineage.json names it")
+            raise ValueError(f"{self.path}: set `kind` ({', '.join(POLICY_ARTIFACT_KINDS)}): no lineage.json names it")
         actual = bytes_digest(Path(self.path))
         if self.digest and not actual.startswith(self.digest):
             raise ValueError(f"{self.path}: files changed: digest {actual[:16]}, the pipeline pins {self.digest}")

@@ -100,6 +100,9 @@ def test_import_refuses_changed_or_missing_files(tmp_path, store_home, expert_di
         load_pipeline(nokind)
     assert load_pipeline(write(tmp_path / "kind.yaml", "stages:\n  w: {kind: import, config: {path: ck/walk, "
                                                        "kind: expert}}\n")).stages["w"].config.kind == "expert"
+    for kind in ("hierarchical", "vae"):  # the baselines' kinds are policies too: a packed one imports
+        y = write(tmp_path / f"{kind}.yaml", f"stages:\n  w: {{kind: import, config: {{path: ck/walk, kind: {kind}}}}}\n")
+        assert load_pipeline(y).stages["w"].config.kind == kind
 
 
 def test_pack_refuses_non_policies_and_foreign_directories(tmp_path, store_home, expert_dir):
