@@ -113,7 +113,7 @@ def run_task(task: StageTask) -> TaskResult:
             raise FileNotFoundError(f"stage output directory {output.path} does not exist")
         # torch's reductions split by thread: a rerun reproduces these files bit for bit only at this count
         output.metadata.setdefault("num_threads", task.num_threads)
-        if resumed_at:  # not bit-identical to an uninterrupted run: the record says so (docs/design.md, resume)
+        if resumed_at:  # not bit-identical to an uninterrupted run: the record says so
             output.metadata.setdefault("resumed_at_iteration", resumed_at)
         return TaskResult(task.stage_id, True, output=output, digest=dir_digest(output.path),
                           seconds=time.monotonic() - start)

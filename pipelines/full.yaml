@@ -4,8 +4,8 @@
 #   -> RL fine-tuning of the student on the 9 expert terrains + parkour line + scans
 #   -> success-rate matrix of every policy on every terrain (Table 3's layout).
 #
-# Compute needs (environment steps = num_envs x 24 steps/iteration x iterations; rates measured on 2 CPU cores, see
-# docs/design.md, "Compute"; a Ray cluster runs the 9 experts side by side):
+# Compute needs (environment steps = num_envs x 24 steps/iteration x iterations; rates measured on 2 CPU cores;
+# a Ray cluster runs the 9 experts side by side):
 #   experts    9 x 4096 x 24 x 1500 = 9 x 147 M steps  at ~6.5k steps/s per 2 cores  ~ 6.3 h each, ~57 core-pair-hours
 #   distill    4096 x 24 x 1000     = 98 M steps       at ~1.7k steps/s (4 depth cameras)             ~ 16 h
 #   finetune   4096 x 24 x 1500     = 147 M steps      at ~0.65k steps/s (CNN + LSTM student)         ~ 63 h

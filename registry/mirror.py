@@ -3,7 +3,7 @@
 Only the driver calls this, holding the registry lock (SQLite locks under concurrent writers). `mlflow` is imported
 here lazily: it costs 1–2 s, which a fully cached pipeline run never pays.
 
-MLflow 3 facts this relies on (see docs/design.md §4): `register_model("runs:/…")` fails, so an artifact goes
+MLflow 3 facts this relies on: `register_model("runs:/…")` fails, so an artifact goes
 `create_logged_model` → `log_model_artifacts` → `finalize_logged_model(READY)` → `create_model_version(source=
 "models:/<model_id>")`; the registry store resolves `models:/` through the *global* tracking URI, so that is set.
 """

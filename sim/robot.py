@@ -1,7 +1,7 @@
 """Robot spec (pydantic) and the ANYmal-D-class MJCF built from it.
 
 The env only reads a `RobotSpec`: joint names, default pose, gains, limits, the foot and knee/shank geoms and the
-camera mounts. `anymal_d()` generates a primitive-geom model from the public figures (docs/design.md §5); any
+camera mounts. `anymal_d()` generates a primitive-geom model from the public figures; any
 other MJCF robot works by filling a spec with its names (`RobotSpec(mjcf=..., ...)`), no code changes.
 """
 
@@ -83,7 +83,7 @@ class RobotSpec(BaseModel):
         return cls(**data)
 
 
-# ANYmal D public figures (docs/design.md §5). Lengths in m, masses in kg.
+# ANYmal D public figures. Lengths in m, masses in kg.
 _HIP_X, _HIP_Y = 0.30, 0.10  # HAA axis position on the base
 _HFE_OFFSET = (0.06, 0.08)  # HFE relative to HAA: forward (front legs), outward
 _THIGH, _SHANK, _FOOT_R = 0.285, 0.32, 0.03

@@ -88,7 +88,7 @@ class DistillSettings(FrozenModel):
 
 
 # init_std: the pipelines set 0.1 (at 0.15 PPO teaches the student to rely on its noise: sampled actions keep
-# climbing, the mean loses it; docs/design.md §7)
+# climbing, the mean loses it)
 _FINETUNE_PPO = PPOSettings(learning_rate=1e-4, schedule="fixed", init_std=0.2, entropy_coef=0.001, symmetry=False)
 
 

@@ -2,8 +2,8 @@
 
 rsl_rl's `OnPolicyRunner.learn` has no per-iteration hook, so the same 20 lines live here with what a stage needs:
 metrics and progress through `ctx`, an atomic resumable checkpoint every few iterations that also carries the
-training curves, and torch on one thread while MuJoCo's threads step the batch (docs/design.md §4: 2 threads fight the
-simulation's).
+training curves, and torch on one thread while MuJoCo's threads step the batch (on 2 cores a second torch thread
+fights the simulation's threads: 15.1 k against 11.4 k steps/s).
 """
 
 from __future__ import annotations

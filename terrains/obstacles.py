@@ -1,7 +1,7 @@
 """Single-obstacle expert terrains: `climb`, `climb_down`, `jump`, `low_wall`, `tables`.
 
 Each obstacle spans the full tile width (y), so every lane meets it. Sizes are for ANYmal D (hip ≈ 0.5 m, standing
-base ≈ 0.55 m); the peers' small-robot numbers are roughly doubled (docs/design.md §6).
+base ≈ 0.55 m); the peers' small-robot numbers are roughly doubled.
 
 | terrain     | parameter        | difficulty 0 | difficulty 1 | note                                           |
 |-------------|------------------|--------------|--------------|------------------------------------------------|

@@ -1,4 +1,4 @@
-"""`parkour bench env` (env throughput against bare physics of the same world, docs/design.md §4 targets), `parkour bench
+"""`parkour bench env` (env throughput against bare physics of the same world), `parkour bench
 student` (the student's forward pass) and `parkour bench train` (a PPO iteration against collection alone)."""
 
 import json
