@@ -16,7 +16,7 @@ from typing import Any, ClassVar, Protocol
 
 from pydantic import BaseModel, ConfigDict
 
-from registry.contract import ARTIFACT_KINDS, POLICY_ARTIFACT_KINDS  # noqa: F401 — defined with the artifact files
+from registry.contract import ARTIFACT_KINDS  # defined with the artifact files
 
 
 class StageConfig(BaseModel):

@@ -8,7 +8,7 @@ from typing import Optional
 import typer
 
 from orchestrator.clitools import fail, print_json
-from stages.base import POLICY_ARTIFACT_KINDS as POLICY_KINDS
+from registry.contract import POLICY_ARTIFACT_KINDS as POLICY_KINDS
 
 app = typer.Typer(no_args_is_help=True)
 
@@ -42,7 +42,7 @@ def _print_trimmed(console, renderable) -> None:
 
 
 def _known_kinds(rows) -> list[str]:
-    from stages.base import ARTIFACT_KINDS
+    from registry.contract import ARTIFACT_KINDS
 
     return [*ARTIFACT_KINDS, *sorted({r.kind for r in rows} - set(ARTIFACT_KINDS))]
 
