@@ -113,10 +113,11 @@ def run_iterations(runner, env, total: int, ctx, checkpoint: Path, curves: list[
                 alg.process_env_step(obs, rewards, dones, extras)
                 tracker.add(extras)
                 rewards_sum += float(rewards.mean())
-                for k, v in extras.get("log", {}).items():
+                log = extras.get("log", {})
+                for k, v in log.items():
                     if isinstance(v, float) and k.startswith(_CURVE_LOGS):
                         env_logs[k] += v
-                nan_total = extras.get("log", {}).get("/sim/nan_resets", nan_total)
+                nan_total = log.get("/sim/nan_resets", nan_total)
             alg.compute_returns(obs)
         t1 = time.perf_counter()
         torch.set_num_threads(threads)
