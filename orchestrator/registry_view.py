@@ -173,7 +173,8 @@ def success_table(kind: str, metrics: dict[str, float], metadata: dict[str, Any]
         for t in terrains:
             table.add_column(t, justify="right", no_wrap=True)
         for label in labels:
-            name = f"{label} ({refs[label]})" if label in refs else label
+            ref = refs.get(label, "")
+            name = f"{label} ({ref})" if ref and ref.split("@")[0] != label else label
             table.add_row(name, *(pct(cells[(label, t)]) if (label, t) in cells else "-" for t in terrains))
         return table
     per_terrain = terrain_success(metrics, terrains)

@@ -121,7 +121,7 @@ def test_show_keeps_paths_whole_and_prints_the_success_matrix(stores):
     assert shown.exit_code == 0, shown.output
     assert f"path: {rec.path}\n" in shown.stdout  # one line at any width: pasteable
     assert re.search(r"walk\s+50%", shown.stdout) and re.search(r"climb\s+25%", shown.stdout)
-    ev = cli(homes["a"], "registry", "show", "demo_evaluate@v1")
+    ev = cli(homes["a"], "registry", "show", "demo_evaluate@v1", columns=30)  # narrower than the matrix
     header = next(ln for ln in ev.stdout.splitlines() if re.match(r"\s*policy\s+walk\s+climb\s*$", ln))
     assert header
     assert re.search(rf"expert \({LONG}@v1\)\s+75%\s+0%", ev.stdout)

@@ -137,7 +137,9 @@ def show_cmd(ref: str = _REF, as_json: bool = _JSON) -> None:
         what = "success (episodes at the target)" if rec.kind == "evaluation" else \
             "success in training, per terrain"
         c.print(f"  {what}:")
-        _print_trimmed(c, Padding(table, (0, 0, 0, 4)))
+        # at its natural width: a console too narrow for the matrix would drop whole terrain columns
+        _print_trimmed(Console(highlight=False, width=10_000, force_terminal=c.is_terminal),
+                       Padding(table, (0, 0, 0, 4)))
     rest = other_metrics(rec.metrics)
     if rest:
         c.print(f"  {'metrics':>11}: " + ", ".join(f"{k}={v:.4g}" for k, v in sorted(rest.items())), markup=False)
