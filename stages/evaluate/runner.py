@@ -141,6 +141,9 @@ def evaluate_matrix(cfg: EvaluateConfig, policies: list[EvalPolicy], store: Cell
                if (rec := store.get(p.ref, t, cfg.difficulty_of(t), n_eps))}
     jobs = [(t, groups, todo) for t in cfg.terrains for groups, members in obs_sets(policies).items()
             if (todo := [p for p in members if (p.ref, t) not in results])]
+    # longest first: a depth student's step costs about twice an expert's, and the cheap expert groups then fill
+    # the other worker's gaps at the end instead of a last student group running alone on one core
+    jobs.sort(key=lambda job: ("depth" not in job[1], -len(job[2])))
     workers = max(1, min(cfg.workers, len(jobs)))
     nthread = max(1, threads // workers)  # env.nthread, when set, wins (EvaluateConfig.env_config)
     run = _Matrix(cfg, store, results, len(policies) * len(cfg.terrains), nthread, on_cell, progress,
