@@ -218,6 +218,12 @@ def build_pipeline(doc: YamlDoc, default_name: str) -> Pipeline:
         if kind not in STAGE_KINDS:
             raise doc.error(("defaults", kind), f"unknown stage kind {kind!r}; known: {', '.join(sorted(STAGE_KINDS))}")
     stages = {sid: _stage(doc, spec, sid) for sid in spec.stages}
+    if spec.report.compare is not None:
+        for method, starts in spec.report.compare.methods.items():
+            for start, sid in starts.items():
+                if sid not in stages:
+                    raise doc.error(("report", "compare", "methods", method, start), f"no stage {sid!r} in stages",
+                                    f"report.compare.methods.{method}.{start}")
     names: dict[str, str] = {}
     for sid, st in stages.items():
         if st.artifact_name in names:

@@ -51,6 +51,27 @@ class StageSpec(BaseModel):
     threads: int | None = Field(None, ge=1)
 
 
+class CompareSpec(BaseModel):
+    """A comparison of methods in the pipeline's report, in the layout of the paper's figure "Comparison of three
+    skill combination methods": per start and terrain set, each method's mean RL training success over iterations
+    (shaded from the set's worst to its best terrain), and the evaluations' mean success per method, start and set."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    methods: dict[str, dict[str, str]] = Field(min_length=1, description="method -> start (e.g. pre-trained, from "
+                                               "scratch) -> the id of the stage that trained it")
+    terrain_sets: dict[str, list[str]] = Field(min_length=1, description="set name -> its terrains")
+    smooth: int = Field(5, ge=1, description="iterations in the curves' moving average")
+
+
+class ReportSpec(BaseModel):
+    """What `parkour report` adds for this pipeline beyond its matrices, lineage, curves and episodes."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    compare: CompareSpec | None = None
+
+
 class PipelineSpec(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
@@ -60,6 +81,7 @@ class PipelineSpec(BaseModel):
     executor: ExecutorSpec = Field(default_factory=ExecutorSpec)
     defaults: dict[str, dict[str, Any]] = Field(default_factory=dict)
     stages: dict[str, StageSpec] = Field(min_length=1)
+    report: ReportSpec = Field(default_factory=ReportSpec)
 
     @field_validator("executor", mode="before")
     @classmethod

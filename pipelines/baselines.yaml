@@ -6,8 +6,9 @@
 # iterations. The VAE arms also train their VAE first (40 rounds on the experts' roll-outs), as in the paper.
 # Then every policy is evaluated on the expert terrains (walk, climb, jump), the fine-tuning ones (parkour line,
 # gap-climb: the skill blend of climbing and jumping) and one no policy was trained on (climb down on stones), at
-# 50 % and at 100 % of each terrain's training difficulty. The paper-layout figure (mean training success over
-# iterations, min-max over the terrain types of a set): `python scripts/baselines_plot.py pipelines/baselines.yaml`.
+# 50 % and at 100 % of each terrain's training difficulty. `parkour report pipelines/baselines.yaml --out DIR` draws
+# the paper-layout figure (`report.compare` below: mean training success over iterations, min-max over the terrain
+# types of a set) and each evaluation's mean success per method and terrain set.
 name: baselines
 name_prefix: bl_
 executor: {kind: local, max_workers: 1}
@@ -127,3 +128,15 @@ stages:
     config:
       difficulty: 1.0
       terrain_difficulty: {climb: 0.3, jump: 0.2, parkour_line: 0.3, gap_climb: 0.3, climb_down_stones: 0.3}
+
+report:
+  compare:
+    methods:
+      distill + fine-tune: {pre-trained: finetune, from scratch: rl_scratch}
+      hierarchical: {pre-trained: hier_pre, from scratch: hier_scratch}
+      VAE: {pre-trained: vae_pre, from scratch: vae_scratch}
+    terrain_sets:
+      expert terrains: [walk, climb, jump]
+      new terrains: [parkour_line]
+      gap-climb: [gap_climb]
+      unseen: [climb_down_stones]  # in no training mix: a table column, no curve

@@ -302,15 +302,14 @@ def test_the_smoke_pipeline_runs(store_home):
             reg.resolve(f"smoke_expert_{t}@latest").ref for t in ("walk", "climb", "low_wall"))
 
 
-def test_the_figure_script_averages_each_terrain_set_per_method_and_start(tmp_path):
-    import importlib.util
-
+def test_the_report_compares_the_methods_per_terrain_set_and_start(tmp_path):
     from orchestrator.loader import load_pipeline
+    from stages.evaluate.report import ReportArtifact, write_report
+    from stages.evaluate.report_compare import Comparison, rl_curves
 
-    spec = importlib.util.spec_from_file_location("baselines_plot", ROOT / "scripts" / "baselines_plot.py")
-    plot = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(plot)
     p = load_pipeline(ROOT / "pipelines" / "baselines.yaml")
+    spec = p.spec.report.compare
+    assert set(spec.methods) == {"distill + fine-tune", "hierarchical", "VAE"}
     arts, labels, cells = {}, {}, []
     for n, (sid, stage) in enumerate(p.stages.items()):
         d = arts.setdefault(sid, tmp_path / sid)
@@ -319,16 +318,39 @@ def test_the_figure_script_averages_each_terrain_set_per_method_and_start(tmp_pa
             rows = ["phase,success_walk,success_climb", "pretrain,0.9,0.9", "ppo,0.2,0.4", "ppo,0.4,"]
             (d / "curves.csv").write_text("\n".join(rows) + "\n")
             labels[sid] = f"{stage.artifact_name}@v1"
-            cells += [{"policy": sid, "terrain": t, "success_rate": (n % 5) / 10 + (0.1 if t == "jump" else 0.0)}
+            cells += [{"policy": sid, "terrain": t, "success_rate": (n % 5) / 10 + (0.1 if t == "jump" else 0.0),
+                       "episodes": 10, "successes": 1}
                       for t in ("walk", "climb", "jump", "parkour_line", "gap_climb", "climb_down_stones")]
     for sid in ("evaluate_50", "evaluate_100"):
         (arts[sid] / "matrix.json").write_text(json.dumps(cells))
         (arts[sid] / "config.json").write_text(json.dumps({"policies": labels}))
-    curves = plot.rl_curves(arts["hier_pre"])
+    curves = rl_curves(arts["hier_pre"])
     assert curves["walk"].tolist() == [0.2, 0.4] and curves["climb"][0] == 0.4 and not curves["climb"][1] == 0.4
-    plot.draw_figure(arts, tmp_path / "fig.png")
-    assert (tmp_path / "fig.png").stat().st_size > 10_000
-    table = plot.evaluation_table(p, arts)
+    cmp = Comparison({m: {s: (p.stages[sid].artifact_name, arts[sid]) for s, sid in arms.items()}
+                      for m, arms in spec.methods.items()}, dict(spec.terrain_sets))
+    found = [ReportArtifact(sid, "evaluation", arts[sid]) for sid in ("evaluate_50", "evaluate_100")]
+    md = write_report(found, tmp_path / "report", "baselines", media=False, compare=cmp).read_text()
+    assert (tmp_path / "report" / "comparison.png").stat().st_size > 10_000
     n = list(p.stages).index("vae_scratch")
     base = 100 * ((n % 5) / 10)
-    assert f"| VAE | from scratch | {base + 100 / 30:.0f} | {base:.0f} | {base:.0f} | {base:.0f} |" in table
+    row = f"| VAE | from scratch | {base + 100 / 30:.0f} | {base:.0f} | {base:.0f} | {base:.0f} |"
+    assert "## Comparison of methods" in md and md.count(row) == 2  # one table per evaluation
+    html = (tmp_path / "report" / "report.html").read_text()
+    assert 'alt="comparison of methods" src="data:image/png;base64,' in html and "<td class=t>VAE</td>" in html
+
+
+def test_a_comparison_naming_a_missing_stage_is_a_one_line_error(tmp_path):
+    from orchestrator.errors import PipelineError
+    from orchestrator.loader import load_pipeline
+
+    text = (ROOT / "pipelines" / "baselines.yaml").read_text().replace("from scratch: vae_scratch}",
+                                                                        "from scratch: vae_scrach}")
+    bad = tmp_path / "pipelines" / "baselines.yaml"
+    bad.parent.mkdir()
+    bad.write_text(text)
+    (tmp_path / "pipelines" / "profiles").symlink_to(ROOT / "pipelines" / "profiles")
+    (tmp_path / "checkpoints").symlink_to(ROOT / "checkpoints")
+    with pytest.raises(PipelineError) as err:
+        load_pipeline(bad)
+    assert "report.compare.methods.VAE.from scratch" in str(err.value) and "vae_scrach" in str(err.value)
+    assert "\n" not in str(err.value)

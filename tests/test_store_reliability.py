@@ -146,11 +146,16 @@ def test_pipelines_with_other_prefixes_share_artifacts_under_their_own_names(tmp
     assert reg.lineage("b_evaluate@v1")["parents"][0]["parents"][0]["ref"] == "b_expert_a@v1"
 
     # the report lists each stage under this pipeline's names, and names a stage that has no artifact
-    found, _ = _pipeline_artifacts(str(b))
+    found, _, _ = _pipeline_artifacts(str(b))
     assert [a.name for a in found] == ["b_expert_a", "b_finetune", "b_evaluate"]
     longer = write(tmp_path, b.read_text() + '  more: {kind: t_finetune, inputs: {start: "${finetune}"}}\n', "c.yaml")
-    found, _ = _pipeline_artifacts(str(longer))
+    found, _, _ = _pipeline_artifacts(str(longer))
     assert len(found) == 3 and "report: stage more has no artifact (run: not cached)" in capsys.readouterr().err
+    # a stage whose config changed since it ran: its newest version is reported, and said not to be current
+    changed = write(tmp_path, b.read_text().replace("{value: 1}", "{value: 2}"), "d.yaml")
+    found, _, _ = _pipeline_artifacts(str(changed))
+    assert [a.ref for a in found] == ["b_expert_a@v1", "b_finetune@v1", "b_evaluate@v1"]
+    assert "report: stage expert_a: b_expert_a@v1 is not current (run: " in capsys.readouterr().err
 
 
 def test_debris_of_crashes_is_cleaned_by_a_rerun_and_by_gc(tmp_path, store_home):

@@ -113,24 +113,28 @@ def report_cmd(pipeline: str = typer.Argument(..., help="Pipeline YAML, pipeline
     from stages.evaluate.report import artifacts_in_dir, write_report
 
     src = Path(pipeline)
+    compare = None
     if src.is_dir():
         artifacts = artifacts_in_dir(src)
         title = src.name
     else:
-        artifacts, title = _pipeline_artifacts(pipeline)
+        artifacts, title, compare = _pipeline_artifacts(pipeline)
     if not artifacts:
         fail(f"{pipeline}: no registered artifacts found (run the pipeline first)")
-    written = write_report(artifacts, out, title, media=media, say=lambda t: typer.echo(f"report: {t}", err=True))
+    written = write_report(artifacts, out, title, media=media, say=lambda t: typer.echo(f"report: {t}", err=True),
+                           compare=compare)
     for art in artifacts:  # the success table on the terminal too (what `make demo` shows)
         if (art.path / "matrix.md").is_file():
             typer.echo(f"Success rate (%) — {art.name}\n{(art.path / 'matrix.md').read_text()}")
     typer.echo(f"report: {written} and {written.with_suffix('.html')}")
 
 
-def _pipeline_artifacts(pipeline: str) -> tuple[list, str]:
-    """The newest version of each artifact the pipeline registered (`report.ReportArtifact`s)."""
+def _pipeline_artifacts(pipeline: str) -> tuple[list, str, object]:
+    """The newest version of each artifact the pipeline registered (`report.ReportArtifact`s), its name, and its
+    `report.compare` with the arms' artifacts (`report_compare.Comparison`; None without one, or for a name)."""
     from registry import Registry
     from stages.evaluate.report import from_record
+    from stages.evaluate.report_compare import Comparison
 
     name = pipeline
     if Path(pipeline).is_file():  # each stage's artifact by content key; a stage without one is named, not dropped
@@ -138,18 +142,30 @@ def _pipeline_artifacts(pipeline: str) -> tuple[list, str]:
         from orchestrator.plan import plan
 
         loaded, registry = load_or_fail(Path(pipeline)), Registry()
-        found = []
+        found, by_stage = [], {}
         for row in plan(loaded, registry):
             if row.status == "cached":
-                found.append(from_record(registry.resolve(row.artifact)))
-            else:
+                found.append(by_stage.setdefault(row.id, from_record(registry.resolve(row.artifact))))
+                continue
+            # its config or code changed since it ran: report the newest version there is, and say so
+            newest = max(registry.list(name=loaded.stages[row.id].artifact_name), key=lambda r: r.version,
+                         default=None)
+            if newest is None:
                 typer.echo(f"report: stage {row.id} has no artifact ({row.status}: {row.reason})", err=True)
-        return found, loaded.name
+                continue
+            typer.echo(f"report: stage {row.id}: {newest.ref} is not current ({row.status}: {row.reason}); "
+                       "reporting it anyway", err=True)
+            found.append(by_stage.setdefault(row.id, from_record(newest)))
+        spec = loaded.spec.report.compare if loaded.spec else None
+        compare = spec and Comparison(
+            {m: {s: (by_stage[sid].name, by_stage[sid].path) for s, sid in arms.items() if sid in by_stage}
+             for m, arms in spec.methods.items()}, dict(spec.terrain_sets), spec.smooth)
+        return found, loaded.name, compare
     newest = {}
     for rec in Registry().list():
         if rec.pipeline == name and (rec.name not in newest or rec.version > newest[rec.name].version):
             newest[rec.name] = rec
-    return [from_record(r) for r in sorted(newest.values(), key=lambda r: r.created)], name
+    return [from_record(r) for r in sorted(newest.values(), key=lambda r: r.created)], name, None
 
 
 def video_cmd(ref: str = typer.Argument(..., help="Policy: name@v3, name@alias, a bare name or a dir."),

@@ -14,9 +14,11 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Callable
 
+from stages.evaluate.report_compare import Comparison
 from stages.evaluate.report_html import data_uri, esc, lineage_html, matrix_html, page
-from stages.evaluate.report_media import Episode, plot_curves, read_curves, terrain_success, watch
+from stages.evaluate.report_media import Episode, plot_curves, watch
 from stages.evaluate.table import SuccessMatrix
+from stages.evaluate.trained import read_curves, trained_on, zero_notes
 
 
 @dataclass(frozen=True)
@@ -62,38 +64,6 @@ def from_record(rec) -> ReportArtifact:
     return ReportArtifact(rec.name, rec.kind, Path(rec.path), rec.ref, tuple(rec.parents), made, bool(src))
 
 
-def trained_on(d: Path) -> dict[str, tuple[float, float]]:
-    """Terrain -> difficulty range a policy trained on (its stage config)."""
-    try:
-        stage = json.loads((d / "config.json").read_text())["stage"]
-    except (OSError, ValueError, KeyError):
-        return {}
-    env = stage.get("env", {}) or {}
-    default = tuple(env.get("difficulty_range", (0.0, 1.0)))
-    ranges = env.get("difficulty_ranges", {}) or {}
-    return {t: tuple(ranges.get(t, default)) for t in (stage.get("terrains") or {})}
-
-
-def zero_notes(matrix: SuccessMatrix, labels: dict[str, tuple[str, Path]], difficulty: Callable[[str], float]
-               ) -> list[str]:
-    """A sentence for each expert (label -> (kind, directory)) at 0 % on a terrain it trained on: the range it
-    trained on and how its training ended there (a 0 % reads otherwise as a broken evaluation)."""
-    notes = []
-    for label, (kind, path) in labels.items():
-        if kind != "expert":
-            continue
-        curves = terrain_success(read_curves(path / "curves.csv")) if (path / "curves.csv").is_file() else {}
-        for terrain, (lo, hi) in trained_on(path).items():
-            c = matrix.cells.get((label, terrain))
-            if c is None or c.successes:
-                continue
-            end = curves.get(terrain, [])
-            ended = f", and its training ended at {100 * end[-1]:.0f} % success there" if end else ""
-            notes.append(f"{label} scores 0 % on its own terrain {terrain} at difficulty {difficulty(terrain):g}: it "
-                         f"trained on {terrain} over difficulties {lo:g}–{hi:g}{ended}.")
-    return notes
-
-
 def _matrix_section(art: ReportArtifact, by_ref: dict[str, ReportArtifact], md: list, body: list) -> None:
     found = SuccessMatrix.from_json((art.path / "matrix.json").read_text())
     try:
@@ -131,9 +101,27 @@ def _eval_difficulty(evals: list[ReportArtifact]) -> Callable[[str], float]:
     return lambda t: 0.0
 
 
+def _compare_section(cmp: Comparison, evals: list[ReportArtifact], out: Path, md: list, body: list) -> None:
+    from stages.evaluate.report_compare import draw_figure, tables_html, tables_markdown
+
+    png = out / "comparison.png"
+    caption = ("Per start and terrain set, each method's mean training success over its RL iterations (the "
+               "curriculum's episodes, sampled actions), shaded from the set's worst to its best terrain; then "
+               "each evaluation's mean success per set (mean actions, the matrix's difficulty).")
+    md += ["## Comparison of methods", "", caption, ""]
+    body += ["<h2>Comparison of methods</h2>", f"<p class=note>{esc(caption)}</p>"]
+    if draw_figure(cmp, png):
+        md += [f"![comparison of methods]({png.name})", ""]
+        body.append(f'<img alt="comparison of methods" src="{data_uri(png)}">')
+    found = [(a.name, a.path) for a in evals]
+    md += tables_markdown(cmp, found)
+    body += tables_html(cmp, found)
+
+
 def write_report(artifacts: list[ReportArtifact], out: Path, title: str, *, media: bool = True,
-                 say: Callable[[str], None] | None = None) -> Path:
-    """Write report.md, report.html and its pictures into `out`; return the Markdown file."""
+                 say: Callable[[str], None] | None = None, compare: Comparison | None = None) -> Path:
+    """Write report.md, report.html and its pictures into `out`; return the Markdown file. `compare`: the
+    pipeline's comparison of methods (`report_compare`), drawn after the matrices."""
     say = say or (lambda text: None)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -149,6 +137,9 @@ def write_report(artifacts: list[ReportArtifact], out: Path, title: str, *, medi
     for art in evals:
         say(f"matrix of {art.name}")
         _matrix_section(art, by_ref, md, body)
+    if compare is not None:
+        say("comparison of methods")
+        _compare_section(compare, evals, out, md, body)
 
     rows = [{"name": a.name, "kind": a.kind, "made_by": a.made_by, "parents": a.parents,
              "trained_on": ", ".join(f"{t} {lo:g}–{hi:g}" for t, (lo, hi) in trained_on(a.path).items())}

@@ -3,34 +3,17 @@
 
 from __future__ import annotations
 
-import csv
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from stages.evaluate.trained import terrain_success
+
 # besides the per-terrain success: a curve, its axis label (with units)
 OTHER_CURVES = {"mean_step_reward": "mean reward per step", "action_std": "action std (rad)",
                 "loss_behavior": "behaviour-cloning loss", "mean_row": "curriculum row (mean)",
                 "steps_per_s": "env steps / s"}
-
-
-def read_curves(path: Path) -> dict[str, list[float]]:
-    """Numeric columns of a curves.csv (one row per training iteration)."""
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    cols: dict[str, list[float]] = {}
-    for key in (rows[0].keys() if rows else ()):
-        values = []
-        for row in rows:
-            try:
-                values.append(float(row.get(key) or "nan"))
-            except ValueError:
-                values.append(math.nan)
-        if any(math.isfinite(v) for v in values):
-            cols[key] = values
-    return cols
 
 
 SMOOTH = 10  # iterations: one iteration's success is of a few episodes per terrain, too noisy to read
@@ -45,10 +28,6 @@ def smooth(values: list[float], window: int) -> np.ndarray:
     tot = csum - np.where(lo >= 0, csum[np.maximum(lo, 0)], 0.0)
     n = cnt - np.where(lo >= 0, cnt[np.maximum(lo, 0)], 0)
     return np.where(n > 0, tot / np.maximum(n, 1), np.nan)
-
-
-def terrain_success(curves: dict[str, list[float]]) -> dict[str, list[float]]:
-    return {k.removeprefix("success_"): v for k, v in curves.items() if k.startswith("success_")}
 
 
 def plot_curves(name: str, curves: dict[str, list[float]], png: Path) -> bool:

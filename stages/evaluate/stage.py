@@ -46,7 +46,7 @@ class EvaluateStage(Stage):
 
     def run(self, ctx: StageContext) -> StageOutput:
         from stages.evaluate.policy import read_policy
-        from stages.evaluate.report import zero_notes
+        from stages.evaluate.trained import zero_notes
 
         cfg: EvaluateConfig = self.config
         policies = ctx.inputs.get("policies")
