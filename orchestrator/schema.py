@@ -12,6 +12,8 @@ stages:
     kind: expert
     config: {terrains: {low_wall: 1.0}}
     inputs: {init_from: "${expert_climb}"}   # another stage's output, or a registry ref name@alias / name@v3
+report:                           # optional: a comparison of methods in `parkour report` (pipelines/baselines.yaml)
+  compare: {methods: {hierarchical: {pre-trained: hier_pre}}, terrain_sets: {expert terrains: [walk, climb]}}
 ```
 
 A stage's `config` is typed by its kind: the loader validates it with `stages.base.config_class(kind)` — a union
