@@ -303,8 +303,13 @@ class Engine:
             claimed.append((st, key, inputs, lock))
         free = pool.free_threads()
         out = []
-        for i, (st, key, inputs, lock) in enumerate(claimed):
-            share = max(1, free // (len(claimed) - i)) if pool.name == "local" else 1
+        left = sum(not st.config.LIGHT for st, *_ in claimed)  # stages still to be given a share
+        for st, key, inputs, lock in claimed:
+            if st.config.LIGHT:  # one thread of its own, outside the shares (LocalExecutor does not count it)
+                out.append((st, key, inputs, lock, st.threads or 1))
+                continue
+            share = max(1, free // left) if pool.name == "local" else 1
+            left -= 1
             want = min(st.threads or share, pool.threads)
             if pool.name == "local" and want > free and pool.running():
                 lock.release()  # not enough threads free: retry when something finishes

@@ -47,7 +47,7 @@ class LocalExecutor:
         proc = self._ctx.Process(target=process_main, args=(task, send), name=f"parkour-{task.stage_id}", daemon=False)
         proc.start()
         send.close()
-        self._running[task.stage_id] = (proc, recv, task.num_threads)
+        self._running[task.stage_id] = (proc, recv, 0 if task.config.LIGHT else task.num_threads)
         return {"pid": proc.pid}
 
     def poll(self, timeout: float) -> list[TaskResult]:

@@ -30,6 +30,9 @@ class StageConfig(BaseModel):
     # Fields a stage's own value replaces whole instead of being merged into the pipeline defaults' value: a terrain
     # mix of {climb_down_stones: 1.0} under defaults of {walk: 0.3, ...} means that terrain alone, not one more.
     REPLACED: ClassVar[tuple[str, ...]] = ()
+    # A stage that only copies and registers files (no simulation, no training): it runs beside the others without
+    # a share of the threads, so a training stage that becomes ready meanwhile is not left with one core.
+    LIGHT: ClassVar[bool] = False
 
     seed: int = 0
 

@@ -27,6 +27,7 @@ class ImportConfig(StageConfig):
     """A packed policy directory; a relative `path` is read from the pipeline file's directory."""
 
     INPUTS = {}
+    LIGHT = True
 
     path: str
     kind: PolicyKind | None = None  # default: the kind lineage.json records

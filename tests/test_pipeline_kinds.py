@@ -88,6 +88,15 @@ class TuneStage(CountStage):
         return self.config.value + json.loads((ctx.inputs["start"].path / "policy.json").read_text())["value"]
 
 
+class CopyConfig(CountConfig):
+    LIGHT = True  # as the import stage: no share of the threads
+
+
+class CopyStage(CountStage):
+    kind = "t_copy"
+    Config = CopyConfig
+
+
 class ScoreConfig(StageConfig):
     INPUTS: ClassVar[dict[str, str] | None] = {"policies": "many"}
 
@@ -106,5 +115,5 @@ class ScoreStage(Stage):
                            metadata={"policy_metrics": {r: {"success_rate": v} for r, v in rates.items()}})
 
 
-for _cls in (CountStage, MergeStage, TuneStage, ScoreStage):
+for _cls in (CountStage, MergeStage, TuneStage, ScoreStage, CopyStage):
     register_stage_kind(_cls.kind, _cls, _cls.Config)

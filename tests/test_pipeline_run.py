@@ -131,6 +131,22 @@ def test_stage_run_standalone_registers_and_caches(tmp_path, store_home):
     assert err.exit_code == 2 and err.stderr.startswith(f"error: {bad}:2: steps: Input should be a valid integer")
 
 
+def test_a_stage_that_only_copies_files_leaves_the_threads_to_the_training_stages(tmp_path, store_home):
+    """A training stage that becomes ready while an import is still running gets every thread, not what is left."""
+    path = write(tmp_path, """\
+        executor: {kind: local, threads: 2}
+        stages:
+          copy_slow: {kind: t_copy, config: {steps: 4, sleep: 0.5}}
+          copy_fast: {kind: t_copy, config: {steps: 1}}
+          train: {kind: t_expert, inputs: {init_from: "${copy_fast}"}}
+        """)
+    assert run(path).ok
+    reg = Registry()
+    train, slow = reg.resolve("train"), reg.resolve("copy_slow")
+    assert train.metadata["started"] < slow.metadata["ended"]  # it started while the slow copy ran
+    assert train.metadata["num_threads"] == 2 and slow.metadata["num_threads"] == 1
+
+
 def test_each_artifact_records_the_threads_it_was_built_with(tmp_path, store_home):
     """torch's reductions differ between thread counts: the count a rerun must match is on the record."""
     from typer.testing import CliRunner
