@@ -9,6 +9,7 @@ from typing import Any
 
 EVAL_PREFIX = "success/"  # an evaluation's metric per cell: success/<policy label>/<terrain>
 TRAIN_PREFIX = "success_"  # a policy's training metric per terrain: success_<terrain>
+EVALUATED_PREFIX = "eval_success_"  # a policy's rate in the last evaluation of it: eval_success_<terrain>
 
 
 def terrain_success(metrics: dict[str, float], terrains=()) -> dict[str, float]:
@@ -51,7 +52,11 @@ def metrics_summary(kind: str, metrics: dict[str, float], terrains=()) -> str:
     per_terrain = terrain_success(metrics, terrains)
     if per_terrain:
         return " ".join(f"{t}={pct(v)}" for t, v in per_terrain.items())
-    return f"success={pct(metrics['success'])}" if "success" in metrics else "-"
+    if "success" in metrics:
+        return f"success={pct(metrics['success'])}"
+    # no training record (an imported checkpoint): the rates its last evaluation measured
+    evaluated = {k[len(EVALUATED_PREFIX):]: v for k, v in metrics.items() if k.startswith(EVALUATED_PREFIX)}
+    return "evaluated: " + " ".join(f"{t}={pct(v)}" for t, v in evaluated.items()) if evaluated else "-"
 
 
 def other_metrics(metrics: dict[str, float]) -> dict[str, float]:

@@ -57,6 +57,8 @@ def stores(tmp_path_factory, _mlflow_template):
         walk = _register(LONG, "expert", expert, {"success_walk": 0.69, "success": 0.69, "final_reward": 1.5})
         climb = _register("demo_expert_climb", "expert", expert, {"success_climb": 0.16, "success": 0.16},
                           terrains=("climb",))
+        _register("demo_expert_jump", "expert", expert, {"eval_success_jump": 1.0, "eval_success_walk": 0.05},
+                  terrains=("jump",))  # as imported: no training metrics, the rates of its last evaluation
         student = _register("demo_distill", "foundation", expert,
                             {"success_walk": 0.5, "success_climb": 0.25, "success": 0.375}, parents=[walk, climb],
                             terrains=("walk", "climb"))
@@ -93,6 +95,8 @@ def test_list_at_80_columns_keeps_full_refs_and_shows_success_per_terrain(stores
     assert "expert" in row and "walk=69%" in row
     distill = next(ln for ln in lines if ln.startswith("demo_distill@v1 "))
     assert "walk=50% climb=25%" in distill
+    jump = lines.index(next(ln for ln in lines if ln.startswith("demo_expert_jump@v1 ")))
+    assert "evaluated: jump=100% walk=5%" in " ".join(" ".join(lines[jump:jump + 2]).split())
     assert "matrix 2x2, mean 34%" in " ".join(result.stdout.split())  # policies x terrains
     wide = cli(homes["a"], "registry", "list", "--wide")
     row = next(ln for ln in wide.stdout.splitlines() if ln.startswith("demo_distill@v1 "))
@@ -104,8 +108,8 @@ def test_list_at_80_columns_keeps_full_refs_and_shows_success_per_terrain(stores
 def test_list_kind_filters_and_an_unknown_kind_is_an_error(stores):
     homes, _ = stores
     experts = cli(homes["a"], "registry", "list", "--kind", "expert")
-    refs = [ln.split()[0] for ln in experts.stdout.splitlines()[1:]]
-    assert experts.exit_code == 0 and sorted(refs) == ["demo_expert_climb@v1", f"{LONG}@v1"]
+    refs = [ln.split()[0] for ln in experts.stdout.splitlines()[1:] if not ln.startswith(" ")]  # not folded lines
+    assert experts.exit_code == 0 and sorted(refs) == ["demo_expert_climb@v1", "demo_expert_jump@v1", f"{LONG}@v1"]
     bad = cli(homes["a"], "registry", "list", "--kind", "experts")
     assert bad.exit_code == 2 and bad.stdout == ""
     assert bad.stderr.strip().splitlines() == ["error: --kind: unknown kind 'experts'; known kinds: expert, "
