@@ -1,8 +1,9 @@
 # `make demo`: the paper's distill -> fine-tune -> evaluate, starting from trained experts instead of training them.
-# The experts (and three longer-trained students, for comparison) are committed in checkpoints/, each with its
-# lineage.json; experiments/README.md says which experiment made which. The `import` stages register them in this
-# store; the distillation and fine-tuning here are short (a few minutes on 2 cores), so the demo's own students are
-# far weaker than the committed ones.
+# The experts and the students are committed in checkpoints/, each with its lineage.json; experiments/README.md says
+# which experiment made which. The `import` stages register them in this store. The demo's own stages are short (a
+# few minutes on 2 cores): the distillation takes a committed walk-only student on to the climb and jump experts
+# (multi-expert DAgger), and a short fine-tuning follows. Beside them, the committed foundation and fine-tuned
+# students show what the same stages reach in hours.
 name: demo
 name_prefix: demo_
 executor: local
@@ -33,8 +34,6 @@ stages:
   expert_climb: {kind: import, config: {path: ../checkpoints/lt_expert_climb}}
   expert_jump: {kind: import, config: {path: ../checkpoints/lt_expert_jump6}}
   expert_stones: {kind: import, config: {path: ../checkpoints/lt_expert_stones3}}  # evaluated only: not a teacher
-  expert_tables: {kind: import, config: {path: ../checkpoints/lt_expert_tables}}
-  laptop_finetune: {kind: import, config: {path: ../checkpoints/lt_finetune}}
   laptop_walk_student: {kind: import, config: {path: ../checkpoints/lt_distill_walk}}  # distilled from walk alone
   # distilled from walk, climb and jump with half of the envs acting with the student's mean
   laptop_student: {kind: import, config: {path: ../checkpoints/lt_distill6_det}}
@@ -43,7 +42,9 @@ stages:
 
   distill:
     kind: distill
-    inputs: {experts: ["${expert_walk}", "${expert_climb}", "${expert_jump}"]}  # not tables: it never succeeded
+    # the walk student goes on learning from three experts (from scratch, 40 iterations teach a student next to
+    # nothing): it starts to climb in training within minutes, and gives up part of its walking for it
+    inputs: {experts: ["${expert_walk}", "${expert_climb}", "${expert_jump}"], start: "${laptop_walk_student}"}
     config:
       terrains: {walk: 1.0, climb: 1.0, jump: 1.0}
       num_envs: 64
@@ -67,9 +68,9 @@ stages:
   evaluate:
     kind: evaluate
     inputs:
-      policies: ["${expert_walk}", "${expert_climb}", "${expert_jump}", "${expert_stones}", "${expert_tables}",
-                 "${distill}", "${finetune}", "${laptop_finetune}", "${laptop_walk_student}",
-                 "${laptop_student}", "${laptop_student_finetuned}"]
+      policies: ["${expert_walk}", "${expert_climb}", "${expert_jump}", "${expert_stones}",
+                 "${laptop_walk_student}", "${distill}", "${finetune}", "${laptop_student}",
+                 "${laptop_student_finetuned}"]
     config:
       terrains: [walk, climb, jump, stepping_stones, tables, parkour_line]
       difficulty: 0.3
