@@ -172,6 +172,7 @@ def test_evaluate_stage_writes_matrix(expert_dir, tmp_path):
     res = CliRunner().invoke(app, ["report", str(tmp_path / "arts"), "--out", str(tmp_path / "report"),
                                    "--no-media"])
     assert res.exit_code == 0, res.output
+    assert res.stdout.startswith("Success rate (%): evaluate, ") and "| `walk`" not in res.stdout  # a table
     md = (tmp_path / "report" / "report.md").read_text()
     assert "| `walk` |" in md and "curves_expert_walk.png" in md
     assert (tmp_path / "report" / "curves_expert_walk.png").stat().st_size > 1000

@@ -101,7 +101,9 @@ def evaluate_cmd(refs: list[str] = typer.Argument(..., help="Policies: name@v3, 
     if as_json:
         print_json([c.to_dict() for c in matrix.cells.values()])
     else:
-        typer.echo(matrix.to_markdown(), nl=False)
+        from orchestrator.cli.matrix_view import print_matrix
+
+        print_matrix(matrix)
 
 
 def report_cmd(pipeline: str = typer.Argument(..., help="Pipeline YAML, pipeline name, or a directory of artifacts."),
@@ -123,9 +125,20 @@ def report_cmd(pipeline: str = typer.Argument(..., help="Pipeline YAML, pipeline
         fail(f"{pipeline}: no registered artifacts found (run the pipeline first)")
     written = write_report(artifacts, out, title, media=media, say=lambda t: typer.echo(f"report: {t}", err=True),
                            compare=compare)
+    from orchestrator.cli.matrix_view import print_matrix
+    from stages.evaluate.report import artifacts_by_ref, load_matrix
+    from stages.evaluate.trained import zero_notes
+
     for art in artifacts:  # the success table on the terminal too (what `make demo` shows)
-        if (art.path / "matrix.md").is_file():
-            typer.echo(f"Success rate (%) — {art.name}\n{(art.path / 'matrix.md').read_text()}")
+        if art.kind == "evaluation" and (art.path / "matrix.json").is_file():
+            matrix, stage, labels = load_matrix(art, artifacts_by_ref(artifacts))
+            base, own = stage.get("difficulty", 0.9), stage.get("terrain_difficulty", {})
+            at = ", ".join(f"{t} {own[t]:g}" for t in matrix.terrains if t in own)
+            print_matrix(matrix, f"Success rate (%): {art.name}, {stage.get('episodes', '?')} roll-outs a cell at "
+                                 f"difficulty {base:g}" + (f" ({at})" if at else ""))
+            for note in zero_notes(matrix, {k: (a.kind, a.path) for k, a in labels.items()},
+                                   lambda t: own.get(t, base)):
+                typer.echo(note)
     typer.echo(f"report: {written} and {written.with_suffix('.html')}")
 
 

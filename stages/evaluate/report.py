@@ -64,7 +64,10 @@ def from_record(rec) -> ReportArtifact:
     return ReportArtifact(rec.name, rec.kind, Path(rec.path), rec.ref, tuple(rec.parents), made, bool(src))
 
 
-def _matrix_section(art: ReportArtifact, by_ref: dict[str, ReportArtifact], md: list, body: list) -> None:
+def load_matrix(art: ReportArtifact, by_ref: dict[str, ReportArtifact]
+                ) -> tuple[SuccessMatrix, dict, dict[str, ReportArtifact]]:
+    """An evaluation's matrix, its columns grouped into imported / trained here when it has imported policies; its
+    stage config; and the policy artifact behind each label (those among `by_ref`, ref -> artifact)."""
     found = SuccessMatrix.from_json((art.path / "matrix.json").read_text())
     try:
         config = json.loads((art.path / "config.json").read_text())
@@ -75,7 +78,17 @@ def _matrix_section(art: ReportArtifact, by_ref: dict[str, ReportArtifact], md: 
     groups = {}
     if any(a.imported for a in labels.values()):
         groups = {label: ("imported" if a.imported else "trained here") for label, a in labels.items()}
-    matrix = SuccessMatrix(list(found.cells.values()), found.policies, found.terrains, groups)
+    return SuccessMatrix(list(found.cells.values()), found.policies, found.terrains, groups), stage, labels
+
+
+def artifacts_by_ref(artifacts: list[ReportArtifact]) -> dict[str, ReportArtifact]:
+    by_ref = {a.ref: a for a in artifacts if a.ref}
+    by_ref.update({f"{a.name}@v0": a for a in artifacts})  # `parkour evaluate` on plain directories
+    return by_ref
+
+
+def _matrix_section(art: ReportArtifact, by_ref: dict[str, ReportArtifact], md: list, body: list) -> None:
+    matrix, stage, labels = load_matrix(art, by_ref)
     own = stage.get("terrain_difficulty", {})
     base = stage.get("difficulty", 0.9)
     diff = ", ".join(f"{t} {own.get(t, base):g}" for t in matrix.terrains)
@@ -130,8 +143,7 @@ def write_report(artifacts: list[ReportArtifact], out: Path, title: str, *, medi
 
     subtitle = f"Generated {made} on {platform.node() or 'this machine'} ({cpu_model()})."
     md, body = [f"# Report: {title}", "", subtitle, ""], []
-    by_ref = {a.ref: a for a in artifacts if a.ref}
-    by_ref.update({f"{a.name}@v0": a for a in artifacts})  # `parkour evaluate` on plain directories
+    by_ref = artifacts_by_ref(artifacts)
     evals = [a for a in artifacts if a.kind == "evaluation"]
     policies = [a for a in artifacts if a.kind != "evaluation"]
     for art in evals:
