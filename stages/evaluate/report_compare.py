@@ -66,22 +66,31 @@ def draw_figure(cmp: Comparison, png: Path) -> bool:
     for row, start in enumerate(starts):
         for col, name in enumerate(shown):
             ax = axes[row][col]
-            for method, arms in cmp.methods.items():
+            drawn = 0
+            for i, (method, arms) in enumerate(cmp.methods.items()):
                 c = curves.get((method, start), {})
                 per = [smooth(c[t], cmp.smooth) for t in cmp.sets[name] if t in c]
                 if start not in arms or not per:
                     continue
                 per = np.stack(per)
                 x = np.arange(per.shape[1])
+                color = f"C{i}"  # a method keeps its colour in every panel, whichever arms a start has
                 with np.errstate(all="ignore"), warnings.catch_warnings():
                     warnings.simplefilter("ignore", RuntimeWarning)  # iterations where no episode of a set ended
-                    line = ax.plot(x, np.nanmean(per, 0), label=method)[0]
-                    ax.fill_between(x, np.nanmin(per, 0), np.nanmax(per, 0), color=line.get_color(), alpha=0.2)
+                    ax.plot(x, np.nanmean(per, 0), label=method, color=color)
+                    ax.fill_between(x, np.nanmin(per, 0), np.nanmax(per, 0), color=color, alpha=0.2)
+                drawn += 1
+            if not drawn:
+                ax.text(0.5, 0.5, "not trained on", ha="center", va="center", transform=ax.transAxes, fontsize=8)
             ax.set_title(f"{name} ({start})", fontsize=9)
             ax.set_xlabel("RL iteration", fontsize=8)
             ax.set_ylim(-0.02, 1.02)
         axes[row][0].set_ylabel("training success")
-    axes[0][0].legend(fontsize=7)
+    handles = {}
+    for ax in axes.flat:  # one legend for the figure, every method in it
+        for h, label in zip(*ax.get_legend_handles_labels()):
+            handles.setdefault(label, h)
+    axes[0][0].legend(list(handles.values()), list(handles), fontsize=7)
     fig.tight_layout()
     png.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(png, dpi=90)
