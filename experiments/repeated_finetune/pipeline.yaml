@@ -3,7 +3,8 @@
 # students both with the paper's 3 % of new-terrain samples in the old fine-tuning mix and with the new terrain
 # alone. Every arm: laptop_s11's recipe (128 envs, 15 critic warm-up + 120 PPO iterations, sigma 0.1, the task-only
 # reward). `parkour report` draws success against iterations per arm (report.compare below) and the matrix gives the
-# old terrains before and after. Results: experiments/results-history.md ("Repeated fine-tuning, one picture").
+# old terrains before and after; the fine-tuned student's two arms run again with seed 1. Results: docs/results.md
+# ("Repeated fine-tuning on a new terrain").
 name: repeated_finetune
 name_prefix: rft_
 executor: local
@@ -74,6 +75,19 @@ stages:
     kind: evaluate
     inputs: {policies: ["${distilled}", "${finetuned}", "${scratch_alone}", "${distilled_mix}", "${distilled_alone}",
                         "${finetuned_mix}", "${finetuned_alone}"]}
+
+  # the fine-tuned student's two arms again, seed 1: does the mix's lead hold?
+  finetuned_mix_seed1:
+    kind: finetune
+    inputs: {start: "${finetuned}"}
+    config: {terrains: *mix, seed: 1}
+  finetuned_alone_seed1:
+    kind: finetune
+    inputs: {start: "${finetuned}"}
+    config: {terrains: {climb_down_stones: 1.0}, seed: 1}
+  evaluate_seed1:
+    kind: evaluate
+    inputs: {policies: ["${finetuned_mix_seed1}", "${finetuned_alone_seed1}"]}
 
 report:
   compare:
