@@ -29,7 +29,7 @@ from stages.models_io import check_layout, load_checkpoint, load_student_weights
 from stages.rl_config import (DistillSettings, FinetuneSettings, critic_warmup, distill_cfg, finetune_cfg,
                               student_obs)
 from stages.teacher import ExpertCheckpoint
-from stages.training import recent_means, resume, run_iterations, save_atomic
+from stages.training import recent_means, resume, run_iterations, save_atomic, stage_threads
 
 COMPOSED_CLASS = "stages.hierarchical.compose:ComposedPolicy"
 PRETRAIN, WARMUP, PPO = "pretrain", "critic_warmup", "ppo"
@@ -104,10 +104,12 @@ class LowLevel:
         return low
 
 
-def make_env(cfg: HighLevelConfig, terrains: dict[str, float], experts: list[ExpertCheckpoint], inputs, low: LowLevel):
+def make_env(ctx, cfg: HighLevelConfig, terrains: dict[str, float], experts: list[ExpertCheckpoint], inputs,
+             low: LowLevel):
     from sim.env import ParkourEnv
 
-    env = ParkourEnv(cfg.env_config(terrains, tuple(g for e in experts for g in e.spec["obs_groups"])))
+    env = ParkourEnv(stage_threads(cfg.env_config(terrains, tuple(g for e in experts for g in e.spec["obs_groups"])),
+                                   ctx))
     obs = env.get_observations()
     for a, e in zip(inputs, experts):
         check_layout(e.spec, obs, f"{a.ref} ({Path(a.path) / POLICY_FILE})", env.actuation)
@@ -122,7 +124,7 @@ def pretrain(ctx, cfg: HighLevelConfig, terrains: dict[str, float], experts, inp
     from stages.distill.stage import deterministic_envs
 
     torch.manual_seed(cfg.seed)
-    env, wrapped = make_env(cfg, terrains, experts, inputs, low)
+    env, wrapped = make_env(ctx, cfg, terrains, experts, inputs, low)
     settings: DistillSettings = cfg.distill
     train_cfg = distill_cfg(settings, cfg.student, [e.spec for e in experts], list(env.world.terrain_names))
     train_cfg["student"]["distribution_cfg"] = low.distribution(settings.action_noise_std, False)
@@ -161,7 +163,7 @@ def train_high_level(ctx, cfg: HighLevelConfig, experts: list[ExpertCheckpoint],
     if cfg.pretrain and stored is None:
         start, curves = pretrain(ctx, cfg, pretrain_terrains, experts, inputs, low, curves)
     torch.manual_seed(cfg.seed)
-    env, wrapped = make_env(cfg, cfg.terrains, experts, inputs, low)
+    env, wrapped = make_env(ctx, cfg, cfg.terrains, experts, inputs, low)
     train_cfg = ppo_train_cfg(cfg, low)
     runner = OnPolicyRunner(wrapped, train_cfg, log_dir=None)
     alg = runner.alg

@@ -21,7 +21,7 @@ from stages.hierarchical.compose import LowLevel, metrics, train_high_level, wri
 from stages.hierarchical.stage import expert_terrains
 from stages.rl_config import GAUSSIAN_CLASS, TERRAIN_GROUP
 from stages.teacher import teacher_state_dict
-from stages.training import EpisodeTracker, save_atomic
+from stages.training import EpisodeTracker, save_atomic, stage_threads
 from stages.vae.config import VAEConfig
 
 DECODER_CLASS = "stages.vae.model:LatentDecoder"
@@ -39,8 +39,8 @@ def train_vae(ctx: StageContext, cfg: VAEConfig, experts, inputs, terrains: dict
     s = cfg.vae
     torch.manual_seed(cfg.seed)
     # no depth rendered: only the experts act here
-    env = ParkourEnv(cfg.env_config(terrains, tuple(g for e in experts for g in e.spec["obs_groups"]),
-                                    high_level=False))
+    env = ParkourEnv(stage_threads(cfg.env_config(terrains, tuple(g for e in experts for g in e.spec["obs_groups"]),
+                                                  high_level=False), ctx))
     obs = env.get_observations()
     for a, e in zip(inputs, experts):
         check_layout(e.spec, obs, f"vae: expert {a.ref}", env.actuation)
