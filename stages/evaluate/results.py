@@ -76,10 +76,10 @@ def workdir_key(spec: MatrixSpec) -> str:
     again)."""
     h = hashlib.sha256(json.dumps([spec.policies, spec.terrains, spec.difficulty, spec.terrain_difficulty,
                                    spec.episodes], sort_keys=True).encode())
+    from registry.contract import bytes_digest
+
     for d in spec.dirs:
-        for f in sorted(p for p in d.rglob("*") if p.is_file()):
-            h.update(f"{f.relative_to(d.parent)}\0".encode())
-            h.update(hashlib.sha256(f.read_bytes()).digest())
+        h.update(f"{d.name}\0{bytes_digest(d)}".encode())
     return h.hexdigest()[:16]
 
 
