@@ -7,9 +7,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from stages.evaluate.table import EVALUATED_PREFIX
+
 EVAL_PREFIX = "success/"  # an evaluation's metric per cell: success/<policy label>/<terrain>
 TRAIN_PREFIX = "success_"  # a policy's training metric per terrain: success_<terrain>
-EVALUATED_PREFIX = "eval_success_"  # a policy's rate in the last evaluation of it: eval_success_<terrain>
 
 
 def terrain_success(metrics: dict[str, float], terrains=()) -> dict[str, float]:

@@ -127,17 +127,14 @@ def report_cmd(pipeline: str = typer.Argument(..., help="Pipeline YAML, pipeline
                            compare=compare)
     from orchestrator.cli.matrix_view import print_matrix
     from stages.evaluate.report import artifacts_by_ref, load_matrix
-    from stages.evaluate.trained import zero_notes
 
+    by_ref = artifacts_by_ref(artifacts)
     for art in artifacts:  # the success table on the terminal too (what `make demo` shows)
         if art.kind == "evaluation" and (art.path / "matrix.json").is_file():
-            matrix, stage, labels = load_matrix(art, artifacts_by_ref(artifacts))
-            base, own = stage.get("difficulty", 0.9), stage.get("terrain_difficulty", {})
-            at = ", ".join(f"{t} {own[t]:g}" for t in matrix.terrains if t in own)
-            print_matrix(matrix, f"Success rate (%): {art.name}, {stage.get('episodes', '?')} roll-outs a cell at "
-                                 f"difficulty {base:g}" + (f" ({at})" if at else ""))
-            for note in zero_notes(matrix, {k: (a.kind, a.path) for k, a in labels.items()},
-                                   lambda t: own.get(t, base)):
+            view = load_matrix(art, by_ref)
+            print_matrix(view.matrix, f"Success rate (%): {art.name}, {view.episodes} roll-outs a cell; difficulty "
+                                      f"{view.difficulty}")
+            for note in view.notes:
                 typer.echo(note)
     typer.echo(f"report: {written} and {written.with_suffix('.html')}")
 
@@ -145,7 +142,7 @@ def report_cmd(pipeline: str = typer.Argument(..., help="Pipeline YAML, pipeline
 def _pipeline_artifacts(pipeline: str) -> tuple[list, str, object]:
     """The newest version of each artifact the pipeline registered (`report.ReportArtifact`s), its name, and its
     `report.compare` with the arms' artifacts (`report_compare.Comparison`; None without one, or for a name)."""
-    from registry import Registry
+    from registry import Registry, RegistryError
     from stages.evaluate.report import from_record
     from stages.evaluate.report_compare import Comparison
 
@@ -161,8 +158,10 @@ def _pipeline_artifacts(pipeline: str) -> tuple[list, str, object]:
                 found.append(by_stage.setdefault(row.id, from_record(registry.resolve(row.artifact))))
                 continue
             # its config or code changed since it ran: report the newest version there is, and say so
-            newest = max(registry.list(name=loaded.stages[row.id].artifact_name), key=lambda r: r.version,
-                         default=None)
+            try:
+                newest = registry.resolve(loaded.stages[row.id].artifact_name)  # a bare name: its latest version
+            except RegistryError:
+                newest = None
             if newest is None:
                 typer.echo(f"report: stage {row.id} has no artifact ({row.status}: {row.reason})", err=True)
                 continue

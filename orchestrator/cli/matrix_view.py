@@ -10,8 +10,8 @@ from rich.text import Text
 
 
 def _cell(matrix, policy: str, terrain: str, with_interval: bool) -> str:
-    text = matrix.cell_text(policy, terrain)
-    return text if with_interval or text == "–" else text.split(" ")[0]
+    rate = matrix.rate(policy, terrain)
+    return matrix.cell_text(policy, terrain) if with_interval or rate is None else f"{rate:.1f}"
 
 
 def _width(matrix, heads: list[str], with_interval: bool) -> int:

@@ -64,10 +64,19 @@ def from_record(rec) -> ReportArtifact:
     return ReportArtifact(rec.name, rec.kind, Path(rec.path), rec.ref, tuple(rec.parents), made, bool(src))
 
 
-def load_matrix(art: ReportArtifact, by_ref: dict[str, ReportArtifact]
-                ) -> tuple[SuccessMatrix, dict, dict[str, ReportArtifact]]:
-    """An evaluation's matrix, its columns grouped into imported / trained here when it has imported policies; its
-    stage config; and the policy artifact behind each label (those among `by_ref`, ref -> artifact)."""
+@dataclass(frozen=True)
+class EvaluationView:
+    """An evaluation as the report and the terminal show it: the matrix (columns grouped into imported / trained
+    here when it has imported policies), roll-outs a cell, the difficulty per terrain and the zero-success notes."""
+
+    matrix: SuccessMatrix
+    episodes: int | str
+    difficulty: str  # "walk 0.3, climb 0.1, ..."
+    notes: list[str]
+
+
+def load_matrix(art: ReportArtifact, by_ref: dict[str, ReportArtifact]) -> EvaluationView:
+    """`art`'s matrix.json and config.json; `by_ref` (ref -> artifact) gives the policy behind each label."""
     found = SuccessMatrix.from_json((art.path / "matrix.json").read_text())
     try:
         config = json.loads((art.path / "config.json").read_text())
@@ -78,7 +87,11 @@ def load_matrix(art: ReportArtifact, by_ref: dict[str, ReportArtifact]
     groups = {}
     if any(a.imported for a in labels.values()):
         groups = {label: ("imported" if a.imported else "trained here") for label, a in labels.items()}
-    return SuccessMatrix(list(found.cells.values()), found.policies, found.terrains, groups), stage, labels
+    matrix = SuccessMatrix(list(found.cells.values()), found.policies, found.terrains, groups)
+    own, base = stage.get("terrain_difficulty", {}), stage.get("difficulty", 0.9)
+    notes = zero_notes(matrix, {k: (a.kind, a.path) for k, a in labels.items()}, lambda t: own.get(t, base))
+    return EvaluationView(matrix, stage.get("episodes", "?"),
+                          ", ".join(f"{t} {own.get(t, base):g}" for t in matrix.terrains), notes)
 
 
 def artifacts_by_ref(artifacts: list[ReportArtifact]) -> dict[str, ReportArtifact]:
@@ -88,19 +101,14 @@ def artifacts_by_ref(artifacts: list[ReportArtifact]) -> dict[str, ReportArtifac
 
 
 def _matrix_section(art: ReportArtifact, by_ref: dict[str, ReportArtifact], md: list, body: list) -> None:
-    matrix, stage, labels = load_matrix(art, by_ref)
-    own = stage.get("terrain_difficulty", {})
-    base = stage.get("difficulty", 0.9)
-    diff = ", ".join(f"{t} {own.get(t, base):g}" for t in matrix.terrains)
-    episodes = stage.get("episodes", "?")
-    caption = (f"{episodes} roll-outs a cell (the paper: 1000), each on a course of its own; the deterministic "
-               f"policy. Difficulty per terrain: {diff}. Under each rate its 95 % Wilson interval; hover a cell for "
-               "its counts.")
-    notes = zero_notes(matrix, {k: (a.kind, a.path) for k, a in labels.items()}, lambda t: own.get(t, base))
-    md += [f"## Success rate (%): `{art.name}`", "", caption, "", matrix.to_markdown(), *[f"> {n}" for n in notes],
-           ""]
-    body += [f"<h2>Success rate (%): {esc(art.name)}</h2><p class=note>{esc(caption)}</p>", matrix_html(matrix),
-             *[f"<p class=warn>{esc(n)}</p>" for n in notes]]
+    view = load_matrix(art, by_ref)
+    caption = (f"{view.episodes} roll-outs a cell (the paper: 1000), each on a course of its own; the deterministic "
+               f"policy. Difficulty per terrain: {view.difficulty}. Under each rate its 95 % Wilson interval; hover a "
+               "cell for its counts.")
+    md += [f"## Success rate (%): `{art.name}`", "", caption, "", view.matrix.to_markdown(),
+           *[f"> {n}" for n in view.notes], ""]
+    body += [f"<h2>Success rate (%): {esc(art.name)}</h2><p class=note>{esc(caption)}</p>", matrix_html(view.matrix),
+             *[f"<p class=warn>{esc(n)}</p>" for n in view.notes]]
 
 
 def _eval_difficulty(evals: list[ReportArtifact]) -> Callable[[str], float]:

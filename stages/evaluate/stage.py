@@ -15,7 +15,7 @@ from stages.base import InputArtifact, Stage, StageContext, StageOutput
 from stages.evaluate.cells import CELLS_FILE, CellRecord, CellStore
 from stages.evaluate.config import EvaluateConfig
 from stages.evaluate.runner import EvalPolicy, evaluate_matrix
-from stages.evaluate.table import Cell, SuccessMatrix
+from stages.evaluate.table import EVALUATED_PREFIX, Cell, SuccessMatrix
 
 MATRIX_FILES = ("matrix.json", "matrix.csv", "matrix.md")
 
@@ -93,7 +93,7 @@ class EvaluateStage(Stage):
         return StageOutput(kind="evaluation", path=out, terrains=tuple(cfg.terrains), metrics=metrics,
                            metadata={"parents": [p.ref for p in policies], "per_policy": per_policy,
                                      # what the driver attaches to each evaluated policy's own version
-                                     "policy_metrics": {ref: {f"eval_success_{t}": r for t, r in rates.items()}
+                                     "policy_metrics": {ref: {f"{EVALUATED_PREFIX}{t}": r for t, r in rates.items()}
                                                         for ref, rates in per_policy.items()},
                                      "labels": dict(zip(labels, (p.ref for p in policies))),
                                      "difficulty": cfg.difficulty, "episodes": cfg.episodes, "tiles": cfg.num_tiles,

@@ -13,6 +13,8 @@ import math
 from dataclasses import asdict, dataclass
 
 BOLD_WITHIN = 0.5  # percentage points
+# the metric an evaluation attaches to each policy it evaluated: eval_success_<terrain> (`registry list` shows it)
+EVALUATED_PREFIX = "eval_success_"
 
 # Row groups of Table 3; a terrain outside them is listed last, in the order given.
 TABLE3_GROUPS = (
