@@ -101,7 +101,7 @@ def run_iterations(runner, env, total: int, ctx, checkpoint: Path, curves: list[
     nan_seen = 0.0  # the env's running count of simulations reset after diverging, at the last iteration's end
     for it in range(start_it, total):
         t0 = time.perf_counter()
-        rewards_sum = 0.0
+        rewards_sum = torch.zeros((), device=device)  # summed on the device: no host sync per step
         nan_total = nan_seen
         env_logs: dict[str, float] = defaultdict(float)
         torch.set_num_threads(1)
@@ -112,7 +112,7 @@ def run_iterations(runner, env, total: int, ctx, checkpoint: Path, curves: list[
                 obs, rewards, dones = obs.to(device), rewards.to(device), dones.to(device)  # no-ops on one device
                 alg.process_env_step(obs, rewards, dones, extras)
                 tracker.add(extras)
-                rewards_sum += float(rewards.mean())
+                rewards_sum = rewards_sum + rewards.mean()
                 log = extras.get("log", {})
                 for k, v in log.items():
                     if isinstance(v, float) and k.startswith(_CURVE_LOGS):
@@ -125,11 +125,12 @@ def run_iterations(runner, env, total: int, ctx, checkpoint: Path, curves: list[
         t2 = time.perf_counter()
         steps = cfg["num_steps_per_env"] * env.num_envs
         row = {"phase": phase, "iteration": it, "steps_per_s": steps / (t2 - t0),
-               "collect_steps_per_s": steps / (t1 - t0), "mean_step_reward": rewards_sum / cfg["num_steps_per_env"],
+               "collect_steps_per_s": steps / (t1 - t0),
+               "mean_step_reward": float(rewards_sum) / cfg["num_steps_per_env"],
                "mean_row": float(env.curriculum.rows.mean()),
                "learning_rate": float(getattr(alg, "learning_rate", 0.0)),
-               "action_std": float(alg.get_policy().output_std.detach().mean()) if hasattr(alg.get_policy(), "output_std")
-               else 0.0}
+               "action_std": float(alg.get_policy().output_std.detach().mean())
+               if hasattr(alg.get_policy(), "output_std") else 0.0}
         row.update({k.strip("/").replace("/", "_"): v / cfg["num_steps_per_env"] for k, v in env_logs.items()})
         row.update({f"loss_{k}": float(v) for k, v in losses.items()})
         row["sim_nan_resets"], nan_seen = float(nan_total - nan_seen), nan_total  # this iteration's: curves, MLflow
