@@ -130,8 +130,16 @@ def surface_at(heights: np.ndarray, boxes: list[Box], xy: np.ndarray, size: floa
     return z
 
 
-def top_surface_raster(heights: np.ndarray, boxes: list[Box], x0: float, y0: float, resolution: float) -> np.ndarray:
-    """heights with box tops stamped in, sampled on the same grid (x0 + i*res, y0 + j*res)."""
+# An elevation map holds one height per cell. Under an overhang (a table top) it holds the ground the robot walks on,
+# as ANYmal's elevation mapping does when it drops the points above the robot; the depth cameras and the critic's
+# scan still see the overhang. A box whose underside is this far above the ground below it is an overhang.
+OVERHANG_CLEARANCE = 0.3  # m
+
+
+def top_surface_raster(heights: np.ndarray, boxes: list[Box], x0: float, y0: float, resolution: float,
+                       overhangs: bool = False) -> np.ndarray:
+    """heights with box tops stamped in, sampled on the same grid (x0 + i*res, y0 + j*res). Overhangs (boxes
+    `OVERHANG_CLEARANCE` or more above the ground under them) are left out unless `overhangs`."""
     top = heights.copy()
     if not boxes:
         return top
@@ -145,15 +153,18 @@ def top_surface_raster(heights: np.ndarray, boxes: list[Box], x0: float, y0: flo
         if ia >= ib or ja >= jb:
             continue
         wx, wy = np.meshgrid(gx[ia:ib], gy[ja:jb], indexing="ij")
+        inside = _inside_box(b, wx, wy)
+        if not overhangs and inside.any() and b.bottom - heights[ia:ib, ja:jb][inside].max() >= OVERHANG_CLEARANCE:
+            continue
         window = top[ia:ib, ja:jb]
-        window[:] = np.where(_inside_box(b, wx, wy), np.maximum(window, b.top), window)
+        window[:] = np.where(inside, np.maximum(window, b.top), window)
     return top
 
 
-def top_surface(tile: Tile) -> np.ndarray:
-    """Height raster on the tile's grid including box tops; used for elevation maps."""
+def top_surface(tile: Tile, overhangs: bool = False) -> np.ndarray:
+    """Height raster on the tile's grid including box tops (overhangs only if asked); what elevation maps sample."""
     x0 = tile.grid[0]
-    return top_surface_raster(tile.heights, tile.boxes, x0, x0, tile.resolution)
+    return top_surface_raster(tile.heights, tile.boxes, x0, x0, tile.resolution, overhangs)
 
 
 _UNITS = ((100.0, "millimetres", 0.001), (10.0, "centimetres", 0.01))  # span in tiles above which, unit, --scale

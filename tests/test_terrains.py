@@ -172,6 +172,14 @@ def test_obstacles_scale_with_difficulty():
         assert top_surface(measure(name, 0.0)).max() < top_surface(measure(name, 1.0)).max(), name
 
 
+def test_elevation_map_holds_the_ground_under_a_table_and_the_top_of_a_stone():
+    table = _tile("tables", 1.0, seed=2)  # 0.45 m clearance: an overhang
+    assert _x_profile(table).max() == pytest.approx(0.0, abs=1e-6)
+    assert top_surface(table, overhangs=True)[:, _cell(0.0)].max() == pytest.approx(0.45 + 0.08)
+    stones = _tile("stepping_stones", 0.5, seed=2)  # boxes standing on the pit floor are surfaces
+    assert top_surface(stones).max() == pytest.approx(max(b.top for b in stones.boxes), abs=1e-6)
+
+
 def test_stepping_stones_gaps_are_the_difficultys_including_the_first_and_last():
     # the stones fill the pit: the gap before the first row is no wider than the others (it once took up the
     # leftover, a 0.33 m trench at difficulty 0)

@@ -60,7 +60,7 @@ def render_tile(tile, out: Path) -> None:
 
     from terrains.mesh import top_surface
 
-    top = top_surface(tile)
+    top = top_surface(tile, overhangs=True)
     half = tile.size / 2
     fig = plt.figure(figsize=(13, 5.5))
     ax = fig.add_subplot(1, 2, 1)
