@@ -2,10 +2,13 @@
 of rocks, the paper's evaluation-only terrain).
 
 Boulders are upper halves of random ellipsoids stamped into the height field (the 2.5-D ground MuJoCo collides with).
+The rock pile's easiest row is a low heap (0.10 m): at 0.30 m, its first row before, the walk expert fell in 78 % of
+its episodes and an expert trained from it for 300 iterations never succeeded, so its curriculum had no row to start
+on.
 
 | terrain        | parameter        | difficulty 0 | difficulty 1 | note                                           |
 |----------------|------------------|--------------|--------------|------------------------------------------------|
-| rock_pile      | pile height      | 0.30 m       | 1.00 m       | cosine ridge across the course, x ∈ [-1.8, 1.8] |
+| rock_pile      | pile height      | 0.10 m       | 1.00 m       | cosine ridge across the course, x ∈ [-1.8, 1.8] |
 | rock_pile      | boulder radius   | 0.25 m       | 0.45 m       | ×U(0.7, 1.3) per axis, random yaw              |
 | arranged_rocks | rock height      | 0.10 m       | 0.45 m       | ×U(0.8, 1.2) per rock                          |
 | arranged_rocks | rock radius      | 0.20 m       | 0.30 m       | grid pitch 0.7 m over x ∈ [-2, 2]              |
@@ -22,7 +25,7 @@ from terrains.tile import Tile
 
 
 class RockPileConfig(TerrainConfig):
-    pile_height_range: Range = (0.30, 1.00)
+    pile_height_range: Range = (0.10, 1.00)
     rock_radius_range: Range = (0.25, 0.45)
     pile_x: Range = (-1.8, 1.8)
     coverage: float = Field(1.5, gt=0)  # boulder footprint area / pile area

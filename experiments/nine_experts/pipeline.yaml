@@ -1,0 +1,80 @@
+# The experts the committed set lacks (climb down, rock pile, beams), each on a narrow laptop range, from the
+# committed walk or stepping-stones expert, with the recipe of laptop_experts.yaml (whose defaults this file repeats:
+# a pipeline file stands alone). The committed walk expert at difficulty 0: climb down 0 % (it stops at the edge of
+# the 0.10 m step), rock pile 6 %, beams 0 % (16 roll-outs each, `parkour evaluate`).
+#   - climb down: 0.10-0.37 m drops over difficulty 0-0.3
+#   - rock pile: 0.10-0.37 m piles of 0.25-0.31 m boulders (the first run, on 0.30-0.51 m piles, never succeeded:
+#     78 % falls at difficulty 0; terrains/rocks.py's easiest pile is 0.10 m since); the walk expert: 9 % at 0
+#   - beams: from the stepping-stones expert (it already crosses a pit on footholds); 0.60-0.48 m wide, 0-0.12 m
+#     lateral offset over difficulty 0-0.3
+#   - tables: 0.85-0.65 m clearance over difficulty 0-0.5; the elevation map holds the ground under a table top
+#     (terrains/mesh.py OVERHANG_CLEARANCE), so the expert is not shown a wall where it must crouch
+#   - low wall: from the climb expert, as the paper does; 0.20-0.35 m walls over difficulty 0-0.3
+# Run at one thread, so the stages go one after another:
+#   PARKOUR_HOME=/tmp/nine parkour pipeline run experiments/nine_experts/pipeline.yaml
+name: nine_experts
+name_prefix: lt_
+executor: {kind: local, threads: 1}
+include: ../../pipelines/profiles/laptop.yaml
+
+defaults:
+  expert:
+    num_envs: 256
+    iterations: 300
+    init_from_std: 0.2
+    checkpoint_every: 25
+    eval_episodes: 0
+    env:
+      num_rows: 10
+      rewards:
+        only_positive: true
+        unclipped: [termination, dont_wait, stand_at_target]
+        exploration_fade_success: 1.0
+        penalty_start_scale: 0.1
+        weights: {velocity_to_target: 3.0, termination: 0.0}
+    ppo:
+      init_std: 0.5
+      desired_kl: 0.04
+      entropy_coef: 0.001
+      num_learning_epochs: 4
+      actor_hidden_dims: [256, 128, 64]
+      critic_hidden_dims: [256, 128, 64]
+
+stages:
+  walk_start: {kind: import, config: {path: ../../checkpoints/lt_expert_walk_tuned}}
+  stones_start: {kind: import, config: {path: ../../checkpoints/lt_expert_stones3}}
+  climb_start: {kind: import, config: {path: ../../checkpoints/lt_expert_climb}}
+
+  expert_climb_down:
+    kind: expert
+    config: {terrains: {climb_down: 1.0}, env: {difficulty_ranges: {climb_down: [0.0, 0.3]}}}
+    inputs: {init_from: "${walk_start}"}
+  expert_rock_pile:
+    kind: expert
+    config: {terrains: {rock_pile: 1.0}, env: {difficulty_ranges: {rock_pile: [0.0, 0.3]}}}
+    inputs: {init_from: "${walk_start}"}
+  expert_beams:
+    kind: expert
+    config: {terrains: {beams: 1.0}, env: {difficulty_ranges: {beams: [0.0, 0.3]}}}
+    inputs: {init_from: "${stones_start}"}
+  expert_tables:
+    kind: expert
+    config: {terrains: {tables: 1.0}, env: {difficulty_ranges: {tables: [0.0, 0.5]}}}
+    inputs: {init_from: "${walk_start}"}
+  expert_low_wall:
+    kind: expert
+    config: {terrains: {low_wall: 1.0}, env: {difficulty_ranges: {low_wall: [0.0, 0.3]}}}
+    inputs: {init_from: "${climb_start}"}
+  # climb down after 300 iterations: 31 % at difficulty 0.1, timing out 0.4 m short of the target (the walk
+  # expert's habit); its curriculum had reached row 1.4 of 10 and fallen back: 400 more from where it stopped
+  expert_climb_down2:
+    kind: expert
+    config: {terrains: {climb_down: 1.0}, iterations: 400, init_from_std: null,
+             env: {difficulty_ranges: {climb_down: [0.0, 0.3]}}}
+    inputs: {init_from: "${expert_climb_down}"}
+  # tables after 300 iterations: 62 / 81 / 12 % at difficulty 0 / 0.25 / 0.45 (the walk expert 0 %): 300 more
+  expert_tables2:
+    kind: expert
+    config: {terrains: {tables: 1.0}, iterations: 300, init_from_std: null,
+             env: {difficulty_ranges: {tables: [0.0, 0.5]}}}
+    inputs: {init_from: "${expert_tables}"}
