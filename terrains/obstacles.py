@@ -9,7 +9,7 @@ base ≈ 0.55 m); the peers' small-robot numbers are roughly doubled.
 | climb_down  | box height       | 0.10 m       | 1.00 m       | spawn on the box (x -3.5 → [-1.0, -0.5])        |
 | jump        | gap width        | 0.10 m       | 1.00 m       | centred at x ∈ [-0.5, 0.5]                      |
 | jump        | gap depth        | 0.50 m       | 1.00 m       | a fall, not a step down                         |
-| low_wall    | wall height      | 0.20 m       | 0.70 m       | centred at x ∈ [-0.5, 0.5]                      |
+| low_wall    | wall height      | 0.10 m       | 0.70 m       | centred at x ∈ [-0.5, 0.5]                      |
 | low_wall    | wall thickness   | 0.10 m       | 0.30 m       |                                                |
 | tables      | clearance        | 0.85 m       | 0.45 m       | gap under the top; ANYmal's base top ≈ 0.7 m    |
 | tables      | table length (x) | 1.00 m       | 2.00 m       | 0.08 m top, 4 legs outside the lanes, yaw ±0.15 |
@@ -65,7 +65,7 @@ def jump(difficulty: float, rng: np.random.Generator, cfg: JumpConfig | None = N
 
 
 class LowWallConfig(TerrainConfig):
-    height_range: Range = (0.20, 0.70)
+    height_range: Range = (0.10, 0.70)  # a lower first row: no expert learned from 0.20 m walls
     thickness_range: Range = (0.10, 0.30)
     center_x_bounds: Range = (-0.5, 0.5)
 

@@ -4,7 +4,7 @@ The pit spans x ∈ [-2, 2] over the full width; missing a foothold means fallin
 
 | terrain          | parameter       | difficulty 0 | difficulty 1 | note                                        |
 |------------------|-----------------|--------------|--------------|---------------------------------------------|
-| beams            | beam width      | 0.60 m       | 0.20 m       | one beam per lane, top at ground level       |
+| beams            | beam width      | 1.00 m       | 0.20 m       | one beam per lane, top at ground level       |
 | beams            | lateral offset  | 0.00 m       | 0.40 m       | beam end shifted ±offset in y (random sign)  |
 | beams            | pit depth       | 0.50 m       | 1.00 m       |                                             |
 | stepping_stones  | stone side      | 0.80 m       | 0.30 m       | square boxes on a jittered grid (at least)   |
@@ -24,7 +24,9 @@ from terrains.tile import Tile
 
 
 class BeamsConfig(TerrainConfig):
-    width_range: Range = (0.60, 0.20)
+    # the first row 1 m wide: on 0.6 m beams the walk and stepping-stones experts fell off in every episode, within
+    # 1.5-3 s of the start, and an expert trained from them for 150 iterations never crossed
+    width_range: Range = (1.00, 0.20)
     offset_range: Range = (0.0, 0.40)
     pit_depth_range: Range = (0.50, 1.00)
     pit_x: Range = (-2.0, 2.0)

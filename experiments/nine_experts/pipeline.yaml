@@ -5,11 +5,13 @@
 #   - climb down: 0.10-0.37 m drops over difficulty 0-0.3
 #   - rock pile: 0.10-0.37 m piles of 0.25-0.31 m boulders (the first run, on 0.30-0.51 m piles, never succeeded:
 #     78 % falls at difficulty 0; terrains/rocks.py's easiest pile is 0.10 m since); the walk expert: 9 % at 0
-#   - beams: from the stepping-stones expert (it already crosses a pit on footholds); 0.60-0.48 m wide, 0-0.12 m
-#     lateral offset over difficulty 0-0.3
+#   - beams: 1.00-0.76 m wide, 0-0.12 m lateral offset over difficulty 0-0.3 (a first run on 0.60 m beams, from the
+#     stepping-stones expert, never crossed in 150 iterations: both experts fell off within 1.5-3 s of the start;
+#     terrains/sparse.py's first row is 1 m wide since); the walk expert: 0 % at 0
 #   - tables: 0.85-0.65 m clearance over difficulty 0-0.5; the elevation map holds the ground under a table top
 #     (terrains/mesh.py OVERHANG_CLEARANCE), so the expert is not shown a wall where it must crouch
-#   - low wall: from the climb expert, as the paper does; 0.20-0.35 m walls over difficulty 0-0.3
+#   - low wall: from the climb expert, as the paper does; 0.10-0.28 m walls over difficulty 0-0.3 (the first row
+#     was 0.20 m, where no expert learned in 550 iterations, experiments/laptop_continue); the walk expert: 0 % at 0
 # Run at one thread, so the stages go one after another:
 #   PARKOUR_HOME=/tmp/nine parkour pipeline run experiments/nine_experts/pipeline.yaml
 name: nine_experts
@@ -42,7 +44,6 @@ defaults:
 
 stages:
   walk_start: {kind: import, config: {path: ../../checkpoints/lt_expert_walk_tuned}}
-  stones_start: {kind: import, config: {path: ../../checkpoints/lt_expert_stones3}}
   climb_start: {kind: import, config: {path: ../../checkpoints/lt_expert_climb}}
 
   expert_climb_down:
@@ -56,7 +57,7 @@ stages:
   expert_beams:
     kind: expert
     config: {terrains: {beams: 1.0}, env: {difficulty_ranges: {beams: [0.0, 0.3]}}}
-    inputs: {init_from: "${stones_start}"}
+    inputs: {init_from: "${walk_start}"}
   expert_tables:
     kind: expert
     config: {terrains: {tables: 1.0}, env: {difficulty_ranges: {tables: [0.0, 0.5]}}}
