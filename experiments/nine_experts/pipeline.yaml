@@ -1,18 +1,21 @@
-# The experts the committed set lacks (climb down, rock pile, beams), each on a narrow laptop range, from the
-# committed walk or stepping-stones expert, with the recipe of laptop_experts.yaml (whose defaults this file repeats:
-# a pipeline file stands alone). The committed walk expert at difficulty 0: climb down 0 % (it stops at the edge of
-# the 0.10 m step), rock pile 6 %, beams 0 % (16 roll-outs each, `parkour evaluate`).
+# The experts the committed set lacked (climb down, tables, rock pile, low wall, beams), each on a narrow laptop
+# range, from the committed walk or climb expert, with the recipe of laptop_experts.yaml (whose defaults this file
+# repeats: a pipeline file stands alone). The committed walk expert at difficulty 0 (16-32 roll-outs, `parkour
+# evaluate`): climb down 0 % (it stops at the edge of the 0.10 m step), tables 0 %, rock pile 9 %, low wall 0 %,
+# beams 0 %. `ranges.py` judges each expert against it over the expert's range.
 #   - climb down: 0.10-0.37 m drops over difficulty 0-0.3
 #   - rock pile: 0.10-0.37 m piles of 0.25-0.31 m boulders (the first run, on 0.30-0.51 m piles, never succeeded:
 #     78 % falls at difficulty 0; terrains/rocks.py's easiest pile is 0.10 m since); the walk expert: 9 % at 0
 #   - beams: 1.00-0.76 m wide, 0-0.12 m lateral offset over difficulty 0-0.3 (a first run on 0.60 m beams, from the
 #     stepping-stones expert, never crossed in 150 iterations: both experts fell off within 1.5-3 s of the start;
-#     terrains/sparse.py's first row is 1 m wide since); the walk expert: 0 % at 0
+#     terrains/sparse.py's first row is 1 m wide since); the walk expert: 0 % at 0. On 1 m beams too it stayed at
+#     0-1 % training success for 143 iterations, and was stopped there: no beams expert was committed
 #   - tables: 0.85-0.65 m clearance over difficulty 0-0.5; the elevation map holds the ground under a table top
 #     (terrains/mesh.py OVERHANG_CLEARANCE), so the expert is not shown a wall where it must crouch
 #   - low wall: from the climb expert, as the paper does; 0.10-0.28 m walls over difficulty 0-0.3 (the first row
 #     was 0.20 m, where no expert learned in 550 iterations, experiments/laptop_continue); the walk expert: 0 % at 0
-# Run at one thread, so the stages go one after another:
+# Run at one thread, so the stages go one after another (this run ran them two at a time, in separate processes
+# with --stage; the continuations climb_down2 and tables2 as `parkour stage run` with their stages' configs):
 #   PARKOUR_HOME=/tmp/nine parkour pipeline run experiments/nine_experts/pipeline.yaml
 name: nine_experts
 name_prefix: lt_
@@ -73,9 +76,46 @@ stages:
     config: {terrains: {climb_down: 1.0}, iterations: 400, init_from_std: null,
              env: {difficulty_ranges: {climb_down: [0.0, 0.3]}}}
     inputs: {init_from: "${expert_climb_down}"}
-  # tables after 300 iterations: 62 / 81 / 12 % at difficulty 0 / 0.25 / 0.45 (the walk expert 0 %): 300 more
+  # tables after 300 iterations: 62 / 81 / 12 % at difficulty 0 / 0.25 / 0.45 (the walk expert 0 %): 200 more
   expert_tables2:
+    kind: expert
+    config: {terrains: {tables: 1.0}, iterations: 200, init_from_std: null,
+             env: {difficulty_ranges: {tables: [0.0, 0.5]}}}
+    inputs: {init_from: "${expert_tables}"}
+
+  # The second round, from the packed first-round experts (checkpoints/), after `ranges.py 32` judged them:
+  # climb down 47 / 56 / 9 % at difficulty 0 / 0.1 / 0.2, tables 75 / 75 / 9 % at 0 / 0.25 / 0.45, rock pile
+  # 75 / 34 / 3 % at 0 / 0.1 / 0.2, low wall 25 / 0 / 0 %: each trained on from where it stopped
+  climb_down2_start: {kind: import, config: {path: ../../checkpoints/lt_expert_climb_down2}}
+  tables2_start: {kind: import, config: {path: ../../checkpoints/lt_expert_tables2}}
+  rock_pile_start: {kind: import, config: {path: ../../checkpoints/lt_expert_rock_pile}}
+  low_wall_start: {kind: import, config: {path: ../../checkpoints/lt_expert_low_wall}}
+  stones_start: {kind: import, config: {path: ../../checkpoints/lt_expert_stones3}}
+  expert_climb_down3:
+    kind: expert
+    config: {terrains: {climb_down: 1.0}, iterations: 400, init_from_std: null,
+             env: {difficulty_ranges: {climb_down: [0.0, 0.3]}}}
+    inputs: {init_from: "${climb_down2_start}"}
+  # tables3 collapsed: 12 / 12 / 3 % at 0 / 0.25 / 0.45 (`ranges.py 32`, against 75 / 75 / 9 % for tables2, its
+  # start); training success fell from 30 % to 8-16 % over its 300 iterations. Not committed: tables2 is the expert
+  expert_tables3:
     kind: expert
     config: {terrains: {tables: 1.0}, iterations: 300, init_from_std: null,
              env: {difficulty_ranges: {tables: [0.0, 0.5]}}}
-    inputs: {init_from: "${expert_tables}"}
+    inputs: {init_from: "${tables2_start}"}
+  expert_rock_pile2:
+    kind: expert
+    config: {terrains: {rock_pile: 1.0}, iterations: 400, init_from_std: null,
+             env: {difficulty_ranges: {rock_pile: [0.0, 0.3]}}}
+    inputs: {init_from: "${rock_pile_start}"}
+  expert_low_wall2:
+    kind: expert
+    config: {terrains: {low_wall: 1.0}, iterations: 400, init_from_std: null,
+             env: {difficulty_ranges: {low_wall: [0.0, 0.3]}}}
+    inputs: {init_from: "${low_wall_start}"}
+  # beams again, on the 1 m first row and from the stepping-stones expert (the walk expert stands still before the
+  # pit: `parkour video` at difficulty 0), 500 iterations
+  expert_beams2:
+    kind: expert
+    config: {terrains: {beams: 1.0}, iterations: 500, env: {difficulty_ranges: {beams: [0.0, 0.3]}}}
+    inputs: {init_from: "${stones_start}"}
