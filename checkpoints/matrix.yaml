@@ -3,7 +3,7 @@
 # training difficulty; the laptop-scale policies trained the obstacle terrains on narrower ranges (their lineage.json:
 # env.difficulty_ranges), so each terrain is judged at 90 % of the top of the widest range a committed policy trained
 # it on, and a terrain no committed policy trained on at 90 % of the laptop obstacle range [0, 0.3].
-episodes: 24  # roll-outs a cell (the paper: 1000); chosen so the whole matrix runs in about 20 minutes on 2 cores
+episodes: 24  # roll-outs a cell (the paper: 1000); chosen so the whole matrix runs in about 25 minutes on 2 cores
 difficulty: 0.9
 terrain_difficulty:
   climb: 0.27
@@ -21,7 +21,8 @@ terrain_difficulty:
   climb_down_stones: 0.27
 terrains: [walk, climb, climb_down, jump, tables, rock_pile, low_wall, beams, stepping_stones, parkour_line, scan,
            rubble, arranged_rocks, gap_climb, climb_down_stones]
-policies:  # column groups in Table 3's order: experts, foundation students, fine-tuned students
-  expert: [lt_expert_walk_tuned, lt_expert_climb, lt_expert_jump6, lt_expert_tables, lt_expert_stones3]
-  foundation: [lt_distill_walk, lt_distill6, lt_distill6_det]
-  finetuned: [lt_finetune, lt_finetune_std10]
+policies:  # column groups in Table 3's order: the nine experts, foundation students, fine-tuned students
+  expert: [lt_expert_walk_tuned, lt_expert_climb, lt_expert_climb_down3, lt_expert_jump6, lt_expert_tables2,
+           lt_expert_rock_pile2, lt_expert_low_wall2, lt_expert_beams2, lt_expert_stones3]
+  foundation: [lt_distill_walk, lt_distill6_det]
+  finetuned: [lt_finetune_std10]

@@ -25,7 +25,7 @@ from terrains.tile import Tile
 
 class BeamsConfig(TerrainConfig):
     # the first row 1 m wide: on 0.6 m beams the walk and stepping-stones experts fell off in every episode, within
-    # 1.5-3 s of the start, and an expert trained from them for 150 iterations never crossed
+    # 1.5-3 s of the start, and an expert trained from the latter for 150 iterations never crossed
     width_range: Range = (1.00, 0.20)
     offset_range: Range = (0.0, 0.40)
     pit_depth_range: Range = (0.50, 1.00)
