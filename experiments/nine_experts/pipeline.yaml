@@ -83,7 +83,8 @@ stages:
              env: {difficulty_ranges: {tables: [0.0, 0.5]}}}
     inputs: {init_from: "${expert_tables}"}
 
-  # The second round, from the packed first-round experts (checkpoints/), after `ranges.py 32` judged them:
+  # The second round, from the packed first-round experts (checkpoints/), after `ranges.py 32` judged them (its
+# first version, one expert and the walk expert per call; docs/results.md has the current one's table):
   # climb down 47 / 56 / 9 % at difficulty 0 / 0.1 / 0.2, tables 75 / 75 / 9 % at 0 / 0.25 / 0.45, rock pile
   # 75 / 34 / 3 % at 0 / 0.1 / 0.2, low wall 25 / 0 / 0 %: each trained on from where it stopped
   climb_down2_start: {kind: import, config: {path: ../../checkpoints/lt_expert_climb_down2}}
@@ -96,8 +97,9 @@ stages:
     config: {terrains: {climb_down: 1.0}, iterations: 400, init_from_std: null,
              env: {difficulty_ranges: {climb_down: [0.0, 0.3]}}}
     inputs: {init_from: "${climb_down2_start}"}
-  # tables3 collapsed: 12 / 12 / 3 % at 0 / 0.25 / 0.45 (`ranges.py 32`, against 75 / 75 / 9 % for tables2, its
-  # start); training success fell from 30 % to 8-16 % over its 300 iterations. Not committed: tables2 is the expert
+  # tables3 collapsed: 12 / 12 / 3 % at 0 / 0.25 / 0.45 (ranges.py's first version; tables2, its start,
+  # 75 / 75 / 9 %); training success fell from 30 % to 8-16 % over its 300 iterations. Not committed: tables2
+  # is the expert
   expert_tables3:
     kind: expert
     config: {terrains: {tables: 1.0}, iterations: 300, init_from_std: null,
