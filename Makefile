@@ -20,7 +20,7 @@ demo: $(STAMP)
 	$(BIN)/parkour report pipelines/demo.yaml --out reports/demo
 	$(BIN)/parkour registry list
 
-# the current matrix of the committed checkpoints (checkpoints/matrix.yaml) into docs/results.md (~20 min, 2 cores)
+# the current matrix of the committed checkpoints (checkpoints/matrix.yaml) into docs/results.md (~11 min, 2 cores)
 results: $(STAMP)
 	$(BIN)/parkour results --spec checkpoints/matrix.yaml --into docs/results.md
 
