@@ -9,7 +9,7 @@ from pydantic import ValidationError
 
 from sim.config import EnvConfig
 from sim.world import TaskSample, World, WorldConfig, allot_columns
-from terrains.mesh import OVERHANG_CLEARANCE
+from terrains.mesh import OVERHANG_CLEARANCE, _inside_box
 from terrains.tile import TILE_SIZE
 
 DOWN = np.array([0.0, 0.0, -1.0])
@@ -112,16 +112,12 @@ def test_heights_and_mesh_agree_with_mujoco(world, compiled):
     # the elevation raster leaves table tops out (terrains.mesh.OVERHANG_CLEARANCE): there it holds what a ray cast
     # from just under the table top hits
     under = np.zeros(len(xy), bool)
-    for b in world.boxes:
-        if b.bottom >= OVERHANG_CLEARANCE:
-            c, s = np.cos(b.yaw), np.sin(b.yaw)
-            dx, dy = xy[:, 0] - b.center[0], xy[:, 1] - b.center[1]
-            inside = (np.abs(c * dx + s * dy) <= b.half[0]) & (np.abs(-s * dx + c * dy) <= b.half[1])
-            for k in np.flatnonzero(inside):
-                z0 = b.bottom - 0.01
-                under[k] = True
-                z_ground = z0 - mujoco.mj_ray(model, data, np.array([*xy[k], z0]), DOWN, None, 1, -1, gid)
-                assert world.heights(xy[k]) == pytest.approx(z_ground, abs=0.01)
+    for b in (b for b in world.boxes if b.bottom >= OVERHANG_CLEARANCE):
+        for k in np.flatnonzero(_inside_box(b, xy[:, 0], xy[:, 1])):
+            z0 = b.bottom - 0.01
+            under[k] = True
+            z_ground = z0 - mujoco.mj_ray(model, data, np.array([*xy[k], z0]), DOWN, None, 1, -1, gid)
+            assert world.heights(xy[k]) == pytest.approx(z_ground, abs=0.01)
     assert under.sum() >= 5  # the draw does reach under the tables
     np.testing.assert_allclose(world.heights(xy[~under]), z_mj[~under], atol=0.01)
     loc, ray, _ = world.mesh.ray.intersects_location(np.c_[xy, np.full(len(xy), 20.0)], np.tile(DOWN, (len(xy), 1)),
