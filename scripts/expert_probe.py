@@ -46,8 +46,8 @@ def main() -> None:
     runner = OnPolicyRunner(env, expert_ppo_cfg(cfg.ppo), log_dir=None)
     ctx = PrintContext(Path(tempfile.mkdtemp()))
     curves: list[dict] = []
-    while time.monotonic() - ctx.t0 < 60 * minutes and runner.current_learning_iteration < cfg.iterations:
-        curves = run_iterations(runner, env, runner.current_learning_iteration + 1, ctx, ctx.checkpoint_path(),
+    while time.monotonic() - ctx.t0 < 60 * minutes and (runner.current_learning_iteration or 0) < cfg.iterations:
+        curves = run_iterations(runner, env, (runner.current_learning_iteration or 0) + 1, ctx, ctx.checkpoint_path(),
                                 curves, checkpoint_every=10 ** 9)
     if len(sys.argv) > 3:
         save_checkpoint(runner, Path(sys.argv[3]), curves)

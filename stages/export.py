@@ -10,7 +10,6 @@ camera images into what the student saw in training.
 
 from __future__ import annotations
 
-import inspect
 import json
 import warnings
 from pathlib import Path
@@ -63,9 +62,7 @@ def export_policy(artifact_dir: str | Path, fmt: str, out: str | Path) -> Path:
     if fmt == "torchscript":
         torch.jit.script(model.as_jit().cpu().eval()).save(str(policy_file))
     else:
-        # rsl-rl-lib 5.5.1 requires as_onnx(verbose); 5.5.2 dropped the argument
-        verbose = {"verbose": False} if "verbose" in inspect.signature(model.as_onnx).parameters else {}
-        onnx_model = model.as_onnx(**verbose).cpu().eval()
+        onnx_model = model.as_onnx().cpu().eval()
         torch.onnx.export(onnx_model, onnx_model.get_dummy_inputs(), str(policy_file), export_params=True,
                           opset_version=ONNX_OPSET, input_names=onnx_model.input_names,
                           output_names=onnx_model.output_names, dynamic_axes={"obs": {0: "batch"}}, dynamo=False)

@@ -4,7 +4,7 @@ Each depth image goes through one CNN (weights shared by the cameras) to a 64-d 
 proprioception feed a memory block (2-layer LSTM); its output, concatenated with proprioception and command, feeds a
 3-layer ELU MLP that outputs the 12 joint actions.
 
-`StudentModel` is an rsl_rl 5.5 model class (`"stages.models:StudentModel"`): rsl_rl's `Distillation` builds it as the
+`StudentModel` is an rsl_rl 6.1 model class (`"stages.models:StudentModel"`): rsl_rl's `Distillation` builds it as the
 student (obs set "student") and `PPO` as the actor (obs set "actor") from the same kwargs, so both produce identical
 state-dict keys and fine-tuning loads the foundation exactly (`stages.models_io.load_student_weights`).
 """
@@ -89,7 +89,7 @@ class StudentModel(MLPModel):
         self._groups_1d, self._dims_1d = groups_1d, dims_1d
         self._latent_dim = int(memory_block.output_dim) + sum(d for g, d in zip(groups_1d, dims_1d) if g in head_obs)
         super().__init__(obs, obs_groups, obs_set, output_dim, hidden_dims, activation, obs_normalization,
-                         distribution_cfg)
+                         distribution_cfg=distribution_cfg)
         self.image_group = image_group
         self.memory_obs = tuple(memory_obs)
         self.head_obs = tuple(g for g in groups_1d if g in head_obs)  # in the obs set's order, like the latent size
@@ -144,7 +144,7 @@ class StudentModel(MLPModel):
     def as_jit(self) -> nn.Module:
         raise NotImplementedError("TorchScript export of StudentModel is not provided; save its state_dict instead")
 
-    def as_onnx(self, verbose: bool = False) -> nn.Module:
+    def as_onnx(self) -> nn.Module:
         raise NotImplementedError("ONNX export of StudentModel is not provided; save its state_dict instead")
 
     # --- internals ---------------------------------------------------------------------------------------------------

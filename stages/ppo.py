@@ -1,4 +1,4 @@
-"""rsl_rl 5.5's PPO without a redundant actor pass, the algorithm class every PPO stage builds.
+"""rsl_rl 6.1's PPO without a redundant actor pass, the algorithm class every PPO stage builds.
 
 With symmetry augmentation on, rsl_rl's `Symmetry.compute_loss` runs the actor once more over the augmented
 mini-batch, only to log the mirror loss (or to add it, with `use_mirror_loss`). The action means it needs are the

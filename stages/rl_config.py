@@ -1,4 +1,4 @@
-"""rsl_rl 5.5 runner configs for the three training stages, built from our pydantic settings (`stages.settings.
+"""rsl_rl 6.1 runner configs for the three training stages, built from our pydantic settings (`stages.settings.
 PPOSettings`, shared with the expert config, plus the student / distillation / fine-tuning settings below).
 
 Torch-free at import (stage configs embed these settings and must validate without torch). The dicts returned are what

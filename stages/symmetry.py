@@ -5,7 +5,7 @@ about the forward axis) changes sign while HFE/KFE (about the lateral axis) keep
 share joint axis directions, as ANYmal's do (the HAA range of the right legs is the left one mirrored). Vectors flip
 their y component, pseudo-vectors (angular velocity) their x and z components.
 
-`augment` has the signature rsl_rl 5.5's `Symmetry` extension calls: `f(env=, obs=, actions=)` returning the batch
+`augment` has the signature rsl_rl 6.1's `Symmetry` extension calls: `f(env=, obs=, actions=)` returning the batch
 with the mirrored copy appended (`[original; mirrored]`) or `None` for an input given as `None`.
 """
 

@@ -187,8 +187,8 @@ class MultiExpertDistillation(Distillation):
         self._error_count.index_add_(0, ids, torch.ones_like(error))
         return actions
 
-    def update(self) -> dict[str, float]:
-        losses = super().update()
+    def update(self) -> tuple[dict[str, float], dict[str, float]]:
+        losses, stats = super().update()
         if self._reconstruction:  # the same steps' mean: take it back out of rsl_rl's `behavior`
             losses["reconstruction"] = sum(self._reconstruction) / len(self._reconstruction)
             losses["behavior"] -= self.reconstruction_coef * losses["reconstruction"]
@@ -199,7 +199,7 @@ class MultiExpertDistillation(Distillation):
                 if count:
                     losses[f"imitation/{name}"] = total / count
             self._error_sum = self._error_count = None
-        return losses
+        return losses, stats
 
 
 def teacher_state_dict(experts: list[ExpertCheckpoint]) -> dict[str, torch.Tensor]:

@@ -93,7 +93,7 @@ def run_iterations(runner, env, total: int, ctx, checkpoint: Path, curves: list[
     update = update or alg.update
     tracker = EpisodeTracker(list(env.world.terrain_names))
     threads = max(1, getattr(ctx, "num_threads", 1))
-    start_it = runner.current_learning_iteration
+    start_it = runner.current_learning_iteration or 0  # rsl_rl's runner starts at None; ours counts iterations
     if start_it == 0 and hasattr(env, "desynchronize"):
         env.desynchronize()
     obs = env.get_observations().to(device)
@@ -121,7 +121,7 @@ def run_iterations(runner, env, total: int, ctx, checkpoint: Path, curves: list[
             alg.compute_returns(obs)
         t1 = time.perf_counter()
         torch.set_num_threads(threads)
-        losses = update()
+        losses, _ = update()  # (mean losses, rsl_rl's logging statistics)
         t2 = time.perf_counter()
         steps = cfg["num_steps_per_env"] * env.num_envs
         row = {"phase": phase, "iteration": it, "steps_per_s": steps / (t2 - t0),

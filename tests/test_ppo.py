@@ -49,9 +49,9 @@ def test_expert_ppo_updates_exactly_like_rsl_rl(mirror_loss):
     ours, theirs = _collected(ExpertPPO, ppo), _collected(PPO, ppo)
     assert type(ours.symmetry) is not type(theirs.symmetry)
     torch.manual_seed(2)  # the mini-batch order
-    ours_losses = ours.update()
+    ours_losses, _ = ours.update()
     torch.manual_seed(2)
-    their_losses = theirs.update()
+    their_losses, _ = theirs.update()
     assert ours_losses.keys() == their_losses.keys() and "symmetry" in ours_losses
     for k in ours_losses:
         assert ours_losses[k] == pytest.approx(their_losses[k], rel=1e-5, abs=1e-7), k
@@ -77,7 +77,7 @@ def test_mixed_precision_updates_in_bf16_with_ratios_near_one():
     err = _log_ratio(alg).abs()
     assert 0 < float(err.mean()) < 0.02 and float(err.max()) < 0.5 * ppo.clip_param
     before = [p.clone() for p in alg.actor.parameters()]
-    losses = alg.update()
+    losses, _ = alg.update()
     assert all(torch.isfinite(torch.tensor(v)) for v in losses.values())
     assert all(p.dtype == torch.float32 for p in alg.actor.parameters())  # fp32 master weights
     assert any(not torch.equal(a, b) for a, b in zip(before, alg.actor.parameters()))
@@ -122,7 +122,7 @@ def test_symmetry_fraction_half_runs_the_update_on_mini_batches_of_their_own_siz
         rows: list[int] = []
         alg.critic.register_forward_hook(lambda m, args, out: rows.append(out.shape[0]))
         before = [p.clone() for p in alg.actor.parameters()]
-        losses = alg.update()
+        losses, _ = alg.update()
         assert all(torch.isfinite(torch.tensor(v)) for v in losses.values())
         assert any(not torch.equal(a, b) for a, b in zip(before, alg.actor.parameters()))
         sizes[fraction] = set(rows)

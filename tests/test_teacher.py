@@ -147,7 +147,7 @@ def test_imitation_error_is_reported_per_terrain(tmp_path):
         for _ in range(DISTILL.num_steps_per_env):
             obs, rew, dones, extras = env.step(alg.act(obs))
             alg.process_env_step(obs, rew, dones, extras)
-    losses = alg.update()
+    losses, _ = alg.update()
     assert losses["imitation/walk"] == pytest.approx(0.09, rel=1e-5)
     assert losses["imitation/climb"] == pytest.approx(0.36, rel=1e-5)
     assert losses["behavior"] > 0
@@ -171,7 +171,7 @@ def test_distillation_update_with_feature_reuse_equals_plain_update(tmp_path):
     before = {k: v.clone() for k, v in alg.student.state_dict().items()}
     cache = alg.student.feature_cache
     seen, encoded = cache.frames_seen, cache.frames_encoded
-    losses = [a.update()["behavior"] for a in (alg, plain)]
+    losses = [a.update()[0]["behavior"] for a in (alg, plain)]
     assert losses[0] == pytest.approx(losses[1], rel=1e-5)
     assert cache.frames_encoded - encoded < 0.7 * (cache.frames_seen - seen)  # frames were actually reused
     reused, reference = alg.student.state_dict(), plain.student.state_dict()
