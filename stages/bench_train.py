@@ -123,7 +123,7 @@ def bench_train(cfg: ExpertConfig, ctx, iterations: int = 5) -> dict:
     return {
         "num_envs": cfg.num_envs, "backend": env.backend_name, "device": env.sim_device,
         "policy_device": runner.device, "terrains": list(cfg.terrains), "symmetry": cfg.ppo.symmetry,
-        "symmetry_fraction": cfg.ppo.symmetry_fraction,
+        "symmetry_fraction": cfg.ppo.symmetry_fraction, "num_learning_epochs": cfg.ppo.num_learning_epochs,
         "mixed_precision": bool(train_cfg["algorithm"]["use_mixed_precision"]), "threads": threads,
         "physics_threads": env.cfg.nthread, "iterations": iterations, "steps_per_iteration": steps,
         "collect_steps_per_s": round(float(np.median(collect)), 1),

@@ -11,11 +11,11 @@ from orchestrator.cli import app
 
 def test_bench_train_prints_collection_and_iteration_rates():
     result = CliRunner().invoke(app, ["bench", "train", "--num-envs", "8", "--iterations", "1", "--threads", "1",
-                                      "--json"])
+                                      "--epochs", "2", "--json"])
     assert result.exit_code == 0, result.output
     row = json.loads(result.stdout.strip().splitlines()[-1])
     assert len(result.stdout.strip().splitlines()) == 1
-    assert row["num_envs"] == 8 and row["steps_per_iteration"] == 8 * 24
+    assert row["num_envs"] == 8 and row["steps_per_iteration"] == 8 * 24 and row["num_learning_epochs"] == 2
     assert 0 < row["ratio"] <= 1.0 and row["iteration_steps_per_s"] <= row["collect_steps_per_s"]
     # bare physics of the same world, in the same run; one round: its range is the median
     assert row["physics_steps_per_s"] > 0 and row["physics_threads"] == 1
@@ -28,6 +28,8 @@ def test_bench_train_prints_collection_and_iteration_rates():
 def test_bench_train_names_a_bad_ppo_override():
     bad = CliRunner().invoke(app, ["bench", "train", "--symmetry-fraction", "0.7"])
     assert bad.exit_code == 2 and "symmetry_fraction must be 1 or at most 0.5" in bad.output
+    bad = CliRunner().invoke(app, ["bench", "train", "--epochs", "0"])
+    assert bad.exit_code == 2 and "greater than or equal to 1" in bad.output
 
 
 def test_bench_train_names_a_stage_that_is_not_an_expert():

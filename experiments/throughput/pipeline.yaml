@@ -50,3 +50,9 @@ stages:
     inputs: {init_from: "${walk}"}
   cont_today_s1: {<<: *cont, config: {seed: 1, iterations: 60}}
   cont_fast_s1: {<<: *cont_fast, config: {seed: 1, iterations: 60, ppo: {mixed_precision: true, symmetry_fraction: 0.5}}}
+  # two learning epochs instead of four, the rest as cont_fast: the update at about half its cost, against
+  # cont_fast_s0/s1 run at the same time (the four side by side: PARKOUR_HOME=/tmp/tp2 ... --stage cont_fast_s0,...)
+  cont_e2_s0: {<<: *cont_fast, config: {seed: 0, iterations: 60, ppo: {mixed_precision: true, symmetry_fraction: 0.5,
+                                                                        num_learning_epochs: 2}}}
+  cont_e2_s1: {<<: *cont_fast, config: {seed: 1, iterations: 60, ppo: {mixed_precision: true, symmetry_fraction: 0.5,
+                                                                        num_learning_epochs: 2}}}

@@ -62,6 +62,7 @@ def register(app: typer.Typer) -> None:
                                              help="bf16 or fp32 update (default: ppo.mixed_precision, 'auto')"),
         symmetry_fraction: float = typer.Option(None, "--symmetry-fraction",
                                                 help="ppo.symmetry_fraction: 1, or a share <= 0.5 mirrored"),
+        epochs: int = typer.Option(None, "--epochs", help="ppo.num_learning_epochs (the update's passes)"),
         backend: str = typer.Option(None, "--backend", help="env.backend: batch or warp (default: the config's)"),
         device: str = typer.Option(None, "--device", help="env.device: cpu, cuda or auto (default: the config's)"),
         as_json: bool = typer.Option(False, "--json", help="print one JSON line"),
@@ -92,8 +93,8 @@ def register(app: typer.Typer) -> None:
             resolve_backend(cfg.env.get("backend", "batch"), cfg.env.get("device", "cpu"), say=lambda _: None)
         except BackendError as e:
             fail(str(e))
-        ppo = {k: v for k, v in (("mixed_precision", mixed_precision), ("symmetry_fraction", symmetry_fraction))
-               if v is not None}
+        ppo = {k: v for k, v in (("mixed_precision", mixed_precision), ("symmetry_fraction", symmetry_fraction),
+                                 ("num_learning_epochs", epochs)) if v is not None}
         if ppo:
             try:
                 cfg = cfg.model_copy(update={"ppo": type(cfg.ppo)(**{**cfg.ppo.model_dump(), **ppo})})
