@@ -86,7 +86,7 @@ def resume(runner, path: Path, env=None) -> list[dict]:
 
 
 def run_iterations(runner, env, total: int, ctx, checkpoint: Path, curves: list[dict], phase: str = "ppo",
-                   update: Callable[[], dict] | None = None, checkpoint_every: int = 10,
+                   update: Callable[[], tuple[dict, dict]] | None = None, checkpoint_every: int = 10,
                    extra_infos: dict | None = None) -> list[dict]:
     """Run PPO-style iterations from `runner.current_learning_iteration` up to `total`."""
     alg, cfg, device = runner.alg, runner.cfg, runner.device

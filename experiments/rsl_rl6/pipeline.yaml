@@ -1,8 +1,10 @@
 # rsl-rl-lib 6.1 against 5.5: the same short trainings and evaluation under each, from one seed each. Run it in a
 # checkout of each version, with separate stores (the code hash differs, so nothing is shared anyway):
 #   PARKOUR_HOME=/tmp/rr6 parkour pipeline run experiments/rsl_rl6/pipeline.yaml
-# The old checkout: `git worktree add /tmp/old <commit before the move>`, rsl-rl-lib 5.5.2 installed with
-# `pip install --no-deps --target /tmp/rsl55/site`, and `PYTHONPATH=/tmp/old:/tmp/rsl55/site` for the same command.
+# The old checkout: `git worktree add /tmp/old b93acdb` (the commit before the move), this file copied into it,
+# `pip install --no-deps --target /tmp/rsl55/site rsl-rl-lib==5.5.2`, then from /tmp/old:
+#   PYTHONPATH=/tmp/old:/tmp/rsl55/site PARKOUR_HOME=/tmp/rr55 python -m orchestrator.cli pipeline run \
+#     experiments/rsl_rl6/pipeline.yaml
 #   scratch_s0          the walk expert from scratch, 30 iterations (its weights' initialisation and first updates)
 #   cont_s0, cont_s1    the committed walk expert continued for 40 iterations, two seeds
 #   distill             a depth student from three experts, 8 DAgger iterations (CNN + LSTM, truncated BPTT)

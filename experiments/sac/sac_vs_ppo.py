@@ -107,9 +107,9 @@ def main(arm: str, minutes: float, out: Path, seed: int, epochs: int | None = No
                                 ctx.checkpoint_path(), curves, checkpoint_every=10 ** 9)
 
 
-def summary(paths: list[Path], at_minutes=(5, 10, 20, 30), window: int = 10) -> str:
-    """Each arm at each wall time: env steps so far, and the mean over its last `window` iterations."""
-    lines = ["| arm | minutes | env steps | mean step reward | curriculum row | training success |",
+def summary(paths: list[Path], at_minutes=(5, 10, 20, 30, 45), window: int = 10) -> str:
+    """Each run (named by its file) at each wall time: env steps so far, and means over its last `window` iterations."""
+    lines = ["| run | minutes | env steps | mean step reward | curriculum row | training success |",
              "|---|---:|---:|---:|---:|---:|"]
     for path in paths:
         rows = [json.loads(line) for line in path.read_text().splitlines()]
@@ -120,7 +120,7 @@ def summary(paths: list[Path], at_minutes=(5, 10, 20, 30), window: int = 10) -> 
             last = upto[-window:]
             succ = [r["success"] for r in last if r["success"] is not None]
             mean = lambda k: sum(r[k] for r in last) / len(last)  # noqa: E731
-            lines.append(f"| {rows[0]['arm']} | {m} | {upto[-1]['env_steps']:,} | {mean('mean_step_reward'):.4f} | "
+            lines.append(f"| {path.stem} | {m} | {upto[-1]['env_steps']:,} | {mean('mean_step_reward'):.4f} | "
                          f"{mean('row'):.2f} | {sum(succ) / len(succ) if succ else float('nan'):.2f} |")
     return "\n".join(lines)
 
