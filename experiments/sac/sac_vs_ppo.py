@@ -113,15 +113,13 @@ def summary(paths: list[Path], at_minutes=(5, 10, 20, 30, 45), window: int = 10)
              "|---|---:|---:|---:|---:|---:|"]
     for path in paths:
         rows = [json.loads(line) for line in path.read_text().splitlines()]
-        for m in at_minutes:
+        for m in (m for m in at_minutes if rows[-1]["minutes"] >= m - 0.5):  # the times the run lasted to
             upto = [r for r in rows if r["minutes"] <= m]
-            if not upto or upto[-1] is rows[-1] and rows[-1]["minutes"] < m - 0.5:
-                continue
             last = upto[-window:]
             succ = [r["success"] for r in last if r["success"] is not None]
-            mean = lambda k: sum(r[k] for r in last) / len(last)  # noqa: E731
-            lines.append(f"| {path.stem} | {m} | {upto[-1]['env_steps']:,} | {mean('mean_step_reward'):.4f} | "
-                         f"{mean('row'):.2f} | {sum(succ) / len(succ) if succ else float('nan'):.2f} |")
+            reward, row = (sum(r[k] for r in last) / len(last) for k in ("mean_step_reward", "row"))
+            lines.append(f"| {path.stem} | {m} | {upto[-1]['env_steps']:,} | {reward:.4f} | {row:.2f} | "
+                         f"{sum(succ) / len(succ) if succ else float('nan'):.2f} |")
     return "\n".join(lines)
 
 
