@@ -115,6 +115,20 @@ class ExpertPPO(PPO):
             self.symmetry = ReusedMeansSymmetry(s.env, s.data_augmentation_func, s.use_data_augmentation,
                                                 s.use_mirror_loss, s.mirror_loss_coeff, fraction=symmetry_fraction,
                                                 num_mini_batches=self.num_mini_batches)
+            if symmetry_fraction < 1.0:
+                self._originals_kl()
+
+    def _originals_kl(self) -> None:
+        """The KL-adaptive schedule reads the originals of each mini-batch alone, as rsl_rl's full augmentation does.
+        PPO takes its KL over the first `original_batch_size` rows, half of them mirrored under a fractional
+        augmentation: while the policy is not yet symmetric their KL is large, and it held the learning rate at
+        rsl_rl's floor (1e-5) through whole trainings."""
+        kl, symmetry = self.actor.get_kl_divergence, self.symmetry
+
+        def originals(old: tuple[torch.Tensor, ...], new: tuple[torch.Tensor, ...]) -> torch.Tensor:
+            k = symmetry._originals
+            return kl(old, new) if k is None else kl(tuple(p[:k] for p in old), tuple(p[:k] for p in new))
+        self.actor.get_kl_divergence = originals
 
     def set_anchor(self, start: nn.Module) -> None:
         """Pull the actor towards `start`'s weights (a module shaped like the actor; its action std is not pulled)."""

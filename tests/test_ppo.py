@@ -129,6 +129,18 @@ def test_symmetry_fraction_half_runs_the_update_on_mini_batches_of_their_own_siz
     assert sizes == {1.0: {N * T}, 0.5: {N * T // 2}}  # mini-batch N*T/2, doubled or not
 
 
+def test_symmetry_fraction_half_adapts_the_learning_rate_on_the_originals_kl():
+    ppo = PPOSettings(num_steps_per_env=T, num_learning_epochs=2, num_mini_batches=2, actor_hidden_dims=(32, 16),
+                      critic_hidden_dims=(32, 16), init_std=0.3, mixed_precision=False, symmetry_fraction=0.5)
+    alg = _collected(ExpertPPO, ppo)
+    rows: list[int] = []
+    kl = alg.actor.distribution.kl_divergence
+    alg.actor.distribution.kl_divergence = lambda old, new: rows.append(old[0].shape[0]) or kl(old, new)
+    alg.update()
+    # mini-batches of N*T/2: a quarter of the samples and their mirror images; the KL reads the quarter alone
+    assert rows == [N * T // 4] * 4
+
+
 def test_symmetry_fraction_between_half_and_one_is_refused():
     with pytest.raises(ValueError, match="symmetry_fraction must be 1 or at most 0.5"):
         PPOSettings(symmetry_fraction=0.7)
