@@ -19,7 +19,7 @@ overrides = {k: yaml.safe_load(v) for k, v in (a.split("=", 1) for a in sys.argv
 # the evaluation's env (one row, no curriculum, no rewards) under what the policy was trained with
 art, env, policy = single_policy_env(sys.argv[1], terrain, difficulty, n, overrides=overrides)
 obs, ended = env.reset(), np.zeros(n, bool)
-rows = []  # (timed out, success, final distance, heading error, time) of each env's first episode
+rows = []  # (timed out, success, final distance, heading error, time, x, height, pose error) of each first episode
 with torch.inference_mode():
     while not ended.all():
         # the last state before the step that ends an episode (the env resets ended envs inside step)
@@ -36,7 +36,9 @@ with torch.inference_mode():
             r, c = env.world.locate(prev.base_pos[i, :2])
             local_x = float(prev.base_pos[i, 0] - env.world.origin(int(r), int(c))[0])
             height = float(prev.base_pos[i, 2] - env.world.heights(prev.base_pos[i:i + 1, :2])[0])
-            rows.append((bool(extras["time_outs"][i]), bool(won), dist, dpsi, steps[i] * env.dt, local_x, height))
+            pose = float(np.linalg.norm(prev.joint_pos[i] - env.default_pose))  # what `stand_at_target` charges
+            rows.append((bool(extras["time_outs"][i]), bool(won), dist, dpsi, steps[i] * env.dt, local_x, height,
+                         pose))
 t = np.array(rows, dtype=float)
 fell, won = t[:, 0] == 0, t[:, 1] == 1
 close = (t[:, 0] == 1) & ~won & (t[:, 2] < 0.25)
@@ -47,6 +49,9 @@ far = ~fell & ~won & ~close
 if far.any():
     print(f"  timeout-far distance: median {np.median(t[far, 2]):.2f} m, quartiles {np.percentile(t[far, 2], [25, 75]).round(2)}; "
           f"base above the ground {np.median(t[far, 6]):.2f} m (standing ~0.5)")
+if won.any():
+    print(f"  |q - q_d| at the end (rad): successes median {np.median(t[won, 7]):.2f}"
+          + (f", far timeouts median {np.median(t[far, 7]):.2f}" if far.any() else ""))
 print(f"  heading error at timeouts: median {np.median(t[~fell, 3]) if (~fell).any() else 0:.2f} rad")
 edges = np.arange(-3.0, 3.5, 0.5)
 for label, which in (("falls", fell), ("far timeouts", far)):  # where along the course (tile x, from -2.75 m)

@@ -131,7 +131,10 @@ def feet_force(x: RewardInputs) -> np.ndarray:
 
 @term(-1.0)
 def dont_wait(x: RewardInputs) -> np.ndarray:
-    return (np.linalg.norm(x.state.lin_vel_b, axis=1) < x.cfg.dont_wait_speed).astype(np.float64)
+    slow = np.linalg.norm(x.state.lin_vel_b, axis=1) < x.cfg.dont_wait_speed
+    if not x.cfg.dont_wait_at_target:
+        slow &= ~x.at_target
+    return slow.astype(np.float64)
 
 
 @term(-0.5)

@@ -74,6 +74,9 @@ def test_indicator_terms():
     slow = _inputs(state=_state(lin_vel_b=np.array([[0.1, 0, 0]])))
     fast = _inputs(state=_state(lin_vel_b=np.array([[0.5, 0, 0]])))
     assert rewards.dont_wait(slow) == [1.0] and rewards.dont_wait(fast) == [0.0]
+    arrived = dict(state=slow.state, at_target=np.array([True]))
+    assert rewards.dont_wait(_inputs(**arrived)) == [1.0]  # Table 2: at the target too
+    assert rewards.dont_wait(_inputs(cfg=RewardConfig(dont_wait_at_target=False), **arrived)) == [0.0]
     q = np.zeros((1, 12)); q[0, 0] = 0.3; q[0, 1] = 0.4
     assert rewards.stand_at_target(_inputs(state=_state(joint_pos=q), at_target=np.array([True]))) == pytest.approx([0.5])
     assert rewards.stand_at_target(_inputs(state=_state(joint_pos=q))) == pytest.approx([0.0])
