@@ -21,9 +21,9 @@ class RewardConfig(FrozenModel):
     tracking_window_s: float = 1.0  # the 1{t* < 1} of Table 2
     feet_force_threshold: float = 700.0
     dont_wait_speed: float = 0.2
-    # Table 2 charges standing still everywhere, at the target too, where `stand_at_target` asks the robot to stand:
-    # experts that arrived shuffled to stay above the speed and drifted out of the success radius. False exempts
-    # S_L = 1, as the stall penalty of Rudin et al. 2022 applies only away from the target.
+    # Table 2 charges standing still everywhere, at the target too, where `stand_at_target` asks the robot to stand.
+    # False exempts S_L = 1 (Rudin et al. 2022's stall penalty applies only away from the target). Measured worse: a
+    # climb-down expert continued so stopped 0.9 m short (experiments/nine_experts/stand.yaml)
     dont_wait_at_target: bool = True
     target_speed: float = Field(0.8, gt=0)  # m/s of `velocity_to_target`: the course speed that sizes t*
     velocity_sigma: float = Field(0.5, gt=0)  # m/s, its kernel width (legged_gym's sqrt(0.25))

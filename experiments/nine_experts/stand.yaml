@@ -5,6 +5,11 @@
 # committed one with the penalty lifted inside the success radius; climb down and low wall also without (the
 # control), so the change and the extra iterations are told apart. Run each stage in a process of its own:
 #   PARKOUR_HOME=/tmp/stand parkour pipeline run experiments/nine_experts/stand.yaml --stage NAME
+# The first rounds had trained at the KL schedule's floor rate (1e-5); these ran at the rate it sets. Measured
+# (ranges.py 64, deterministic actions, at difficulty 0): climb down 3 % with the change, 30 % without (the start:
+# 58 %), rock pile 38 % (80 %); beams 67 / 97 / 95 % at 0 / 0.1 / 0.2 (the start: 67 / 58 / 8 %), committed as
+# lt_expert_beams3. Low wall and tables fell to 0-0.18 training success and were stopped at iteration ~140.
+# rock_pile4, at the fixed floor rate: 80 / 55 / 12 % at 0 / 0.1 / 0.2 (the start: 80 / 34 / 9 %), not committed.
 name: nine_experts_stand
 name_prefix: lt_
 executor: {kind: local, threads: 1}
@@ -71,3 +76,9 @@ stages:
     kind: expert
     config: {terrains: {beams: 1.0}, env: {difficulty_ranges: {beams: [0.0, 0.3]}}}
     inputs: {init_from: "${beams_start}"}
+  # rock pile again from the second round's expert, at the fixed rate the first rounds had in effect (1e-5)
+  expert_rock_pile4:
+    kind: expert
+    config: {terrains: {rock_pile: 1.0}, ppo: {schedule: fixed, learning_rate: 1.0e-5},
+             env: {difficulty_ranges: {rock_pile: [0.0, 0.3]}, rewards: {dont_wait_at_target: true}}}
+    inputs: {init_from: "${rock_pile_start}"}

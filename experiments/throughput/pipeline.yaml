@@ -5,6 +5,7 @@
 #   today_s0 / fast_s0     the walk expert from scratch, 100 iterations (no curriculum row reached by either arm)
 #   cont_{today,fast}_s{0,1}  the committed walk expert continued for 60 iterations (init_from resets its curriculum
 #                          to the first row: how fast it climbs back is the signal), two seeds, all four at once
+# "today" is the update before `symmetry_fraction` (1.0, set explicitly since 0.5 is the default).
 # Rerun: PARKOUR_HOME=/tmp/tp parkour pipeline run experiments/throughput/pipeline.yaml
 name: throughput_ab
 name_prefix: tp_
@@ -40,15 +41,18 @@ defaults:
     num_envs: 64
 
 stages:
-  today_s0: {kind: expert, config: {seed: 0}}
+  today_s0: {kind: expert, config: {seed: 0, ppo: {symmetry_fraction: 1.0}}}
   fast_s0: {kind: expert, config: {seed: 0, ppo: {mixed_precision: true, symmetry_fraction: 0.5}}}
   walk: {kind: import, config: {path: ../../checkpoints/lt_expert_walk}}
-  cont_today_s0: &cont {kind: expert, config: {seed: 0, iterations: 60}, inputs: {init_from: "${walk}"}}
+  cont_today_s0: &cont
+    kind: expert
+    config: {seed: 0, iterations: 60, ppo: {symmetry_fraction: 1.0}}
+    inputs: {init_from: "${walk}"}
   cont_fast_s0: &cont_fast
     kind: expert
     config: {seed: 0, iterations: 60, ppo: {mixed_precision: true, symmetry_fraction: 0.5}}
     inputs: {init_from: "${walk}"}
-  cont_today_s1: {<<: *cont, config: {seed: 1, iterations: 60}}
+  cont_today_s1: {<<: *cont, config: {seed: 1, iterations: 60, ppo: {symmetry_fraction: 1.0}}}
   cont_fast_s1: {<<: *cont_fast, config: {seed: 1, iterations: 60, ppo: {mixed_precision: true, symmetry_fraction: 0.5}}}
   # two learning epochs instead of four, the rest as cont_fast: the update at about half its cost, against
   # cont_fast_s0/s1 run at the same time (the four side by side: PARKOUR_HOME=/tmp/tp2 ... --stage cont_fast_s0,...)
