@@ -20,6 +20,8 @@ walk of noisy steps. Neither stopped the student's collapse in laptop-scale fine
 
 from __future__ import annotations
 
+from typing import Callable
+
 import torch
 import torch.nn as nn
 
@@ -54,6 +56,16 @@ class ReusedMeansSymmetry(Symmetry):
         _, mirrored_std = self.data_augmentation_func(env=self.env, obs=None, actions=std)
         batch.old_distribution_params = (mirrored_mean, mirrored_std.abs())
         self._originals = k
+
+    def originals_kl(self, kl: Callable[..., torch.Tensor]) -> Callable[..., torch.Tensor]:
+        """`kl` over the originals of a fractionally augmented mini-batch alone, as rsl_rl's full augmentation reads
+        it. PPO's KL-adaptive schedule takes the first `original_batch_size` rows, half of them mirrored under
+        `fraction`: while the policy is not yet symmetric their KL is large, and it held the learning rate at
+        rsl_rl's floor (1e-5) through whole trainings."""
+        def originals(old: tuple[torch.Tensor, ...], new: tuple[torch.Tensor, ...]) -> torch.Tensor:
+            k = self._originals
+            return kl(old, new) if k is None else kl(tuple(p[:k] for p in old), tuple(p[:k] for p in new))
+        return originals
 
     def compute_loss(self, actor, batch, original_batch_size: int) -> torch.Tensor:
         if not self.use_data_augmentation:  # the batch was not augmented: the means on mirrored obs are not there
@@ -115,20 +127,7 @@ class ExpertPPO(PPO):
             self.symmetry = ReusedMeansSymmetry(s.env, s.data_augmentation_func, s.use_data_augmentation,
                                                 s.use_mirror_loss, s.mirror_loss_coeff, fraction=symmetry_fraction,
                                                 num_mini_batches=self.num_mini_batches)
-            if symmetry_fraction < 1.0:
-                self._originals_kl()
-
-    def _originals_kl(self) -> None:
-        """The KL-adaptive schedule reads the originals of each mini-batch alone, as rsl_rl's full augmentation does.
-        PPO takes its KL over the first `original_batch_size` rows, half of them mirrored under a fractional
-        augmentation: while the policy is not yet symmetric their KL is large, and it held the learning rate at
-        rsl_rl's floor (1e-5) through whole trainings."""
-        kl, symmetry = self.actor.get_kl_divergence, self.symmetry
-
-        def originals(old: tuple[torch.Tensor, ...], new: tuple[torch.Tensor, ...]) -> torch.Tensor:
-            k = symmetry._originals
-            return kl(old, new) if k is None else kl(tuple(p[:k] for p in old), tuple(p[:k] for p in new))
-        self.actor.get_kl_divergence = originals
+            self.actor.get_kl_divergence = self.symmetry.originals_kl(self.actor.get_kl_divergence)
 
     def set_anchor(self, start: nn.Module) -> None:
         """Pull the actor towards `start`'s weights (a module shaped like the actor; its action std is not pulled)."""

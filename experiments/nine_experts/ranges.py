@@ -34,9 +34,10 @@ def trained_terrain(policy_dir: str) -> str:
 
 
 def main(episodes: int, extra: list[str]) -> None:
+    extra_terrain = {d.rstrip("/"): trained_terrain(d) for d in extra}
     print("| terrain | difficulty | expert | expert, % | walk expert, % |\n|---|---:|---|---:|---:|")
     for terrain, (experts, difficulties) in TERRAINS.items():
-        refs = [f"checkpoints/{p}" for p in experts] + [d.rstrip("/") for d in extra if trained_terrain(d) == terrain]
+        refs = [f"checkpoints/{p}" for p in experts] + [d for d, t in extra_terrain.items() if t == terrain]
         for d in difficulties:
             out = subprocess.run(["parkour", "evaluate", *refs, WALK, "--terrain", terrain, "--difficulty", str(d),
                                   "--episodes", str(episodes), "--num-envs", str(episodes), "--json"],
