@@ -156,6 +156,9 @@ class EnvConfig(FrozenModel):
     # feet far more often (150 / 4: 5x fewer falls under random actions), which matters at small sample budgets.
     pd_stiffness: float = Field(80.0, gt=0)
     pd_damping: float = Field(2.0, ge=0)
+    leg_capsules: bool = Field(True, description="the thigh and shank capsules collide with the terrain; false: only "
+                               "the sphere feet and knees (and the base) do: ~1.14x faster physics, but the committed "
+                               "experts, trained with the capsules, succeed far less under it (docs/results.md)")
     episode_margin_s: float = 1.0  # episode = goal time t* + margin, so the final-second reward can be earned
     termination_tilt_deg: float = 135.0
     joint_velocity_termination: bool = True

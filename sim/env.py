@@ -26,7 +26,7 @@ class ParkourEnv(VecEnv):
         from sim.world import World, WorldConfig
 
         self.cfg, self.device = cfg, device
-        self.robot = robot or anymal_d(cfg.pd_stiffness, cfg.pd_damping)
+        self.robot = robot or anymal_d(cfg.pd_stiffness, cfg.pd_damping, leg_capsules=cfg.leg_capsules)
         self.rng = np.random.default_rng(cfg.seed)
         self.world = World.build(WorldConfig(terrains=cfg.terrains, num_rows=cfg.num_rows, num_cols=cfg.num_cols,
                                              difficulty_range=cfg.difficulty_range,

@@ -33,15 +33,18 @@ def cpu_model() -> str:
 
 
 class Yardstick:
-    """Bare physics of `env`'s world: the default-compiled model of its robot, stepped as a batch of the same size.
+    """Bare physics of `env`'s world: the default-compiled model of its robot (with the leg capsules colliding, as
+    they do by default, whatever `env.leg_capsules`), stepped as a batch of the same size.
     On the warp backend: a second warp backend on the env's device, restarted each round from the env's poses and
     targets at rest (Warp's arrays are not copied across)."""
 
     def __init__(self, env, nthread: int):
         from sim.model import build_model
+        from sim.robot import anymal_d
 
         self.env = env
-        model, index = build_model(env.robot, env.world.add_to)
+        robot = env.robot if env.cfg.leg_capsules else anymal_d(env.cfg.pd_stiffness, env.cfg.pd_damping)
+        model, index = build_model(robot, env.world.add_to)
         if env.backend_name != "batch":
             from sim.backend import make_backend
 
@@ -125,6 +128,7 @@ def bench_train(cfg: ExpertConfig, ctx, iterations: int = 5) -> dict:
         "policy_device": runner.device, "terrains": list(cfg.terrains), "symmetry": cfg.ppo.symmetry,
         "symmetry_fraction": cfg.ppo.symmetry_fraction, "num_learning_epochs": cfg.ppo.num_learning_epochs,
         "mixed_precision": bool(train_cfg["algorithm"]["use_mixed_precision"]), "threads": threads,
+        "leg_capsules": env.cfg.leg_capsules,
         "physics_threads": env.cfg.nthread, "iterations": iterations, "steps_per_iteration": steps,
         "collect_steps_per_s": round(float(np.median(collect)), 1),
         "iteration_steps_per_s": round(float(np.median(whole)), 1),

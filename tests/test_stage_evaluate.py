@@ -191,7 +191,7 @@ def test_cli_evaluate_json(expert_dir):
     assert rows[0]["terrain"] == "walk" and rows[0]["episodes"] == 2
 
 
-def test_cli_evaluate_defaults_to_the_policies_training_terminations(expert_dir, tmp_path):
+def test_cli_evaluate_defaults_to_the_policies_training_terminations_and_legs(expert_dir, tmp_path):
     import shutil
 
     from stages.evaluate.policy import trained_env
@@ -199,11 +199,12 @@ def test_cli_evaluate_defaults_to_the_policies_training_terminations(expert_dir,
     lax = tmp_path / "lax"
     shutil.copytree(expert_dir, lax)
     cfg = json.loads((lax / "config.json").read_text())
-    cfg["stage"]["env"].update(joint_velocity_termination=False, termination_tilt_deg=70.0)
+    cfg["stage"]["env"].update(joint_velocity_termination=False, termination_tilt_deg=70.0, leg_capsules=False)
     (lax / "config.json").write_text(json.dumps(cfg))
     inp = [lax, expert_dir]
     got = trained_env(inp[:1])
     assert got["joint_velocity_termination"] is False and got["termination_tilt_deg"] == 70.0
+    assert got["leg_capsules"] is False  # its legs' collision model too
     assert got["pd_stiffness"] == 80.0  # the actuation the tiny expert recorded
     assert "joint_velocity_termination" not in trained_env(inp)  # they disagree: Table 2's default stays
     assert "camera_pitch_deg" not in got  # an expert reads no depth: its cameras are not its sensor

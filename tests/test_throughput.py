@@ -65,3 +65,19 @@ def test_a_stage_steps_its_physics_on_its_own_threads():
     assert stage_threads(EnvConfig(terrains={"walk": 1.0}), ctx).nthread == 3
     assert stage_threads(EnvConfig(terrains={"walk": 1.0}, nthread=1), ctx).nthread == 1
     assert stage_threads(EnvConfig(terrains={"walk": 1.0}), SimpleNamespace()).nthread == 0
+
+
+def test_env_leg_capsules_reaches_the_robot_and_the_bench_yardstick_keeps_todays_model():
+    from sim.config import EnvConfig
+    from sim.env import ParkourEnv
+    from stages.bench_train import Yardstick
+
+    def colliding(model: mujoco.MjModel) -> set[str]:
+        return {model.geom(g).name for g in range(model.ngeom) if model.geom_contype[g] and model.geom_bodyid[g]}
+
+    env = ParkourEnv(EnvConfig(num_envs=2, terrains={"walk": 1.0}, num_rows=1, leg_capsules=False, nthread=1))
+    assert not any(g.endswith(("_thigh", "_shank")) for g in colliding(env.backend.model))
+    assert all(g.endswith("_knee") for g in env.robot.collision_geoms)
+    yardstick = Yardstick(env, nthread=1)
+    assert any(g.endswith(("_thigh", "_shank")) for g in colliding(yardstick.batch.model))
+    assert yardstick.time(2)[0] > 0

@@ -65,6 +65,8 @@ def register(app: typer.Typer) -> None:
         epochs: int = typer.Option(None, "--epochs", help="ppo.num_learning_epochs (the update's passes)"),
         backend: str = typer.Option(None, "--backend", help="env.backend: batch or warp (default: the config's)"),
         device: str = typer.Option(None, "--device", help="env.device: cpu, cuda or auto (default: the config's)"),
+        leg_capsules: bool = typer.Option(None, "--leg-capsules/--no-leg-capsules",
+                                          help="env.leg_capsules (default: the config's); the yardstick keeps them"),
         as_json: bool = typer.Option(False, "--json", help="print one JSON line"),
     ) -> None:
         """Steps/s of collection, of the whole PPO iteration and of bare physics of the same world, in alternating
@@ -86,7 +88,8 @@ def register(app: typer.Typer) -> None:
             fail(str(e))
         if num_envs:
             cfg = cfg.model_copy(update={"num_envs": num_envs})
-        sim = {k: v for k, v in (("backend", backend), ("device", device)) if v is not None}
+        sim = {k: v for k, v in (("backend", backend), ("device", device), ("leg_capsules", leg_capsules))
+               if v is not None}
         if sim:
             cfg = cfg.model_copy(update={"env": {**cfg.env, **sim}})
         try:  # bad names fail before the world is built

@@ -74,7 +74,8 @@ def read_policy(artifact_dir: str | Path, name: str = "") -> PolicyArtifact:
     return PolicyArtifact(Path(artifact_dir), info, state, name or info.get("name") or Path(artifact_dir).name)
 
 
-TERMINATIONS = ("joint_velocity_termination", "termination_tilt_deg")
+# the physics a policy was trained under, beyond its PD gains: its terminations and its legs' collision model
+TRAINED_PHYSICS = ("joint_velocity_termination", "termination_tilt_deg", "leg_capsules")
 
 
 def stage_env(path: Path) -> dict[str, Any]:
@@ -88,13 +89,14 @@ def stage_env(path: Path) -> dict[str, Any]:
 def trained_env(artifact_dirs: list[str | Path]) -> dict[str, Any]:
     """EnvConfig overrides for what the policies were trained under, where they all agree: their PD gains (one robot
     per run: mixed gains are refused by check_layout), their terminations (a policy trained without Table 2's
-    joint-velocity termination reads 0 % under it) and their depth cameras' aim (refused where they differ)."""
+    joint-velocity termination reads 0 % under it), their legs' collision model and their depth cameras' aim
+    (refused where they differ)."""
     arts = [read_policy(d) for d in artifact_dirs]
     act = [a.info.get("actuation") or {} for a in arts]
     out = {k: act[0][k] for k in ("pd_stiffness", "pd_damping") if k in act[0]}
     out = out if all(a.get(k) == v for a in act for k, v in out.items()) else {}
     envs = [stage_env(d) for d in artifact_dirs]
-    for key in TERMINATIONS:
+    for key in TRAINED_PHYSICS:
         if key in envs[0] and all(e.get(key) == envs[0][key] for e in envs):
             out[key] = envs[0][key]
     # the cameras a depth student was trained with are part of its sensor: no default stands in for them
