@@ -153,6 +153,7 @@ def test_mixed_precision_auto_follows_the_cpu_flags(tmp_path):
     plain.write_text("processor\t: 0\nflags\t\t: fpu sse avx2 avx512f\n")
     bf16.write_text("processor\t: 0\nflags\t\t: fpu sse avx512f avx512_bf16\n")
     assert not cpu_has_bf16(str(plain)) and cpu_has_bf16(str(bf16)) and not cpu_has_bf16(str(tmp_path / "none"))
-    resolved = expert_ppo_cfg(PPOSettings())["algorithm"]["use_mixed_precision"]
+    assert PPOSettings().mixed_precision is False  # fp32 unless asked for: bf16 learned less per iteration
+    resolved = expert_ppo_cfg(PPOSettings(mixed_precision="auto"))["algorithm"]["use_mixed_precision"]
     assert resolved is cpu_has_bf16()  # the runner config (what an artifact records) holds the choice, not "auto"
     assert expert_ppo_cfg(PPOSettings(mixed_precision=False))["algorithm"]["use_mixed_precision"] is False

@@ -59,7 +59,7 @@ def register(app: typer.Typer) -> None:
         iterations: int = typer.Option(5, "--iterations", help="PPO iterations to time (after one warm-up)"),
         threads: int = typer.Option(2, "--threads", help="threads for the update and (unless env.nthread) physics"),
         mixed_precision: bool = typer.Option(None, "--mixed-precision/--fp32",
-                                             help="bf16 or fp32 update (default: ppo.mixed_precision, 'auto')"),
+                                             help="bf16 or fp32 update (default: ppo.mixed_precision, fp32)"),
         symmetry_fraction: float = typer.Option(None, "--symmetry-fraction",
                                                 help="ppo.symmetry_fraction: 1, or a share <= 0.5 mirrored"),
         epochs: int = typer.Option(None, "--epochs", help="ppo.num_learning_epochs (the update's passes)"),
