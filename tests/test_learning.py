@@ -5,7 +5,8 @@ flailing, which is what this measures. Calibrated on 2 busy cores (64 envs, 30 i
 mean step reward of the last 5 iterations exceeds the first 5's by +5.5 / +5.8 / +7.0 (seeds 0 / 1 / 2); with the
 learning rate ~0 (1e-12, fixed schedule) it moves by +0.09 / -0.20 / +0.42 (iteration-to-iteration noise ~0.7).
 Under half-mirrored mini-batches (`symmetry_fraction: 0.5`) with the mirrored rows in the schedule's KL the rate sat
-at its floor and the gain was -0.04; with the originals' KL alone it is +6.1 (seed 0, AMD EPYC, 2026-12-21).
+at its floor and the gain was -0.04; with the originals' KL alone it is +6.1, and +6.4 under today's defaults (fp32,
+full mirroring; seed 0, AMD EPYC, 2026-12-21).
 """
 
 from __future__ import annotations

@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 TERRAINS = {  # terrain: (its newest committed experts; the difficulties to judge them at)
-    "climb_down": (["lt_expert_climb_down3", "lt_expert_climb_down6"], (0.0, 0.1, 0.2)),
+    "climb_down": (["lt_expert_climb_down3"], (0.0, 0.1, 0.2)),
     "tables": (["lt_expert_tables2"], (0.0, 0.25, 0.45)),
     "rock_pile": (["lt_expert_rock_pile2"], (0.0, 0.1, 0.2)),
     "low_wall": (["lt_expert_low_wall2"], (0.0, 0.1, 0.2)),

@@ -20,8 +20,8 @@ MINUTES = 6.0
 
 def summary(path: Path) -> dict:
     rows = [r for r in csv.DictReader((path / "curves.csv").open()) if r["phase"] == "ppo"]
-    ppo = json.loads((path / "config.json").read_text())["stage"]
-    steps = ppo["num_envs"] * ppo["ppo"]["num_steps_per_env"]
+    stage = json.loads((path / "config.json").read_text())["stage"]
+    steps = stage["num_envs"] * stage["ppo"]["num_steps_per_env"]
     by_it = {int(r["iteration"]) + 1: float(r["mean_row"]) for r in rows}
     elapsed, within = 0.0, []
     for r in rows:
