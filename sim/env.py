@@ -26,6 +26,8 @@ class ParkourEnv(VecEnv):
         from sim.world import World, WorldConfig
 
         self.cfg, self.device = cfg, device
+        if robot is not None and not cfg.leg_capsules:
+            raise ValueError("env.leg_capsules: false selects anymal_d's collision model; a given robot brings its own")
         self.robot = robot or anymal_d(cfg.pd_stiffness, cfg.pd_damping, leg_capsules=cfg.leg_capsules)
         self.rng = np.random.default_rng(cfg.seed)
         self.world = World.build(WorldConfig(terrains=cfg.terrains, num_rows=cfg.num_rows, num_cols=cfg.num_cols,

@@ -43,6 +43,7 @@ class Yardstick:
         from sim.robot import anymal_d
 
         self.env = env
+        # leg_capsules: false is anymal_d's alone (the env refuses it with a robot of its own)
         robot = env.robot if env.cfg.leg_capsules else anymal_d(env.cfg.pd_stiffness, env.cfg.pd_damping)
         model, index = build_model(robot, env.world.add_to)
         if env.backend_name != "batch":

@@ -81,3 +81,5 @@ def test_env_leg_capsules_reaches_the_robot_and_the_bench_yardstick_keeps_todays
     yardstick = Yardstick(env, nthread=1)
     assert any(g.endswith(("_thigh", "_shank")) for g in colliding(yardstick.batch.model))
     assert yardstick.time(2)[0] > 0
+    with pytest.raises(ValueError, match="leg_capsules"):  # another robot's collision model is its own
+        ParkourEnv(env.cfg, robot=anymal_d())

@@ -28,13 +28,16 @@ def summary(path: Path) -> dict:
         elapsed += steps / float(r["steps_per_s"]) / 60
         if elapsed <= MINUTES:
             within.append(r)
-    at_minutes = float(within[-1]["mean_row"]) if within else float("nan")
-    success_at = sum(float(r["success"]) for r in within[-10:]) / max(1, len(within[-10:]))
-    last = rows[-10:]
     return {"rows": [by_it.get(k, float("nan")) for k in AT], "row_last": by_it.get(AT[-1], float("nan")),
-            "iterations": len(rows), "at_minutes": at_minutes, "success_at": success_at,
-            "success": sum(float(r["success"]) for r in last) / len(last),
-            "minutes": sum(steps / float(r["steps_per_s"]) for r in rows) / 60}
+            "iterations": len(rows), "minutes": elapsed, "success": mean_success(rows),
+            "at_minutes": float(within[-1]["mean_row"]) if within else float("nan"),
+            "success_at": mean_success(within)}
+
+
+def mean_success(rows: list[dict]) -> float:
+    """Training success over the last 10 iterations of `rows`."""
+    last = rows[-10:]
+    return sum(float(r["success"]) for r in last) / max(1, len(last))
 
 
 def main(args: list[str]) -> None:
@@ -52,8 +55,8 @@ def main(args: list[str]) -> None:
         arms[re.sub(r"_s\d+$", "", name)].append(s)
         print(f"| `{name}` | {' / '.join(f'{r:.2f}' for r in s['rows'])} | {s['success']:.2f} | "
               f"{s['at_minutes']:.2f}, {s['success_at']:.2f} | {s['iterations']} | {s['minutes']:.1f} |")
-    print(f"\n| arm | seeds | row at {AT[-1]} | training success | row at {MINUTES:g} min | success at {MINUTES:g} min |"
-          "\n|---|---:|---|---|---|---|")
+    print(f"\n| arm | seeds | row at {AT[-1]} | training success | row at {MINUTES:g} min | "
+          f"success at {MINUTES:g} min |\n|---|---:|---|---|---|---|")
     for arm, ss in arms.items():
         keys = ("row_last", "success", "at_minutes", "success_at")
         print(f"| `{arm}` | {len(ss)} | " + " | ".join(spread([s[k] for s in ss]) for k in keys) + " |")
