@@ -1,7 +1,7 @@
 # The fifth round: the small-action-std recipe that lifted climb down (climb_down6: 300 iterations from climb_down3
 # at std 0.08 and a fixed 1e-5; 69 / 64 / 22 % against 53 / 55 / 8 % at difficulty 0 / 0.1 / 0.2) applied to the
 # experts still short of 80 % or on a narrow range: climb down again (on from climb_down6), rock pile (80 % at 0,
-# 34 % at 0.1) and low wall (86 % at 0, 3 % at 0.1), each from its committed expert.
+# 34 % at 0.1), low wall (86 % at 0, 3 % at 0.1) and tables (6 % at 0.45), each from its committed expert.
 # Run each stage in a process of its own:
 #   PARKOUR_HOME=/tmp/smallstd parkour pipeline run experiments/nine_experts/small_std.yaml --stage NAME
 # Measured (`parkour evaluate` of the packed expert beside its start and the walk expert, 64 roll-outs a cell, mean
@@ -9,7 +9,8 @@
 # 83 / 52 / 8 % against rock_pile2's 72 / 48 / 6 % (committed as lt_expert_rock_pile5); low_wall4 3 / 20 / 0 % against
 # low_wall2's 84 / 0 / 2 % (its training success collapsed after iteration ~120); climb_down8 77 / 78 / 41 % and
 # 67 / 77 / 31 % in two calls against climb_down6's 67 / 78 / 17 and 75 / 73 / 22 % (committed as
-# lt_expert_climb_down8); climb_down9 6 / 6 / 6 %.
+# lt_expert_climb_down8); climb_down9 6 / 6 / 6 %; low_wall5 3 / 36 % at 0 / 0.1 (low_wall2 78 / 0 %); tables5
+# 2 / 2 / 34 % at 0 / 0.25 / 0.45 (tables2 84 / 84 / 3 %): neither committed.
 name: nine_experts_small_std
 name_prefix: lt_
 executor: {kind: local, threads: 1}
@@ -44,6 +45,7 @@ stages:
   climb_down_start: {kind: import, config: {path: ../../checkpoints/lt_expert_climb_down6}}
   rock_pile_start: {kind: import, config: {path: ../../checkpoints/lt_expert_rock_pile2}}
   low_wall_start: {kind: import, config: {path: ../../checkpoints/lt_expert_low_wall2}}
+  tables_start: {kind: import, config: {path: ../../checkpoints/lt_expert_tables2}}
 
   expert_climb_down7:
     kind: expert
@@ -71,3 +73,12 @@ stages:
     config: {terrains: {climb_down: 1.0},
              env: {difficulty_ranges: {climb_down: [0.0, 0.3]}, rewards: {weights: {stand_at_target: 0.0}}}}
     inputs: {init_from: "${climb_down_start}"}
+  # low_wall4 collapsed once its curriculum reached the 0.16-0.2 m walls: the same on half the range
+  expert_low_wall5:
+    kind: expert
+    config: {terrains: {low_wall: 1.0}, env: {difficulty_ranges: {low_wall: [0.0, 0.15]}}}
+    inputs: {init_from: "${low_wall_start}"}
+  expert_tables5:
+    kind: expert
+    config: {terrains: {tables: 1.0}, env: {difficulty_ranges: {tables: [0.0, 0.5]}}}
+    inputs: {init_from: "${tables_start}"}
