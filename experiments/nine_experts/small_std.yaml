@@ -10,7 +10,9 @@
 # low_wall2's 84 / 0 / 2 % (its training success collapsed after iteration ~120); climb_down8 77 / 78 / 41 % and
 # 67 / 77 / 31 % in two calls against climb_down6's 67 / 78 / 17 and 75 / 73 / 22 % (committed as
 # lt_expert_climb_down8); climb_down9 6 / 6 / 6 %; low_wall5 3 / 36 % at 0 / 0.1 (low_wall2 78 / 0 %); tables5
-# 2 / 2 / 34 % at 0 / 0.25 / 0.45 (tables2 84 / 84 / 3 %): neither committed.
+# 2 / 2 / 34 % at 0 / 0.25 / 0.45 (tables2 84 / 84 / 3 %): neither committed; from climb_down8, climb_down10
+# 86 / 94 / 41 % and climb_down11 84 / 89 / 72 % against climb_down8's 72 / 80 / 42 % (committed as
+# lt_expert_climb_down11).
 name: nine_experts_small_std
 name_prefix: lt_
 executor: {kind: local, threads: 1}
@@ -46,6 +48,7 @@ stages:
   rock_pile_start: {kind: import, config: {path: ../../checkpoints/lt_expert_rock_pile2}}
   low_wall_start: {kind: import, config: {path: ../../checkpoints/lt_expert_low_wall2}}
   tables_start: {kind: import, config: {path: ../../checkpoints/lt_expert_tables2}}
+  climb_down8_start: {kind: import, config: {path: ../../checkpoints/lt_expert_climb_down8}}
 
   expert_climb_down7:
     kind: expert
@@ -82,3 +85,15 @@ stages:
     kind: expert
     config: {terrains: {tables: 1.0}, env: {difficulty_ranges: {tables: [0.0, 0.5]}}}
     inputs: {init_from: "${tables_start}"}
+  # climb_down8 still stops a median 0.28 m short: twice the position reward of the last second, or that reward
+  # over the last two seconds
+  expert_climb_down10:
+    kind: expert
+    config: {terrains: {climb_down: 1.0}, env: {difficulty_ranges: {climb_down: [0.0, 0.3]},
+                                                rewards: {weights: {stand_at_target: -0.1, track_position: 20.0}}}}
+    inputs: {init_from: "${climb_down8_start}"}
+  expert_climb_down11:
+    kind: expert
+    config: {terrains: {climb_down: 1.0}, env: {difficulty_ranges: {climb_down: [0.0, 0.3]},
+                                                rewards: {weights: {stand_at_target: -0.1}, tracking_window_s: 2.0}}}
+    inputs: {init_from: "${climb_down8_start}"}
