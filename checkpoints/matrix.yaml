@@ -3,7 +3,7 @@
 # training difficulty; the laptop-scale policies trained the obstacle terrains on narrower ranges (their lineage.json:
 # env.difficulty_ranges), so each terrain is judged at 90 % of the top of the widest range a committed policy trained
 # it on, and a terrain no committed policy trained on at 90 % of the laptop obstacle range [0, 0.3].
-episodes: 24  # roll-outs a cell (the paper: 1000); the whole matrix runs in about 11 minutes on 2 cores
+episodes: 24  # roll-outs a cell (the paper: 1000); the whole matrix runs in 12-17 minutes on 2 cores
 difficulty: 0.9
 terrain_difficulty:
   climb: 0.27
