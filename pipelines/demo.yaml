@@ -1,9 +1,9 @@
 # `make demo`: the paper's distill -> fine-tune -> evaluate, starting from trained experts instead of training them.
 # The experts and the students are committed in checkpoints/, each with its lineage.json; experiments/README.md says
 # which experiment made which. The `import` stages register them in this store. The demo's own stages are short (a
-# few minutes on 2 cores): the distillation takes a committed walk-only student on to the climb and jump experts
-# (multi-expert DAgger), and a short fine-tuning follows. Beside them, the committed foundation and fine-tuned
-# students show what the same stages reach in hours.
+# few minutes on 2 cores): the distillation takes a committed walk-only student on to all nine experts (multi-expert
+# DAgger, each env labelled by its own terrain's expert), and a short fine-tuning follows. Beside them, the
+# committed foundation and fine-tuned students show what the same stages reach in hours.
 name: demo
 name_prefix: demo_
 executor: local
@@ -13,7 +13,10 @@ defaults:
   distill:
     env: &env
       num_rows: 5
-      difficulty_ranges: {climb: [0.0, 0.3], jump: [0.0, 0.2], tables: [0.0, 0.5], parkour_line: [0.0, 0.3]}
+      # each expert's trained range
+      difficulty_ranges: {climb: [0.0, 0.3], climb_down: [0.0, 0.3], jump: [0.0, 0.2], tables: [0.0, 0.5],
+                          rock_pile: [0.0, 0.3], low_wall: [0.0, 0.3], beams: [0.0, 0.3], stepping_stones: [0.0, 0.3],
+                          parkour_line: [0.0, 0.3]}
   finetune:
     env:
       <<: *env
@@ -33,7 +36,13 @@ stages:
   expert_walk: {kind: import, config: {path: ../checkpoints/lt_expert_walk_tuned}}
   expert_climb: {kind: import, config: {path: ../checkpoints/lt_expert_climb}}
   expert_jump: {kind: import, config: {path: ../checkpoints/lt_expert_jump6}}
-  expert_stones: {kind: import, config: {path: ../checkpoints/lt_expert_stones3}}  # evaluated only: not a teacher
+  expert_stones: {kind: import, config: {path: ../checkpoints/lt_expert_stones3}}
+  # teachers only: `make results` evaluates them (checkpoints/matrix.yaml)
+  expert_climb_down: {kind: import, config: {path: ../checkpoints/lt_expert_climb_down11}}
+  expert_tables: {kind: import, config: {path: ../checkpoints/lt_expert_tables2}}
+  expert_rock_pile: {kind: import, config: {path: ../checkpoints/lt_expert_rock_pile5}}
+  expert_low_wall: {kind: import, config: {path: ../checkpoints/lt_expert_low_wall2}}
+  expert_beams: {kind: import, config: {path: ../checkpoints/lt_expert_beams3}}
   laptop_walk_student: {kind: import, config: {path: ../checkpoints/lt_distill_walk}}  # distilled from walk alone
   # distilled from walk, climb and jump with half of the envs acting with the student's mean
   laptop_student: {kind: import, config: {path: ../checkpoints/lt_distill6_det}}
@@ -42,11 +51,15 @@ stages:
 
   distill:
     kind: distill
-    # the walk student goes on learning from three experts (from scratch, 40 iterations teach a student next to
-    # nothing): it starts to climb in training within minutes, and gives up part of its walking for it
-    inputs: {experts: ["${expert_walk}", "${expert_climb}", "${expert_jump}"], start: "${laptop_walk_student}"}
+    # the walk student goes on learning from the nine experts (from scratch, 40 iterations teach a student next to
+    # nothing); the committed students had three teachers (walk, climb, jump)
+    inputs:
+      experts: ["${expert_walk}", "${expert_climb}", "${expert_climb_down}", "${expert_jump}", "${expert_tables}",
+                "${expert_rock_pile}", "${expert_low_wall}", "${expert_beams}", "${expert_stones}"]
+      start: "${laptop_walk_student}"
     config:
-      terrains: {walk: 1.0, climb: 1.0, jump: 1.0}
+      terrains: {walk: 1.0, climb: 1.0, climb_down: 1.0, jump: 1.0, tables: 1.0, rock_pile: 1.0, low_wall: 1.0,
+                 beams: 1.0, stepping_stones: 1.0}
       num_envs: 64
       iterations: 40
       action_noise_std: 0.2

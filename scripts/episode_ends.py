@@ -19,7 +19,8 @@ overrides = {k: yaml.safe_load(v) for k, v in (a.split("=", 1) for a in sys.argv
 # the evaluation's env (one row, no curriculum, no rewards) under what the policy was trained with
 art, env, policy = single_policy_env(sys.argv[1], terrain, difficulty, n, overrides=overrides)
 obs, ended = env.reset(), np.zeros(n, bool)
-rows = []  # (timed out, success, final distance, heading error, time, x, height, pose error) of each first episode
+# (timed out, success, final distance, heading error, time, x, height, pose error, speed) of each first episode
+rows = []
 with torch.inference_mode():
     while not ended.all():
         # the last state before the step that ends an episode (the env resets ended envs inside step)
@@ -37,8 +38,9 @@ with torch.inference_mode():
             local_x = float(prev.base_pos[i, 0] - env.world.origin(int(r), int(c))[0])
             height = float(prev.base_pos[i, 2] - env.world.heights(prev.base_pos[i:i + 1, :2])[0])
             pose = float(np.linalg.norm(prev.joint_pos[i] - env.default_pose))  # what `stand_at_target` charges
+            speed = float(np.linalg.norm(prev.lin_vel_b[i, :2]))  # still walking, or stopped short?
             rows.append((bool(extras["time_outs"][i]), bool(won), dist, dpsi, steps[i] * env.dt, local_x, height,
-                         pose))
+                         pose, speed))
 t = np.array(rows, dtype=float)
 fell, won = t[:, 0] == 0, t[:, 1] == 1
 close = (t[:, 0] == 1) & ~won & (t[:, 2] < 0.25)
@@ -47,14 +49,17 @@ print(f"  success {won.mean():.1%}  fell {fell.mean():.1%} (mean at {t[fell, 4].
       f"timeout close but heading off {close.mean():.1%}  timeout far {(~fell & ~won & ~close).mean():.1%}")
 far = ~fell & ~won & ~close
 if far.any():
-    print(f"  timeout-far distance: median {np.median(t[far, 2]):.2f} m, quartiles {np.percentile(t[far, 2], [25, 75]).round(2)}; "
-          f"base above the ground {np.median(t[far, 6]):.2f} m (standing ~0.5)")
+    print(f"  timeout-far distance: median {np.median(t[far, 2]):.2f} m, "
+          f"quartiles {np.percentile(t[far, 2], [25, 75]).round(2)}; "
+          f"base above the ground {np.median(t[far, 6]):.2f} m (standing ~0.5); "
+          f"speed at the end: median {np.median(t[far, 8]):.2f} m/s")
 if won.any():
     print(f"  |q - q_d| at the end (rad): successes median {np.median(t[won, 7]):.2f}"
           + (f", far timeouts median {np.median(t[far, 7]):.2f}" if far.any() else ""))
 print(f"  heading error at timeouts: median {np.median(t[~fell, 3]) if (~fell).any() else 0:.2f} rad")
-edges = np.arange(-3.0, 3.5, 0.5)
-for label, which in (("falls", fell), ("far timeouts", far)):  # where along the course (tile x, from -2.75 m)
+edges = np.arange(-4.0, 4.5, 0.5)  # where along the course: tile x, spawn at -2.75 m, goal at +2.75 m
+for label, which in (("falls", fell), ("far timeouts", far)):
     if which.any():
         counts, _ = np.histogram(t[which, 5], edges)
-        print(f"  {label} by tile x: " + "  ".join(f"{a:+.1f}..{a + 0.5:+.1f}: {k}" for a, k in zip(edges, counts) if k))
+        print(f"  {label} by tile x: "
+              + "  ".join(f"{a:+.1f}..{a + 0.5:+.1f}: {k}" for a, k in zip(edges, counts) if k))

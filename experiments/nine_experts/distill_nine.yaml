@@ -37,6 +37,7 @@ stages:
   walk: {kind: import, config: {path: ../../checkpoints/lt_expert_walk_tuned}}
   climb: {kind: import, config: {path: ../../checkpoints/lt_expert_climb}}
   climb_down: {kind: import, config: {path: ../../checkpoints/lt_expert_climb_down6}}
+  climb_down11: {kind: import, config: {path: ../../checkpoints/lt_expert_climb_down11}}  # the scratch student's
   jump: {kind: import, config: {path: ../../checkpoints/lt_expert_jump6}}
   tables: {kind: import, config: {path: ../../checkpoints/lt_expert_tables2}}
   rock_pile: {kind: import, config: {path: ../../checkpoints/lt_expert_rock_pile5}}
@@ -57,3 +58,22 @@ stages:
   evaluate:
     kind: evaluate
     inputs: {policies: ["${student_start}", "${distill_nine}"]}
+
+  # From scratch as lt_distill6 was made (24-step roll-outs in 8-step windows, ~128 envs) for half its 1000
+  # iterations (~50 min at one thread here), with half the envs acting with the mean (lt_distill6_det's change)
+  # and all nine teachers instead of three:
+  #   PARKOUR_HOME=/tmp/nine9 parkour pipeline run experiments/nine_experts/distill_nine.yaml \
+  #     --stage distill_nine_scratch
+  distill_nine_scratch:
+    kind: distill
+    threads: 1  # its roll-out is serial: a second thread gave ~nothing
+    inputs:
+      experts: ["${walk}", "${climb}", "${climb_down11}", "${jump}", "${tables}", "${rock_pile}", "${low_wall}",
+                "${beams}", "${stones}"]
+    config:
+      terrains: {walk: 1.0, climb: 1.0, climb_down: 1.0, jump: 1.0, tables: 1.0, rock_pile: 1.0, low_wall: 1.0,
+                 beams: 1.0, stepping_stones: 1.0}
+      num_envs: 126  # 14 a terrain
+      iterations: 500
+      checkpoint_every: 25
+      distill: {learning_rate: 5.0e-4}

@@ -12,7 +12,8 @@
 # lt_expert_climb_down8); climb_down9 6 / 6 / 6 %; low_wall5 3 / 36 % at 0 / 0.1 (low_wall2 78 / 0 %); tables5
 # 2 / 2 / 34 % at 0 / 0.25 / 0.45 (tables2 84 / 84 / 3 %): neither committed; from climb_down8, climb_down10
 # 86 / 94 / 41 % and climb_down11 84 / 89 / 72 % against climb_down8's 72 / 80 / 42 % (committed as
-# lt_expert_climb_down11).
+# lt_expert_climb_down11); low_wall6 0 / 11 % and low_wall8 0 / 9 % at 0 / 0.1 against low_wall2's 73 / 2 %, both
+# walking past the goal (scripts/episode_ends.py): not committed.
 name: nine_experts_small_std
 name_prefix: lt_
 executor: {kind: local, threads: 1}
@@ -97,3 +98,19 @@ stages:
     config: {terrains: {climb_down: 1.0}, env: {difficulty_ranges: {climb_down: [0.0, 0.3]},
                                                 rewards: {weights: {stand_at_target: -0.1}, tracking_window_s: 2.0}}}
     inputs: {init_from: "${climb_down8_start}"}
+  # climb_down11's recipe (the position and heading rewards over the last 2 s, stand_at_target at a fifth) for the
+  # low wall on half its range, where low_wall5 learned the 0.15 m walls and lost the 0.10 m one
+  expert_low_wall6:
+    kind: expert
+    config: {terrains: {low_wall: 1.0}, env: {difficulty_ranges: {low_wall: [0.0, 0.15]},
+                                              rewards: {weights: {stand_at_target: -0.1}, tracking_window_s: 2.0}}}
+    inputs: {init_from: "${low_wall_start}"}
+  # low_wall5 and low_wall6 fail at the easiest wall too (scripts/episode_ends.py, difficulty 0: 90 % time out
+  # 0.5-0.7 m past the goal, creeping at 0.2 m/s): is it `dont_wait`, which charges standing at the target, that
+  # keeps them at its speed? low_wall6 with the target exempt (it is not: low_wall8 walks past as far)
+  expert_low_wall8:
+    kind: expert
+    config: {terrains: {low_wall: 1.0}, env: {difficulty_ranges: {low_wall: [0.0, 0.15]},
+                                              rewards: {weights: {stand_at_target: -0.1}, tracking_window_s: 2.0,
+                                                        dont_wait_at_target: false}}}
+    inputs: {init_from: "${low_wall_start}"}

@@ -66,8 +66,8 @@ def evaluate_cmd(refs: list[str] = typer.Argument(..., help="Policies: name@v3, 
                  num_envs: int = typer.Option(64, "--num-envs", help="Envs per policy (policies that read the same "
                                               "observations share one simulation)."),
                  tiles: Optional[int] = typer.Option(None, "--tiles", min=1, help="Random tiles of each terrain "
-                                                     "the roll-outs' courses come from [default: min(episodes, "
-                                                     "100)]."),
+                                                     "the roll-outs' courses come from (default: min(episodes, "
+                                                     "100))."),
                  seed: int = typer.Option(0, "--seed"),
                  env: list[str] = typer.Option([], "--env", help="EnvConfig override KEY=VALUE (repeat), e.g. "
                                                "joint_velocity_termination=false; PD gains and terminations default to "

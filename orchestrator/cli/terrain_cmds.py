@@ -139,7 +139,7 @@ def add_terrain(name: str = typer.Argument(..., help="New terrain name (lowercas
                 up: str = typer.Option("z", "--up", help="The mesh's up axis (x, y or z)."),
                 replace: bool = typer.Option(False, "--replace", help="Overwrite a user terrain of this name."),
                 preview: Path | None = typer.Option(None, "--preview", help="PNG of the new terrain's tile "
-                                                    "[default: next to its spec in $PARKOUR_HOME/terrains].")) -> None:
+                                                    "(default: next to its spec in $PARKOUR_HOME/terrains).")) -> None:
     """Add a terrain to the catalogue (checked: units and up axis from the mesh's extent, a tile generated, a
     preview rendered); with --pipeline, append a repeated fine-tune on it (and its evaluation)."""
     import numpy as np
