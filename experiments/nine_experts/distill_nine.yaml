@@ -59,11 +59,13 @@ stages:
     kind: evaluate
     inputs: {policies: ["${student_start}", "${distill_nine}"]}
 
-  # From scratch as lt_distill6 was made (24-step roll-outs in 8-step windows, ~128 envs) for half its 1000
-  # iterations (~50 min at one thread here), with half the envs acting with the mean (lt_distill6_det's change)
-  # and all nine teachers instead of three:
+  # From scratch as lt_distill6 was made (24-step roll-outs in 8-step windows, ~128 envs) for 400 of its 1000
+  # iterations (~1 h at one thread here), with half the envs acting with the mean (lt_distill6_det's change) and
+  # all nine teachers instead of three:
   #   PARKOUR_HOME=/tmp/nine9 parkour pipeline run experiments/nine_experts/distill_nine.yaml \
   #     --stage distill_nine_scratch
+  # Measured against lt_distill6 / lt_distill6_det (64 roll-outs a cell): climb down 67 % (34 / 11), tables 73 (25 /
+  # 94), walk 16 (44 / 38), climb 0 (5 / 41), rock pile 17 (41 / 41), low wall 8 (0 / 0). Not committed.
   distill_nine_scratch:
     kind: distill
     threads: 1  # its roll-out is serial: a second thread gave ~nothing
@@ -74,6 +76,6 @@ stages:
       terrains: {walk: 1.0, climb: 1.0, climb_down: 1.0, jump: 1.0, tables: 1.0, rock_pile: 1.0, low_wall: 1.0,
                  beams: 1.0, stepping_stones: 1.0}
       num_envs: 126  # 14 a terrain
-      iterations: 500
+      iterations: 400
       checkpoint_every: 25
       distill: {learning_rate: 5.0e-4}
