@@ -12,6 +12,7 @@ import yaml
 
 from sim.math import mat_yaw, wrap_angle
 from stages.evaluate.video import single_policy_env
+from terrains.tile import TILE_SIZE
 
 terrain, difficulty = sys.argv[2], float(sys.argv[3])
 n = int(sys.argv[4]) if len(sys.argv) > 4 else 64
@@ -57,7 +58,7 @@ if won.any():
     print(f"  |q - q_d| at the end (rad): successes median {np.median(t[won, 7]):.2f}"
           + (f", far timeouts median {np.median(t[far, 7]):.2f}" if far.any() else ""))
 print(f"  heading error at timeouts: median {np.median(t[~fell, 3]) if (~fell).any() else 0:.2f} rad")
-edges = np.arange(-4.0, 4.5, 0.5)  # where along the course: tile x, spawn at -2.75 m, goal at +2.75 m
+edges = np.arange(-TILE_SIZE / 2, TILE_SIZE / 2 + 0.5, 0.5)  # where along the course: x on the tile
 for label, which in (("falls", fell), ("far timeouts", far)):
     if which.any():
         counts, _ = np.histogram(t[which, 5], edges)
