@@ -11,15 +11,12 @@ include: profiles/laptop.yaml  # the committed experts' robot settings (joint PD
 
 defaults:
   distill:
-    env: &env
-      num_rows: 5
-      # each expert's trained range
-      difficulty_ranges: {climb: [0.0, 0.3], climb_down: [0.0, 0.3], jump: [0.0, 0.2], tables: [0.0, 0.5],
-                          rock_pile: [0.0, 0.3], low_wall: [0.0, 0.3], beams: [0.0, 0.3], stepping_stones: [0.0, 0.3],
-                          parkour_line: [0.0, 0.3]}
+    env: {num_rows: 5}  # each terrain on the range its expert trained on (the distill stage reads it from the expert)
   finetune:
     env:
-      <<: *env
+      num_rows: 5
+      # climb and jump where their experts trained, the line on the obstacle terrains' range
+      difficulty_ranges: {climb: [0.0, 0.3], jump: [0.0, 0.2], parkour_line: [0.0, 0.3]}
       initial_max_row: 2  # start on the easier rows, not only row 0, where the students never succeed
       rewards:  # the experts' own reward: under Table 2's reward alone (no velocity shaping, full penalties) a
         # short fine-tuning loses more of the student's walking than under this one

@@ -10,6 +10,7 @@ from typing import Any
 
 from registry.contract import POLICY_FILE, dir_digest  # noqa: F401 — re-exported for the stages
 
+
 def write_curves(curves: list[dict], path: Path) -> None:
     keys = list(dict.fromkeys(k for row in curves for k in row))
     with open(path, "w", newline="") as f:
@@ -32,3 +33,17 @@ def write_policy_artifact(out: Path, runner, infos: dict[str, Any], curves: list
     save_checkpoint(runner, out / POLICY_FILE, curves, infos)
     write_curves(curves, out / "curves.csv")
     (out / "config.json").write_text(json.dumps(config, indent=2, default=str))
+
+
+def trained_on(d: Path) -> dict[str, tuple[float, float]]:
+    """Terrain -> difficulty range a policy artifact trained on (the stage config its config.json records)."""
+    try:
+        config = json.loads((d / "config.json").read_text())
+        stage = config["stage"]
+    except (OSError, ValueError, KeyError):
+        return {}
+    env = stage.get("env", {}) or {}
+    default = tuple(env.get("difficulty_range", (0.0, 1.0)))
+    ranges = env.get("difficulty_ranges", {}) or {}
+    terrains = stage.get("terrains") or config.get("terrains") or {}  # the stage's default mix: what it chose
+    return {t: tuple(ranges.get(t, default)) for t in terrains}

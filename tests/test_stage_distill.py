@@ -9,6 +9,7 @@ import pytest
 import torch
 
 from orchestrator.context import WorkerContext
+from stages.artifacts import trained_on
 from stages.base import InputArtifact, StageOutput
 from stages.distill.config import DistillConfig
 from stages.distill.stage import POLICY_FILE, DistillStage
@@ -23,9 +24,9 @@ SMOKE_ENV = {"num_rows": 2}
 pytestmark = pytest.mark.usefixtures("one_torch_thread")  # conftest: as the stages run torch
 
 
-def make_expert(root: Path, terrain: str) -> InputArtifact:
+def make_expert(root: Path, terrain: str, env: dict | None = None) -> InputArtifact:
     """One iteration of the real expert stage with tiny nets: a genuine (untrained) expert artifact."""
-    cfg = ExpertConfig(terrains={terrain: 1.0}, num_envs=4, iterations=1, eval_episodes=0, env=SMOKE_ENV,
+    cfg = ExpertConfig(terrains={terrain: 1.0}, num_envs=4, iterations=1, eval_episodes=0, env=env or SMOKE_ENV,
                        ppo={"num_steps_per_env": 4, "actor_hidden_dims": [16], "critic_hidden_dims": [16]})
     out = ExpertStage(cfg).run(WorkerContext(root / f"expert_{terrain}", {}, 1))
     return InputArtifact(f"expert_{terrain}", 1, "expert", out.path, out.terrains)
@@ -84,6 +85,22 @@ def test_distillation_loss_falls_by_half(tmp_path, experts):
     print(f"behavior loss {losses[0]:.4f} -> {losses[-1]:.4f} in {time.perf_counter() - t0:.1f} s")
     assert losses[-1] <= 0.5 * losses[0]
     assert {"loss_imitation/walk", "loss_imitation/climb"} <= set(curves[-1])
+
+
+def test_each_terrain_takes_its_experts_range_unless_the_pipeline_sets_one(tmp_path, experts):
+    from stages.distill.stage import read_experts, teacher_ranges
+
+    climb = make_expert(tmp_path, "climb", {**SMOKE_ENV, "difficulty_ranges": {"climb": [0.1, 0.2]}})
+    out = distill(tmp_path / "run", [experts[0], climb], iterations=1)
+    assert trained_on(out.path) == {"walk": (0.0, 1.0), "climb": (0.1, 0.2)}  # what the student's world was
+
+    inputs = [experts[0], climb]
+    mix = {"walk": 1.0, "climb": 1.0}
+    own = DistillConfig(env={"difficulty_ranges": {"climb": [0.0, 0.05]}})
+    assert teacher_ranges(own, inputs, read_experts(inputs), mix).env["difficulty_ranges"] == {
+        "climb": [0.0, 0.05], "walk": [0.0, 1.0]}
+    everywhere = DistillConfig(env={"difficulty_range": [0.0, 0.5]})  # one range for all: the pipeline's
+    assert teacher_ranges(everywhere, inputs, read_experts(inputs), mix) is everywhere
 
 
 def test_terrain_without_an_expert_is_refused_by_name(tmp_path, experts):

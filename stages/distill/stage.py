@@ -12,7 +12,7 @@ from pathlib import Path
 
 import torch
 
-from stages.artifacts import POLICY_FILE, policy_env_spec, write_policy_artifact
+from stages.artifacts import POLICY_FILE, policy_env_spec, trained_on, write_policy_artifact
 from stages.base import InputArtifact, Stage, StageContext, StageOutput
 from stages.distill.config import DistillConfig
 from stages.models_io import (check_layout, load_student_weights, policy_infos, read_student_start,
@@ -51,6 +51,24 @@ def world_terrains(cfg: DistillConfig, experts: list[ExpertCheckpoint]) -> dict[
     return terrains
 
 
+def teacher_ranges(cfg: DistillConfig, inputs: list[InputArtifact], experts: list[ExpertCheckpoint],
+                   terrains: dict[str, float]) -> DistillConfig:
+    """The config with each terrain the pipeline gives no difficulty range (no `env.difficulty_ranges` entry and no
+    `env.difficulty_range`) on the range its expert trained it on (the expert's config.json): the student learns a
+    skill on the rows where its teacher has it, and a pipeline need not repeat every expert's range."""
+    if "difficulty_range" in cfg.env:
+        return cfg
+    ranges = dict(cfg.env.get("difficulty_ranges") or {})
+    for a, e in zip(inputs, experts):
+        trained = trained_on(Path(a.path))
+        for t in e.spec["terrains"]:
+            if t in terrains and t in trained:
+                ranges.setdefault(t, list(trained[t]))
+    if not ranges:
+        return cfg
+    return cfg.model_copy(update={"env": {**cfg.env, "difficulty_ranges": ranges}})
+
+
 def deterministic_envs(cfg: DistillConfig, num_envs: int, device: str = "cpu") -> torch.Tensor | None:
     """A fixed, seeded share of the envs that act without noise (None for none), the same on every device."""
     k = round(cfg.deterministic_fraction * num_envs)
@@ -74,6 +92,7 @@ class DistillStage(Stage):
         inputs = expert_inputs(ctx)
         experts = read_experts(inputs)
         terrains = world_terrains(cfg, experts)
+        cfg = teacher_ranges(cfg, inputs, experts, terrains)
         start = student_start(ctx.inputs, "distill", required=False)
         start_ckpt = start_info = None
         if start is not None:

@@ -1,5 +1,6 @@
 """What a policy's artifact records of its training: its curves (curves.csv, one row per iteration), the terrains and
-difficulty ranges its stage trained on, and the note on an expert that scores 0 % on its own terrain.
+difficulty ranges its stage trained on (`stages.artifacts.trained_on`), and the note on an expert that scores 0 % on
+its own terrain.
 
 The evaluate stage writes those notes under its matrix, so this module is part of the evaluation's source (its
 cache key); the report's drawing code is not.
@@ -8,11 +9,11 @@ cache key); the report's drawing code is not.
 from __future__ import annotations
 
 import csv
-import json
 import math
 from pathlib import Path
 from typing import Callable
 
+from stages.artifacts import trained_on
 from stages.evaluate.table import SuccessMatrix
 
 
@@ -35,18 +36,6 @@ def read_curves(path: Path) -> dict[str, list[float]]:
 
 def terrain_success(curves: dict[str, list[float]]) -> dict[str, list[float]]:
     return {k.removeprefix("success_"): v for k, v in curves.items() if k.startswith("success_")}
-
-
-def trained_on(d: Path) -> dict[str, tuple[float, float]]:
-    """Terrain -> difficulty range a policy trained on (its stage config)."""
-    try:
-        stage = json.loads((d / "config.json").read_text())["stage"]
-    except (OSError, ValueError, KeyError):
-        return {}
-    env = stage.get("env", {}) or {}
-    default = tuple(env.get("difficulty_range", (0.0, 1.0)))
-    ranges = env.get("difficulty_ranges", {}) or {}
-    return {t: tuple(ranges.get(t, default)) for t in (stage.get("terrains") or {})}
 
 
 def zero_notes(matrix: SuccessMatrix, labels: dict[str, tuple[str, Path]], difficulty: Callable[[str], float]
