@@ -19,6 +19,8 @@ class RewardConfig(FrozenModel):
     weights: dict[str, float] = Field(default_factory=lambda: dict(PAPER_REWARDS))
     scale_by_dt: bool = True  # legged_gym convention: a weight is per second of simulated time
     tracking_window_s: float = 1.0  # the 1{t* < 1} of Table 2
+    # the 0.5 of Table 2's `track_position`, 1 - 0.5 |r - r*|: steeper, standing 0.3 m from the target earns less
+    track_position_slope: float = Field(0.5, gt=0)
     feet_force_threshold: float = 700.0
     dont_wait_speed: float = 0.2
     # Table 2 charges standing still everywhere, at the target too, where `stand_at_target` asks the robot to stand.

@@ -78,7 +78,7 @@ def _in_window(x: RewardInputs) -> np.ndarray:
 
 @term(10.0)
 def track_position(x: RewardInputs) -> np.ndarray:
-    return _in_window(x) * (1.0 - 0.5 * _distance(x))
+    return _in_window(x) * (1.0 - x.cfg.track_position_slope * _distance(x))
 
 
 @term(5.0)

@@ -41,6 +41,8 @@ def test_tracking_only_in_the_last_second():
     x = _inputs()  # 1 m from the target, t* = 0.5
     assert rewards.track_position(x) == pytest.approx([0.5])
     assert rewards.track_position(_inputs(time_left=np.array([1.5]))) == pytest.approx([0.0])
+    steep = _inputs(state=_state(base_pos=np.array([[1.0, 2.7, 0.5]])), cfg=RewardConfig(track_position_slope=1.5))
+    assert rewards.track_position(steep) == pytest.approx([1 - 1.5 * 0.3])  # 0.3 m from the target
     h = _inputs(heading=np.array([0.4]), target_heading=np.array([-0.4]))
     assert rewards.track_heading(h) == pytest.approx([1 - 0.5 * 0.8])
     wrapped = _inputs(heading=np.array([3.1]), target_heading=np.array([-3.1]))  # 0.083 rad apart, not 6.2

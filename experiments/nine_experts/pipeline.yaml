@@ -121,3 +121,37 @@ stages:
     kind: expert
     config: {terrains: {beams: 1.0}, iterations: 500, env: {difficulty_ranges: {beams: [0.0, 0.3]}}}
     inputs: {init_from: "${stones_start}"}
+  # low_wall2 succeeds on the 0.10 m wall (73-86 %) and not on the 0.16 m one (difficulty 0.1: 2-3 %), and every
+  # small-std continuation of it on [0, 0.15] ended walking past the goal (small_std.yaml): its own recipe for 300
+  # more iterations on [0, 0.1], the rows next to the one it has. Measured (docs/results.md, 64 roll-outs a cell):
+  # 52-64 / 55 / 53-58 % at difficulty 0 / 0.05 / 0.1 against low_wall2's 73-83 / 33 / 0-5 %; committed as
+  # lt_expert_low_wall9
+  low_wall2_start: {kind: import, config: {path: ../../checkpoints/lt_expert_low_wall2}}
+  expert_low_wall9:
+    kind: expert
+    config: {terrains: {low_wall: 1.0}, iterations: 300, init_from_std: null,
+             env: {difficulty_ranges: {low_wall: [0.0, 0.1]}}}
+    inputs: {init_from: "${low_wall2_start}"}
+  # low_wall9 stands still 0.3-0.45 m from the target in 31 / 50 % of its roll-outs at difficulty 0 / 0.1
+  # (scripts/episode_ends.py), climb down's old habit: climb_down11's cure (the position and heading rewards over
+  # the last 2 s, stand_at_target at a fifth), 300 more iterations on the same rows. Measured: 44 / 38 % at 0 / 0.1
+  expert_low_wall10:
+    kind: expert
+    config: {terrains: {low_wall: 1.0}, iterations: 300, init_from_std: null,
+             env: {difficulty_ranges: {low_wall: [0.0, 0.1]},
+                   rewards: {weights: {stand_at_target: -0.1}, tracking_window_s: 2.0}}}
+    inputs: {init_from: "${expert_low_wall9}"}
+  low_wall9_start: {kind: import, config: {path: ../../checkpoints/lt_expert_low_wall9}}
+  # and from low_wall9: 200 more iterations of its recipe, and the same with the position reward three times as
+  # steep (1 - 1.5 d: 0.48 of the full reward at 0.35 m where Table 2's 1 - 0.5 d pays 0.83). Measured at
+  # 0 / 0.05 / 0.1: low_wall11 30 / 23 / 11 %, low_wall12 36 / 28 / 16 %: both below low_wall9, neither committed
+  expert_low_wall11:
+    kind: expert
+    config: {terrains: {low_wall: 1.0}, iterations: 200, init_from_std: null,
+             env: {difficulty_ranges: {low_wall: [0.0, 0.1]}}}
+    inputs: {init_from: "${low_wall9_start}"}
+  expert_low_wall12:
+    kind: expert
+    config: {terrains: {low_wall: 1.0}, iterations: 200, init_from_std: null,
+             env: {difficulty_ranges: {low_wall: [0.0, 0.1]}, rewards: {track_position_slope: 1.5}}}
+    inputs: {init_from: "${low_wall9_start}"}
