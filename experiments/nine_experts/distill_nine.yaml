@@ -69,13 +69,23 @@ stages:
   distill_nine_scratch:
     kind: distill
     threads: 1  # its roll-out is serial: a second thread gave ~nothing
-    inputs:
+    inputs: &scratch_inputs
       experts: ["${walk}", "${climb}", "${climb_down11}", "${jump}", "${tables}", "${rock_pile}", "${low_wall}",
                 "${beams}", "${stones}"]
-    config:
+    config: &scratch_config
       terrains: {walk: 1.0, climb: 1.0, climb_down: 1.0, jump: 1.0, tables: 1.0, rock_pile: 1.0, low_wall: 1.0,
                  beams: 1.0, stepping_stones: 1.0}
       num_envs: 126  # 14 a terrain
       iterations: 400
       checkpoint_every: 25
       distill: {learning_rate: 5.0e-4}
+
+  # The same for 500 iterations (~2 h at one thread beside expert trainings):
+  #   PARKOUR_HOME=/tmp/nine9 parkour pipeline run experiments/nine_experts/distill_nine.yaml --stage distill_nine_long
+  # Measured (docs/results.md, 64 roll-outs a cell): below the 400-iteration run on climb down 23 %, tables 25,
+  # walk 5, rock pile 2; beams 12, climb 0. Not committed.
+  distill_nine_long:
+    kind: distill
+    threads: 1
+    inputs: *scratch_inputs
+    config: {<<: *scratch_config, iterations: 500}
