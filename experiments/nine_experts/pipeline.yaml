@@ -132,6 +132,7 @@ stages:
     config: {terrains: {low_wall: 1.0}, iterations: 300, init_from_std: null,
              env: {difficulty_ranges: {low_wall: [0.0, 0.1]}}}
     inputs: {init_from: "${low_wall2_start}"}
+  low_wall9_start: {kind: import, config: {path: ../../checkpoints/lt_expert_low_wall9}}
   # low_wall9 stands still 0.3-0.45 m from the target in 31 / 50 % of its roll-outs at difficulty 0 / 0.1
   # (scripts/episode_ends.py), climb down's old habit: climb_down11's cure (the position and heading rewards over
   # the last 2 s, stand_at_target at a fifth), 300 more iterations on the same rows. Measured: 44 / 38 % at 0 / 0.1
@@ -140,8 +141,7 @@ stages:
     config: {terrains: {low_wall: 1.0}, iterations: 300, init_from_std: null,
              env: {difficulty_ranges: {low_wall: [0.0, 0.1]},
                    rewards: {weights: {stand_at_target: -0.1}, tracking_window_s: 2.0}}}
-    inputs: {init_from: "${expert_low_wall9}"}
-  low_wall9_start: {kind: import, config: {path: ../../checkpoints/lt_expert_low_wall9}}
+    inputs: {init_from: "${low_wall9_start}"}  # ran from the cached expert_low_wall9, the same files
   # and from low_wall9: 200 more iterations of its recipe, and the same with the position reward three times as
   # steep (1 - 1.5 d: 0.48 of the full reward at 0.35 m where Table 2's 1 - 0.5 d pays 0.83). Measured at
   # 0 / 0.05 / 0.1: low_wall11 30 / 23 / 11 %, low_wall12 36 / 28 / 16 %: both below low_wall9, neither committed

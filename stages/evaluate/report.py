@@ -14,11 +14,12 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Callable
 
+from stages.artifacts import trained_on
 from stages.evaluate.report_compare import Comparison
 from stages.evaluate.report_html import data_uri, esc, lineage_html, matrix_html, page
 from stages.evaluate.report_media import Episode, plot_curves, watch
 from stages.evaluate.table import SuccessMatrix
-from stages.evaluate.trained import read_curves, trained_on, zero_notes
+from stages.evaluate.trained import read_curves, zero_notes
 
 
 @dataclass(frozen=True)
