@@ -22,7 +22,7 @@ terrain_difficulty:
 terrains: [walk, climb, climb_down, jump, tables, rock_pile, low_wall, beams, stepping_stones, parkour_line, scan,
            rubble, arranged_rocks, gap_climb, climb_down_stones]
 policies:  # column groups in Table 3's order: the nine experts, foundation students, fine-tuned students
-  expert: [lt_expert_walk_tuned, lt_expert_climb, lt_expert_climb_down11, lt_expert_jump6, lt_expert_tables2,
-           lt_expert_rock_pile5, lt_expert_low_wall2, lt_expert_beams3, lt_expert_stones3]
+  expert: [lt_expert_walk_window_fixed, lt_expert_climb, lt_expert_climb_down11, lt_expert_jump6, lt_expert_tables2,
+           lt_expert_rock_pile5, lt_expert_low_wall13, lt_expert_beams3, lt_expert_stones5]
   foundation: [lt_distill_walk, lt_distill6_det]
   finetuned: [lt_finetune_std10]

@@ -30,15 +30,15 @@ defaults:
     terrain_difficulty: {climb: 0.1, jump: 0.1, stepping_stones: 0.0, tables: 0.15, parkour_line: 0.1}
 
 stages:
-  expert_walk: {kind: import, config: {path: ../checkpoints/lt_expert_walk_tuned}}
+  expert_walk: {kind: import, config: {path: ../checkpoints/lt_expert_walk_window_fixed}}
   expert_climb: {kind: import, config: {path: ../checkpoints/lt_expert_climb}}
   expert_jump: {kind: import, config: {path: ../checkpoints/lt_expert_jump6}}
-  expert_stones: {kind: import, config: {path: ../checkpoints/lt_expert_stones3}}
+  expert_stones: {kind: import, config: {path: ../checkpoints/lt_expert_stones5}}
   # teachers only: `make results` evaluates them (checkpoints/matrix.yaml)
   expert_climb_down: {kind: import, config: {path: ../checkpoints/lt_expert_climb_down11}}
   expert_tables: {kind: import, config: {path: ../checkpoints/lt_expert_tables2}}
   expert_rock_pile: {kind: import, config: {path: ../checkpoints/lt_expert_rock_pile5}}
-  expert_low_wall: {kind: import, config: {path: ../checkpoints/lt_expert_low_wall2}}
+  expert_low_wall: {kind: import, config: {path: ../checkpoints/lt_expert_low_wall13}}
   expert_beams: {kind: import, config: {path: ../checkpoints/lt_expert_beams3}}
   laptop_walk_student: {kind: import, config: {path: ../checkpoints/lt_distill_walk}}  # distilled from walk alone
   # distilled from walk, climb and jump with half of the envs acting with the student's mean

@@ -155,3 +155,41 @@ stages:
     config: {terrains: {low_wall: 1.0}, iterations: 200, init_from_std: null,
              env: {difficulty_ranges: {low_wall: [0.0, 0.1]}, rewards: {track_position_slope: 1.5}}}
     inputs: {init_from: "${low_wall9_start}"}
+  # low_wall9's training success swung between 0 and 65 % from one 25-iteration block to the next while the KL
+  # schedule took its rate as high as 8.6e-4: the same 300 iterations from it at two fixed rates, its std kept
+  expert_low_wall13:
+    kind: expert
+    config: {terrains: {low_wall: 1.0}, iterations: 300, init_from_std: null,
+             ppo: {schedule: fixed, learning_rate: 1.0e-4}, env: {difficulty_ranges: {low_wall: [0.0, 0.1]}}}
+    inputs: {init_from: "${low_wall9_start}"}
+  expert_low_wall14:
+    kind: expert
+    config: {terrains: {low_wall: 1.0}, iterations: 300, init_from_std: null,
+             ppo: {schedule: fixed, learning_rate: 3.0e-5}, env: {difficulty_ranges: {low_wall: [0.0, 0.1]}}}
+    inputs: {init_from: "${low_wall9_start}"}
+  # low_wall13 (1e-4) at 0 / 0.05 / 0.1: 80 / 72 / 55 %, low_wall14 (3e-5) 77 / 72 / 53 %, low_wall9 in the same
+  # calls 61 / 52 / 56 %: low_wall13 is committed (lt_expert_low_wall13). 300 more at 1e-4 from it: 75 / 66 / 70 %,
+  # low_wall13 83 / 83 / 69 % in the same calls; not committed
+  expert_low_wall15:
+    kind: expert
+    config: {terrains: {low_wall: 1.0}, iterations: 300, init_from_std: null,
+             ppo: {schedule: fixed, learning_rate: 1.0e-4}, env: {difficulty_ranges: {low_wall: [0.0, 0.1]}}}
+    inputs: {init_from: "${expert_low_wall13}"}
+  # stepping stones: lt_expert_stones3 at 65 (56-73) / 6 % at difficulty 0 / 0.1 (ranges.py, 128 roll-outs; 86-91 %
+  # at 0 on the fixed courses of its time): low_wall13's fixed 1e-4, and the same with the walk expert's cure for
+  # stopping short (the position and heading rewards over the last 2 s, stand_at_target at -0.1), on 0-0.1
+  stones3_start: {kind: import, config: {path: ../../checkpoints/lt_expert_stones3}}
+  expert_stones4:
+    kind: expert
+    config: {terrains: {stepping_stones: 1.0}, iterations: 300, init_from_std: null,
+             ppo: {schedule: fixed, learning_rate: 1.0e-4}, env: {difficulty_ranges: {stepping_stones: [0.0, 0.1]}}}
+    inputs: {init_from: "${stones3_start}"}
+  expert_stones5:
+    kind: expert
+    config: {terrains: {stepping_stones: 1.0}, iterations: 300, init_from_std: null,
+             ppo: {schedule: fixed, learning_rate: 1.0e-4},
+             env: {difficulty_ranges: {stepping_stones: [0.0, 0.1]},
+                   rewards: {weights: {stand_at_target: -0.1}, tracking_window_s: 2.0}}}
+    inputs: {init_from: "${stones3_start}"}
+  # at 0 / 0.1 (128 roll-outs, one call, ranges.py): stones3 67 / 9 %, stones4 75 / 30 %, stones5 77 / 27 %:
+  # stones5 is committed (lt_expert_stones5)

@@ -1,23 +1,28 @@
-"""The committed experts of this experiment against the walk expert on their own terrains, over their trained
-ranges: the difficulties at which they succeed. One `parkour evaluate` per terrain and difficulty holds every
-policy, so all of them run the same courses. Prints a Markdown table (success %, 95 % Wilson interval).
+"""The nine committed experts against the walk expert on their own terrains, at the ends of the ranges where they
+succeed. One `parkour evaluate` per terrain and difficulty holds every policy, so all of them run the same courses.
+Prints a Markdown table (success %, 95 % Wilson interval).
 
-    python experiments/nine_experts/ranges.py [EPISODES] [POLICY_DIR ...]   (default: 32)
+    python experiments/nine_experts/ranges.py [--episodes N] [--terrain T ...] [POLICY_DIR ...]   (default: 32, all)
 
 A POLICY_DIR (e.g. an uncommitted control arm, packed with `parkour registry pack`) joins the experts of the
 terrain it was trained on.
 """
+import argparse
 import json
 import subprocess
 import sys
 from pathlib import Path
 
-TERRAINS = {  # terrain: (its newest committed experts; the difficulties to judge them at)
-    "climb_down": (["lt_expert_climb_down3"], (0.0, 0.1, 0.2)),
-    "tables": (["lt_expert_tables2"], (0.0, 0.25, 0.45)),
-    "rock_pile": (["lt_expert_rock_pile2"], (0.0, 0.1, 0.2)),
-    "low_wall": (["lt_expert_low_wall2"], (0.0, 0.1, 0.2)),
-    "beams": (["lt_expert_beams2", "lt_expert_beams3"], (0.0, 0.1, 0.2)),
+TERRAINS = {  # terrain: (its committed experts, the matrix's first; the difficulties to judge them at)
+    "walk": (["lt_expert_walk_tuned", "lt_expert_walk_window_fixed"], (0.0, 0.15, 0.3)),
+    "climb": (["lt_expert_climb"], (0.0, 0.1)),
+    "climb_down": (["lt_expert_climb_down11"], (0.0, 0.1)),
+    "jump": (["lt_expert_jump6"], (0.0, 0.1)),
+    "tables": (["lt_expert_tables2"], (0.0, 0.25)),
+    "rock_pile": (["lt_expert_rock_pile5"], (0.0, 0.1)),
+    "low_wall": (["lt_expert_low_wall13", "lt_expert_low_wall2"], (0.0, 0.05, 0.1)),
+    "beams": (["lt_expert_beams3"], (0.1, 0.2)),
+    "stepping_stones": (["lt_expert_stones5", "lt_expert_stones3"], (0.0, 0.1)),
 }
 WALK = "checkpoints/lt_expert_walk_tuned"
 
@@ -33,21 +38,29 @@ def trained_terrain(policy_dir: str) -> str:
     return next(iter(terrains))
 
 
-def main(episodes: int, extra: list[str]) -> None:
+def main(episodes: int, terrains: list[str], extra: list[str]) -> None:
     extra_terrain = {d.rstrip("/"): trained_terrain(d) for d in extra}
     print("| terrain | difficulty | expert | expert, % | walk expert, % |\n|---|---:|---|---:|---:|")
-    for terrain, (experts, difficulties) in TERRAINS.items():
+    for terrain in terrains:
+        experts, difficulties = TERRAINS[terrain]
         refs = [f"checkpoints/{p}" for p in experts] + [d for d, t in extra_terrain.items() if t == terrain]
         for d in difficulties:
-            out = subprocess.run(["parkour", "evaluate", *refs, WALK, "--terrain", terrain, "--difficulty", str(d),
+            judged = refs if WALK in refs else [*refs, WALK]
+            out = subprocess.run(["parkour", "evaluate", *judged, "--terrain", terrain, "--difficulty", str(d),
                                   "--episodes", str(episodes), "--num-envs", str(episodes), "--json"],
                                  check=True, capture_output=True, text=True)
             rows = {r["policy"]: r for r in json.loads(out.stdout)}
-            for k, ref in enumerate(refs):
-                walk = pct(rows[Path(WALK).name]) if k == 0 else "″"
+            walk = "—" if WALK in refs else pct(rows[Path(WALK).name])  # on walk it is a row of its own
+            for ref in refs:
                 name = Path(ref).name
                 print(f"| `{terrain}` | {d:g} | `{name}` | {pct(rows[name])} | {walk} |", flush=True)
+                walk = walk if WALK in refs else "″"
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 32, sys.argv[2:])
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--episodes", type=int, default=32)
+    parser.add_argument("--terrain", action="append", choices=sorted(TERRAINS), help="default: all nine")
+    parser.add_argument("policy_dirs", nargs="*")
+    args = parser.parse_args()
+    main(args.episodes, args.terrain or list(TERRAINS), args.policy_dirs)
