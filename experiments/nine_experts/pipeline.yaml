@@ -193,3 +193,20 @@ stages:
     inputs: {init_from: "${stones3_start}"}
   # at 0 / 0.1 (128 roll-outs, one call, ranges.py): stones3 67 / 9 %, stones4 75 / 30 %, stones5 77 / 27 %:
   # stones5 is committed (lt_expert_stones5)
+  # rock pile: lt_expert_rock_pile5 at 78 / 34 % at 0 / 0.1 (ranges.py, 128 roll-outs), the walk expert 21 / 23 %:
+  # stones4's and stones5's recipes from it, on 0-0.1
+  rock_pile5_start: {kind: import, config: {path: ../../checkpoints/lt_expert_rock_pile5}}
+  expert_rock_pile6:
+    kind: expert
+    config: {terrains: {rock_pile: 1.0}, iterations: 300, init_from_std: null,
+             ppo: {schedule: fixed, learning_rate: 1.0e-4}, env: {difficulty_ranges: {rock_pile: [0.0, 0.1]}}}
+    inputs: {init_from: "${rock_pile5_start}"}
+  expert_rock_pile7:
+    kind: expert
+    config: {terrains: {rock_pile: 1.0}, iterations: 300, init_from_std: null,
+             ppo: {schedule: fixed, learning_rate: 1.0e-4},
+             env: {difficulty_ranges: {rock_pile: [0.0, 0.1]},
+                   rewards: {weights: {stand_at_target: -0.1}, tracking_window_s: 2.0}}}
+    inputs: {init_from: "${rock_pile5_start}"}
+  # one call (ranges.py, 128 roll-outs) at 0 / 0.1: rock_pile6 80 / 52 %, rock_pile7 77 / 33 %, rock_pile5 80 / 41 %,
+  # the walk expert 19 / 29 %: neither committed
