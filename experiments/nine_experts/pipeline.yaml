@@ -210,3 +210,18 @@ stages:
     inputs: {init_from: "${rock_pile5_start}"}
   # one call (ranges.py, 128 roll-outs) at 0 / 0.1: rock_pile6 80 / 52 %, rock_pile7 77 / 33 %, rock_pile5 80 / 41 %,
   # the walk expert 19 / 29 %: neither committed
+  # stepping stones, 300 more of each recipe on from stones4 and stones5
+  expert_stones6:
+    kind: expert
+    config: {terrains: {stepping_stones: 1.0}, iterations: 300, init_from_std: null,
+             ppo: {schedule: fixed, learning_rate: 1.0e-4},
+             env: {difficulty_ranges: {stepping_stones: [0.0, 0.1]},
+                   rewards: {weights: {stand_at_target: -0.1}, tracking_window_s: 2.0}}}
+    inputs: {init_from: "${expert_stones5}"}
+  expert_stones7:
+    kind: expert
+    config: {terrains: {stepping_stones: 1.0}, iterations: 300, init_from_std: null,
+             ppo: {schedule: fixed, learning_rate: 1.0e-4}, env: {difficulty_ranges: {stepping_stones: [0.0, 0.1]}}}
+    inputs: {init_from: "${expert_stones4}"}
+  # one call (ranges.py, 128 roll-outs) at 0 / 0.1: stones7 89 / 21 % (committed as lt_expert_stones7), stones6
+  # 73 / 27 %, stones5 77 / 29 %, stones3 66 / 7 %
