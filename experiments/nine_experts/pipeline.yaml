@@ -140,7 +140,7 @@ stages:
     kind: expert
     config: {terrains: {low_wall: 1.0}, iterations: 300, init_from_std: null,
              env: {difficulty_ranges: {low_wall: [0.0, 0.1]},
-                   rewards: {weights: {stand_at_target: -0.1}, tracking_window_s: 2.0}}}
+                   rewards: &window {weights: {stand_at_target: -0.1}, tracking_window_s: 2.0}}}
     inputs: {init_from: "${low_wall9_start}"}  # ran from the cached expert_low_wall9, the same files
   # and from low_wall9: 200 more iterations of its recipe, and the same with the position reward three times as
   # steep (1 - 1.5 d: 0.48 of the full reward at 0.35 m where Table 2's 1 - 0.5 d pays 0.83). Measured at
@@ -160,7 +160,7 @@ stages:
   expert_low_wall13:
     kind: expert
     config: {terrains: {low_wall: 1.0}, iterations: 300, init_from_std: null,
-             ppo: {schedule: fixed, learning_rate: 1.0e-4}, env: {difficulty_ranges: {low_wall: [0.0, 0.1]}}}
+             ppo: &fixed_rate {schedule: fixed, learning_rate: 1.0e-4}, env: {difficulty_ranges: {low_wall: [0.0, 0.1]}}}
     inputs: {init_from: "${low_wall9_start}"}
   expert_low_wall14:
     kind: expert
@@ -173,7 +173,7 @@ stages:
   expert_low_wall15:
     kind: expert
     config: {terrains: {low_wall: 1.0}, iterations: 300, init_from_std: null,
-             ppo: {schedule: fixed, learning_rate: 1.0e-4}, env: {difficulty_ranges: {low_wall: [0.0, 0.1]}}}
+             ppo: *fixed_rate, env: {difficulty_ranges: {low_wall: [0.0, 0.1]}}}
     inputs: {init_from: "${expert_low_wall13}"}
   # stepping stones: lt_expert_stones3 at 65 (56-73) / 6 % at difficulty 0 / 0.1 (ranges.py, 128 roll-outs; 86-91 %
   # at 0 on the fixed courses of its time): low_wall13's fixed 1e-4, and the same with the walk expert's cure for
@@ -182,14 +182,14 @@ stages:
   expert_stones4:
     kind: expert
     config: {terrains: {stepping_stones: 1.0}, iterations: 300, init_from_std: null,
-             ppo: {schedule: fixed, learning_rate: 1.0e-4}, env: {difficulty_ranges: {stepping_stones: [0.0, 0.1]}}}
+             ppo: *fixed_rate, env: {difficulty_ranges: {stepping_stones: [0.0, 0.1]}}}
     inputs: {init_from: "${stones3_start}"}
   expert_stones5:
     kind: expert
     config: {terrains: {stepping_stones: 1.0}, iterations: 300, init_from_std: null,
-             ppo: {schedule: fixed, learning_rate: 1.0e-4},
+             ppo: *fixed_rate,
              env: {difficulty_ranges: {stepping_stones: [0.0, 0.1]},
-                   rewards: {weights: {stand_at_target: -0.1}, tracking_window_s: 2.0}}}
+                   rewards: *window}}
     inputs: {init_from: "${stones3_start}"}
   # at 0 / 0.1 (128 roll-outs, one call, ranges.py): stones3 67 / 9 %, stones4 75 / 30 %, stones5 77 / 27 %:
   # stones5 is committed (lt_expert_stones5)
@@ -199,14 +199,14 @@ stages:
   expert_rock_pile6:
     kind: expert
     config: {terrains: {rock_pile: 1.0}, iterations: 300, init_from_std: null,
-             ppo: {schedule: fixed, learning_rate: 1.0e-4}, env: {difficulty_ranges: {rock_pile: [0.0, 0.1]}}}
+             ppo: *fixed_rate, env: {difficulty_ranges: {rock_pile: [0.0, 0.1]}}}
     inputs: {init_from: "${rock_pile5_start}"}
   expert_rock_pile7:
     kind: expert
     config: {terrains: {rock_pile: 1.0}, iterations: 300, init_from_std: null,
-             ppo: {schedule: fixed, learning_rate: 1.0e-4},
+             ppo: *fixed_rate,
              env: {difficulty_ranges: {rock_pile: [0.0, 0.1]},
-                   rewards: {weights: {stand_at_target: -0.1}, tracking_window_s: 2.0}}}
+                   rewards: *window}}
     inputs: {init_from: "${rock_pile5_start}"}
   # one call (ranges.py, 128 roll-outs) at 0 / 0.1: rock_pile6 80 / 52 %, rock_pile7 77 / 33 %, rock_pile5 80 / 41 %,
   # the walk expert 19 / 29 %: neither committed
@@ -214,14 +214,14 @@ stages:
   expert_stones6:
     kind: expert
     config: {terrains: {stepping_stones: 1.0}, iterations: 300, init_from_std: null,
-             ppo: {schedule: fixed, learning_rate: 1.0e-4},
+             ppo: *fixed_rate,
              env: {difficulty_ranges: {stepping_stones: [0.0, 0.1]},
-                   rewards: {weights: {stand_at_target: -0.1}, tracking_window_s: 2.0}}}
+                   rewards: *window}}
     inputs: {init_from: "${expert_stones5}"}
   expert_stones7:
     kind: expert
     config: {terrains: {stepping_stones: 1.0}, iterations: 300, init_from_std: null,
-             ppo: {schedule: fixed, learning_rate: 1.0e-4}, env: {difficulty_ranges: {stepping_stones: [0.0, 0.1]}}}
+             ppo: *fixed_rate, env: {difficulty_ranges: {stepping_stones: [0.0, 0.1]}}}
     inputs: {init_from: "${expert_stones4}"}
   # one call (ranges.py, 128 roll-outs) at 0 / 0.1: stones7 89 / 21 % (committed as lt_expert_stones7), stones6
   # 73 / 27 %, stones5 77 / 29 %, stones3 66 / 7 %
