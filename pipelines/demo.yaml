@@ -33,11 +33,11 @@ stages:
   expert_walk: {kind: import, config: {path: ../checkpoints/lt_expert_walk_window_fixed}}
   expert_climb: {kind: import, config: {path: ../checkpoints/lt_expert_climb}}
   expert_jump: {kind: import, config: {path: ../checkpoints/lt_expert_jump6}}
-  expert_stones: {kind: import, config: {path: ../checkpoints/lt_expert_stones5}}
+  expert_stones: {kind: import, config: {path: ../checkpoints/lt_expert_stones7}}
   # teachers only: `make results` evaluates them (checkpoints/matrix.yaml)
   expert_climb_down: {kind: import, config: {path: ../checkpoints/lt_expert_climb_down11}}
   expert_tables: {kind: import, config: {path: ../checkpoints/lt_expert_tables2}}
-  expert_rock_pile: {kind: import, config: {path: ../checkpoints/lt_expert_rock_pile5}}
+  expert_rock_pile: {kind: import, config: {path: ../checkpoints/lt_expert_rock_pile9}}
   expert_low_wall: {kind: import, config: {path: ../checkpoints/lt_expert_low_wall13}}
   expert_beams: {kind: import, config: {path: ../checkpoints/lt_expert_beams3}}
   laptop_walk_student: {kind: import, config: {path: ../checkpoints/lt_distill_walk}}  # distilled from walk alone

@@ -225,3 +225,17 @@ stages:
     inputs: {init_from: "${expert_stones4}"}
   # one call (ranges.py, 128 roll-outs) at 0 / 0.1: stones7 89 / 21 % (committed as lt_expert_stones7), stones6
   # 73 / 27 %, stones5 77 / 29 %, stones3 66 / 7 %
+  # rock pile: 300 more from rock_pile6 (stones7's road: 600 at a fixed 1e-4 in all), and the same at 3e-5.
+  # One call (ranges.py, 128 roll-outs) at 0 / 0.1: rock_pile9 89 / 64 %, rock_pile8 83 / 54, rock_pile6 91 / 62,
+  # rock_pile5 84 / 45, the walk expert 20 / 24 %; 256 at seed 1: rock_pile9 91 / 64, rock_pile6 90 / 52,
+  # rock_pile5 77 / 46: rock_pile9 is committed (lt_expert_rock_pile9)
+  expert_rock_pile8:
+    kind: expert
+    config: {terrains: {rock_pile: 1.0}, iterations: 300, init_from_std: null,
+             ppo: *fixed_rate, env: {difficulty_ranges: {rock_pile: [0.0, 0.1]}}}
+    inputs: {init_from: "${expert_rock_pile6}"}
+  expert_rock_pile9:
+    kind: expert
+    config: {terrains: {rock_pile: 1.0}, iterations: 300, init_from_std: null,
+             ppo: {schedule: fixed, learning_rate: 3.0e-5}, env: {difficulty_ranges: {rock_pile: [0.0, 0.1]}}}
+    inputs: {init_from: "${expert_rock_pile6}"}
