@@ -90,3 +90,21 @@ def test_every_roll_out_of_a_cell_runs_on_a_course_of_its_own():
     assert plan.distinct([2, 2, 2]) == 6 and plan.distinct([1, 1, 1]) == 3
     many = CoursePlan(np.full((2, 3), 4), 10, 10)  # 6 tiles x 4 lanes: 24 courses
     assert many.distinct([3] * 10) == 24 and many.distinct([2] * 10) == 20
+
+
+def test_alone_makes_a_policys_rates_independent_of_its_neighbours():
+    """`--alone`: the walk expert's row is the same whether the climb expert is evaluated beside it or not (without
+    the flag the two share a simulation and its slice draws other noise)."""
+    from orchestrator.cli import app
+
+    def rows(*refs: Path) -> dict:
+        res = CliRunner().invoke(app, ["evaluate", *map(str, refs), "--terrain", "walk", "--difficulty", "0.3",
+                                       "--episodes", "6", "--num-envs", "6", "--alone", "--json"])
+        assert res.exit_code == 0, res.output
+        return {r["policy"]: r for r in json.loads(res.stdout)}
+
+    climb = WALK_EXPERT.parent / "lt_expert_climb"
+    alone, beside = rows(WALK_EXPERT), rows(WALK_EXPERT, climb)
+    assert set(beside) == {WALK_EXPERT.name, climb.name}
+    for key in ("success_rate", "episodes", "distinct_courses"):
+        assert alone[WALK_EXPERT.name][key] == beside[WALK_EXPERT.name][key]

@@ -74,6 +74,9 @@ def evaluate_cmd(refs: list[str] = typer.Argument(..., help="Policies: name@v3, 
                                                "the policies' (their training config)."),
                  sampled: bool = typer.Option(False, "--sampled", help="Draw actions from the policies' Gaussians "
                                               "(seeded) instead of taking the mean."),
+                 alone: bool = typer.Option(False, "--alone", help="Each policy in a turn of its own on the same "
+                                            "envs and seed, so its rates do not depend on the policies beside it "
+                                            "(slower: no shared simulation steps)."),
                  as_json: bool = typer.Option(False, "--json", help="One object per policy and terrain.")) -> None:
     """Success rate of each policy on each terrain (not registered; use a pipeline's evaluate stage for that)."""
     from pydantic import ValidationError
@@ -87,7 +90,8 @@ def evaluate_cmd(refs: list[str] = typer.Argument(..., help="Policies: name@v3, 
     try:
         cfg = EvaluateConfig(terrains=list(terrain), difficulty=difficulty, episodes=episodes, num_envs=num_envs,
                              tiles=tiles, seed=seed, env={**trained_env([i.path for i in inputs]), **_overrides(env)},
-                             actions="sampled" if sampled else "mean")
+                             actions="sampled" if sampled else "mean",
+                             **({"max_envs": min(num_envs, episodes)} if alone else {}))
     except ValidationError as e:
         err = e.errors()[0]
         fail(f"evaluate: {'.'.join(map(str, err['loc'])) or 'config'}: {err['msg']}")
