@@ -38,7 +38,7 @@ stages:
   expert_climb_down: {kind: import, config: {path: ../checkpoints/lt_expert_climb_down11}}
   expert_tables: {kind: import, config: {path: ../checkpoints/lt_expert_tables2}}
   expert_rock_pile: {kind: import, config: {path: ../checkpoints/lt_expert_rock_pile9}}
-  expert_low_wall: {kind: import, config: {path: ../checkpoints/lt_expert_low_wall13}}
+  expert_low_wall: {kind: import, config: {path: ../checkpoints/lt_expert_low_wall16}}
   expert_beams: {kind: import, config: {path: ../checkpoints/lt_expert_beams3}}
   laptop_walk_student: {kind: import, config: {path: ../checkpoints/lt_distill_walk}}  # distilled from walk alone
   # distilled from walk, climb and jump with half of the envs acting with the student's mean

@@ -239,3 +239,20 @@ stages:
     config: {terrains: {rock_pile: 1.0}, iterations: 300, init_from_std: null,
              ppo: {schedule: fixed, learning_rate: 3.0e-5}, env: {difficulty_ranges: {rock_pile: [0.0, 0.1]}}}
     inputs: {init_from: "${expert_rock_pile6}"}
+  # the low wall and climb down on from the matrix's experts: rock_pile9's last step (300 at a fixed 3e-5) for the
+  # low wall; the fixed 1e-4 with climb_down11's own rewards for climb down (it trained at 1e-5 and std 0.08).
+  # ranges.py (128 roll-outs, one call a terrain) at 0 / 0.05 / 0.1: low_wall16 88 / 83 / 77 %, low_wall13
+  # 78 / 73 / 66 %; at 0 / 0.05, 256 roll-outs, seed 1, --alone: 83 / 82 against 82 / 74 %: low_wall16 is committed
+  # (lt_expert_low_wall16). climb_down12 47 / 66 % at 0 / 0.1 against climb_down11's 73 / 77 %: not committed
+  low_wall13_start: {kind: import, config: {path: ../../checkpoints/lt_expert_low_wall13}}
+  climb_down11_start: {kind: import, config: {path: ../../checkpoints/lt_expert_climb_down11}}
+  expert_low_wall16:
+    kind: expert
+    config: {terrains: {low_wall: 1.0}, iterations: 300, init_from_std: null,
+             ppo: {schedule: fixed, learning_rate: 3.0e-5}, env: {difficulty_ranges: {low_wall: [0.0, 0.1]}}}
+    inputs: {init_from: "${low_wall13_start}"}
+  expert_climb_down12:
+    kind: expert
+    config: {terrains: {climb_down: 1.0}, iterations: 300, init_from_std: null,
+             ppo: *fixed_rate, env: {difficulty_ranges: {climb_down: [0.0, 0.3]}, rewards: *window}}
+    inputs: {init_from: "${climb_down11_start}"}

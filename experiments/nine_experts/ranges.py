@@ -20,7 +20,7 @@ TERRAINS = {  # terrain: (its committed experts, the matrix's first; the difficu
     "jump": (["lt_expert_jump6"], (0.0, 0.1)),
     "tables": (["lt_expert_tables2"], (0.0, 0.25)),
     "rock_pile": (["lt_expert_rock_pile9", "lt_expert_rock_pile5"], (0.0, 0.1)),
-    "low_wall": (["lt_expert_low_wall13", "lt_expert_low_wall2"], (0.0, 0.05, 0.1)),
+    "low_wall": (["lt_expert_low_wall16", "lt_expert_low_wall13"], (0.0, 0.05, 0.1)),
     "beams": (["lt_expert_beams3"], (0.1, 0.2)),
     "stepping_stones": (["lt_expert_stones7", "lt_expert_stones5"], (0.0, 0.1)),
 }

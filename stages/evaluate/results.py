@@ -146,5 +146,5 @@ def evaluate_config(spec: MatrixSpec, **extra: Any):
     from stages.evaluate.policy import trained_env
 
     return EvaluateConfig(terrains=spec.terrains, difficulty=spec.difficulty,
-                          terrain_difficulty=spec.terrain_difficulty, episodes=spec.episodes, num_envs=spec.episodes, max_envs=spec.episodes,
-                          env=trained_env(spec.dirs), **extra)
+                          terrain_difficulty=spec.terrain_difficulty, episodes=spec.episodes, num_envs=spec.episodes,
+                          max_envs=spec.episodes, env=trained_env(spec.dirs), **extra)
