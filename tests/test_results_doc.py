@@ -34,6 +34,12 @@ def test_the_committed_spec_names_committed_checkpoints():
     assert all((d / "policy.pt").is_file() for d in spec.dirs)
 
 
+def test_the_results_page_marks_both_ends_of_its_generated_matrix():
+    """Without the end marker `make results` would take the prose under the matrix for its own."""
+    page = (CHECKPOINTS.parent / "docs" / "results.md").read_text()
+    assert page.count(START) == 1 and page.count(END) == 1 and page.index(START) < page.index(END)
+
+
 def test_a_bad_spec_is_one_line_naming_file_and_field(tmp_path):
     bad = tmp_path / "matrix.yaml"
     bad.write_text(yaml.safe_dump({"policies": {"expert": ["nope"]}, "terrains": ["walk"], "episodes": 4}))
