@@ -50,11 +50,11 @@ def main(episodes: int, terrains: list[str], extra: list[str]) -> None:
                                   "--episodes", str(episodes), "--num-envs", str(episodes), "--json"],
                                  check=True, capture_output=True, text=True)
             rows = {r["policy"]: r for r in json.loads(out.stdout)}
-            walk = "—" if WALK in refs else pct(rows[Path(WALK).name])  # on walk it is a row of its own
-            for ref in refs:
+            # on walk the walk expert is a row of its own; elsewhere its cell is given once per row group
+            walk = ["—"] * len(refs) if WALK in refs else [pct(rows[Path(WALK).name])] + ["″"] * (len(refs) - 1)
+            for ref, walk_cell in zip(refs, walk):
                 name = Path(ref).name
-                print(f"| `{terrain}` | {d:g} | `{name}` | {pct(rows[name])} | {walk} |", flush=True)
-                walk = walk if WALK in refs else "″"
+                print(f"| `{terrain}` | {d:g} | `{name}` | {pct(rows[name])} | {walk_cell} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -56,9 +56,9 @@ stages:
     inputs: {init_from: "${walk_start}"}
   expert_walk_window_fixed:
     kind: expert
-    config: {terrains: {walk: 1.0}, ppo: {schedule: fixed, learning_rate: 1.0e-4}}
+    config: {terrains: {walk: 1.0}, ppo: &fixed_rate {schedule: fixed, learning_rate: 1.0e-4}}
     inputs: {init_from: "${walk_start}"}
   expert_walk_window_fixed2:
     kind: expert
-    config: {terrains: {walk: 1.0}, ppo: {schedule: fixed, learning_rate: 1.0e-4}}
+    config: {terrains: {walk: 1.0}, ppo: *fixed_rate}
     inputs: {init_from: "${expert_walk_window}"}

@@ -90,11 +90,12 @@ def evaluate_cmd(refs: list[str] = typer.Argument(..., help="Policies: name@v3, 
     try:
         cfg = EvaluateConfig(terrains=list(terrain), difficulty=difficulty, episodes=episodes, num_envs=num_envs,
                              tiles=tiles, seed=seed, env={**trained_env([i.path for i in inputs]), **_overrides(env)},
-                             actions="sampled" if sampled else "mean",
-                             **({"max_envs": min(num_envs, episodes)} if alone else {}))
+                             actions="sampled" if sampled else "mean")
     except ValidationError as e:
         err = e.errors()[0]
         fail(f"evaluate: {'.'.join(map(str, err['loc'])) or 'config'}: {err['msg']}")
+    if alone:  # one policy's slice per simulation: each policy takes a turn of its own
+        cfg = cfg.model_copy(update={"max_envs": cfg.envs_per_policy})
     with tempfile.TemporaryDirectory(prefix="parkour-eval-") as wd:
         ctx = _echo_context(Path(wd), {"policies": inputs}, 1, "evaluate")
         try:
