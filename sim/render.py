@@ -95,15 +95,20 @@ def contact_sheet(frames: list[np.ndarray], columns: int = 4) -> np.ndarray:
     return sheet
 
 
+def ffmpeg_exe() -> str:
+    """The ffmpeg that encodes H.264: imageio-ffmpeg's bundled build (a pip dependency, with libx264), so a fresh
+    machine needs nothing from apt; `IMAGEIO_FFMPEG_EXE` points it at another."""
+    import imageio_ffmpeg
+
+    return imageio_ffmpeg.get_ffmpeg_exe()
+
+
 def write_video(frames: list[np.ndarray], path: str, fps: float) -> None:
-    """H.264 in MP4 (yuv420p, the index up front): what browsers play. Encoded by the system's `ffmpeg` (Debian's
-    has libx264; the encoders in OpenCV's wheel write MPEG-4 part 2, which browsers do not play)."""
-    import shutil
+    """H.264 in MP4 (yuv420p, the index up front): what browsers play (the encoders in OpenCV's wheel write MPEG-4
+    part 2, which browsers do not play)."""
     import subprocess
 
-    exe = shutil.which("ffmpeg")
-    if exe is None:
-        raise RuntimeError(f"{path}: H.264 needs ffmpeg (apt-get install ffmpeg); or write a .png contact sheet")
+    exe = ffmpeg_exe()
     h, w, _ = frames[0].shape
     cmd = [exe, "-v", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{w}x{h}", "-r", f"{fps:g}",
            "-i", "-", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2",  # yuv420p needs even sides

@@ -17,8 +17,8 @@ from tests.test_stage_evaluate import tiny_expert, tiny_student
 
 CHROMIUM = shutil.which("chromium")
 CHECKPOINTS = Path(__file__).resolve().parents[1] / "checkpoints"
-needs_chromium = pytest.mark.skipif(CHROMIUM is None, reason="headless Chromium (apt-get install chromium; .ci/run "
-                                    "installs it)")
+needs_chromium = pytest.mark.skipif(CHROMIUM is None, reason="needs headless Chromium, not on PATH "
+                                    "(apt-get install chromium; .ci/run installs it and runs these)")
 
 
 def chromium(page: Path, *args: str) -> subprocess.CompletedProcess:

@@ -52,12 +52,23 @@ def test_contact_sheet_rows_and_the_mp4_reads_back(tmp_path):
     assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == 6 and cap.get(cv2.CAP_PROP_FPS) == 25.0
     ok, last = cap.read()
     assert ok and last.shape == (64, 64, 3)
-    # H.264 with 4:2:0 chroma: what a browser's <video> plays (OpenCV's own mp4v is MPEG-4 part 2, which none do)
+    # H.264 with 4:2:0 chroma: what a browser's <video> plays (OpenCV's own mp4v is MPEG-4 part 2, which none do);
+    # the stream line of `ffmpeg -i` names both (the bundled ffmpeg ships no ffprobe)
+    import re
     import subprocess
 
-    probe = subprocess.run(["ffprobe", "-v", "error", "-select_streams", "v:0", "-show_entries",
-                            "stream=codec_name,pix_fmt", "-of", "csv=p=0", str(video)], capture_output=True, text=True)
-    assert probe.stdout.strip() == "h264,yuv420p"
+    from sim.render import ffmpeg_exe
+
+    probe = subprocess.run([ffmpeg_exe(), "-hide_banner", "-i", str(video)], capture_output=True, text=True)
+    assert re.search(r"Video: h264\b.*\byuv420p", probe.stderr), probe.stderr
+
+
+def test_videos_need_no_system_ffmpeg(tmp_path, monkeypatch):
+    monkeypatch.setenv("PATH", str(tmp_path))  # nothing on PATH: the encoder comes from the pip package
+    monkeypatch.delenv("IMAGEIO_FFMPEG_EXE", raising=False)
+    video = tmp_path / "y.mp4"
+    write_video([np.full((32, 32, 3), 50 * k, np.uint8) for k in range(3)], str(video), fps=10.0)
+    assert video.stat().st_size > 100
 
 
 def test_cli_video_follows_one_episode_to_its_end(expert_dir, tmp_path):

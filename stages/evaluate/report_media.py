@@ -1,5 +1,5 @@
 """Pictures for the report: training curves (per-terrain success, units on the axes), one episode of each policy
-(an H.264 video, or a contact sheet when ffmpeg is missing) and what a depth student saw."""
+(an H.264 video and a contact sheet) and what a depth student saw."""
 
 from __future__ import annotations
 
@@ -108,10 +108,8 @@ def depth_strip(depth: list[tuple[float, np.ndarray]], png: Path, title: str, ma
 
 def watch(policy_dir: Path, name: str, terrain: str, difficulty: float, out: Path, *, max_seconds: float = 8.0,
           size: tuple[int, int] = (320, 240), say=None) -> Episode:
-    """Render one episode of the policy on `terrain` (the evaluation's env) into `out`: an H.264 video when ffmpeg
-    is installed, a contact sheet always, the depth images for a student."""
-    import shutil
-
+    """Render one episode of the policy on `terrain` (the evaluation's env) into `out`: an H.264 video, a contact
+    sheet, the depth images for a student."""
     import cv2
 
     from sim.render import contact_sheet, write_video
@@ -124,9 +122,8 @@ def watch(policy_dir: Path, name: str, terrain: str, difficulty: float, out: Pat
     ep.sheet = out / f"sheet_{name}.jpg"
     cv2.imwrite(str(ep.sheet), contact_sheet([rec.frames[k] for k in picks], 4)[:, :, ::-1],
                 [cv2.IMWRITE_JPEG_QUALITY, 80])
-    if shutil.which("ffmpeg"):
-        ep.video = out / f"video_{name}.mp4"
-        write_video(rec.frames, str(ep.video), rec.fps)
+    ep.video = out / f"video_{name}.mp4"
+    write_video(rec.frames, str(ep.video), rec.fps)
     if rec.depth:
         ep.depth = out / f"depth_{name}.png"
         depth_strip(rec.depth, ep.depth, f"{name}: what its depth cameras saw ({terrain} @ {difficulty:g})")
