@@ -335,12 +335,45 @@ def test_demo_starts_from_committed_checkpoints_of_at_most_5_mb():
     assert {"distill", "finetune", "evaluate"} <= set(kinds)
 
 
+def retired_checkpoints() -> dict[str, str]:
+    """experiments/README.md's table of checkpoints that left the tree: name -> the commit that last held it."""
+    import re
+
+    index = (EXPERIMENTS / "README.md").read_text().split("## Retired checkpoints", 1)[1]
+    return dict(re.findall(r"^\| `(\w+)` \|.*\| `([0-9a-f]{7,40})` \|$", index, re.M))
+
+
 @pytest.mark.parametrize("path", sorted(EXPERIMENTS.glob("*/pipeline.yaml")), ids=lambda p: p.parent.name)
 def test_experiment_pipelines_still_load(path):
-    """The pipelines that made the committed checkpoints keep loading from experiments/: their imports resolve."""
+    """The pipelines that made the committed checkpoints keep loading from experiments/: their imports resolve, or
+    one names a retired checkpoint, which experiments/README.md lists with the commit to restore it from."""
+    import yaml
+
+    stages = yaml.safe_load(path.read_text())["stages"].values()
+    imported = [(path.parent / s["config"]["path"]).resolve() for s in stages if s.get("kind") == "import"]
+    missing = sorted({p.name for p in imported if not p.exists()})
+    if missing:
+        assert set(missing) <= set(retired_checkpoints()), missing
+        with pytest.raises(PipelineError, match="|".join(missing)):
+            load_pipeline(path)
+        return
     p = load_pipeline(path)
     for st in (p.stages[s] for s in p.order if p.stages[s].kind == "import"):
         assert Path(st.config.path).parent == ROOT / "checkpoints", (st.id, st.config.path)
+
+
+def test_retired_checkpoints_are_gone_and_their_commit_holds_them():
+    import subprocess
+
+    retired = retired_checkpoints()
+    assert len(retired) >= 17
+    for name, commit in retired.items():
+        assert not (ROOT / "checkpoints" / name).exists(), name
+    name, commit = sorted(retired.items())[0]
+    git = ["git", "-C", str(ROOT), "cat-file", "-e"]
+    if subprocess.run([*git, f"{commit}^{{commit}}"], capture_output=True).returncode:
+        pytest.skip(f"commit {commit} is not in this clone's history (a shallow clone or a source archive)")
+    assert subprocess.run([*git, f"{commit}:checkpoints/{name}/lineage.json"]).returncode == 0, (name, commit)
 
 
 def test_every_committed_checkpoint_is_indexed_in_experiments_readme():

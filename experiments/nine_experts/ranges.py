@@ -43,7 +43,10 @@ def main(episodes: int, terrains: list[str], extra: list[str]) -> None:
     print("| terrain | difficulty | expert | expert, % | walk expert, % |\n|---|---:|---|---:|---:|")
     for terrain in terrains:
         experts, difficulties = TERRAINS[terrain]
-        refs = [f"checkpoints/{p}" for p in experts] + [d for d, t in extra_terrain.items() if t == terrain]
+        committed = [f"checkpoints/{p}" for p in experts]
+        for gone in (d for d in committed if not Path(d).is_dir()):  # retired: experiments/README.md restores it
+            print(f"ranges.py: {gone} is not in the tree (retired; see experiments/README.md)", file=sys.stderr)
+        refs = [d for d in committed if Path(d).is_dir()] + [d for d, t in extra_terrain.items() if t == terrain]
         for d in difficulties:
             judged = refs if WALK in refs else [*refs, WALK]
             out = subprocess.run(["parkour", "evaluate", *judged, "--terrain", terrain, "--difficulty", str(d),
