@@ -97,3 +97,58 @@ def test_registry_refs_missing_or_of_the_wrong_kind_stop_run_before_any_work(tmp
         assert f"{path}:{line}: stages.tune.inputs.start:" in result.output and words in result.output
         after = sorted(p.relative_to(store_home) for p in store_home.rglob("*") if "locks" not in p.parts)
         assert after == before  # `first` did not run: nothing trained, registered or left in work/
+
+
+def _laughs(levels: int = 9) -> str:
+    """The "billion laughs": each anchor a list of nine aliases to the one before, 9^levels strings in ~600 bytes."""
+    rows = ['a0: &a0 ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]']
+    rows += [f"a{i}: &a{i} [{', '.join([f'*a{i - 1}'] * 9)}]" for i in range(1, levels + 1)]
+    return "\n".join(rows) + "\nstages:\n  walk: {kind: expert}\n"
+
+
+# (what is wrong, the file's bytes, words the one-line error must hold)
+UNREADABLE = [
+    ("random bytes", bytes(range(128, 256)) * 3, "not a UTF-8 text file"),
+    ("an alias bomb", _laughs().encode(), "aliases expand to more than"),
+    ("a recursive alias", b"stages: &s {walk: {kind: expert, config: {x: *s}}}\n", "recursive YAML alias"),
+    ("nesting too deep", b"stages: " + b"[" * 5000 + b"]" * 5000 + b"\n", "nested too deeply"),
+    ("block nesting too deep", "stages:\n" + "".join(f"{' ' * i}k{i}:\n" for i in range(1, 500)), "nested too deeply"),
+    ("an integer of 5000 digits", b"stages: {walk: {kind: expert, config: {num_envs: " + b"9" * 5000 + b"}}}\n",
+     "YAML value error"),
+    ("a file of 2 MB", b"# " + b"x" * (2 << 20) + b"\nstages: {}\n", "a pipeline file is at most"),
+]
+
+
+@pytest.mark.parametrize("what,content,words", UNREADABLE, ids=[u[0] for u in UNREADABLE])
+def test_a_file_that_is_no_pipeline_is_one_line_within_a_second(tmp_path, parkour_home, what, content, words):
+    import time
+
+    path = tmp_path / "bad.yaml"
+    path.write_bytes(content if isinstance(content, bytes) else content.encode())
+    start = time.perf_counter()
+    with pytest.raises(PipelineError, match=words):
+        load_pipeline(path)
+    assert time.perf_counter() - start < 1.0  # the bomb expanded took minutes; the CLI's imports are not timed here
+    result = CliRunner().invoke(app, ["pipeline", "plan", str(path)], env={"PARKOUR_HOME": str(parkour_home)})
+    assert result.exit_code == 2 and result.output.count("\n") == 1, result.output
+    assert result.output.startswith(f"error: {path}") and words in result.output and "Traceback" not in result.output
+    assert not parkour_home.exists()
+
+
+# (kind, the field, a value three zeros past its bound)
+TOO_LARGE = [("expert", "num_envs", 100_000_000_000), ("expert", "iterations", 10 ** 9),
+             ("expert", "eval_episodes", 10 ** 8), ("distill", "num_envs", 10 ** 8), ("finetune", "iterations", 10 ** 9),
+             ("evaluate", "episodes", 10 ** 8), ("evaluate", "max_envs", 10 ** 8)]
+
+
+@pytest.mark.parametrize("kind,name,value", TOO_LARGE, ids=[f"{k}.{n}" for k, n, _ in TOO_LARGE])
+def test_sizes_past_their_bound_are_refused_and_the_bound_says_why(tmp_path, parkour_home, kind, name, value):
+    from stages.base import config_class
+
+    path = tmp_path / "big.yaml"
+    path.write_text(f"stages:\n  big:\n    kind: {kind}\n    config:\n      {name}: {value}\n"
+                    + ("      terrains: [walk]\n" if kind == "evaluate" else ""))
+    with pytest.raises(PipelineError) as err:
+        load_pipeline(path)
+    assert str(err.value).startswith(f"{path}:5: stages.big.config.{name}: Input should be less than or equal to")
+    assert "at most" in config_class(kind).model_fields[name].description  # the reason sits in the field's description

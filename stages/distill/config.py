@@ -9,6 +9,7 @@ from pydantic import Field, model_validator
 from sim.config import EnvConfig
 from sim.layout import EXPERT_OBS
 from stages.base import StageConfig
+from stages.limits import ITERATIONS_BOUND, MAX_ITERATIONS, MAX_NUM_ENVS, NUM_ENVS_BOUND
 from stages.rl_config import TERRAIN_GROUP, DistillSettings, StudentSettings, student_env_obs
 from stages.settings import env_config
 
@@ -22,8 +23,8 @@ class DistillConfig(StageConfig):
 
     terrains: dict[str, float] | None = Field(
         None, description="terrain mix of the world; default: every expert's terrains, equal fractions")
-    num_envs: int = Field(256, ge=1)
-    iterations: int = Field(1000, ge=1)
+    num_envs: int = Field(256, ge=1, le=MAX_NUM_ENVS, description=NUM_ENVS_BOUND)
+    iterations: int = Field(1000, ge=1, le=MAX_ITERATIONS, description=ITERATIONS_BOUND)
     action_noise_std: float = Field(0.2, gt=0, description="sigma of the noise on the student's actions")
     deterministic_fraction: float = Field(
         0.0, ge=0.0, lt=1.0, description="share of envs (a fixed seeded draw) where the student acts with its mean, "

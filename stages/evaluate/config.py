@@ -8,6 +8,7 @@ from pydantic import Field, field_validator, model_validator
 
 from sim.config import PAPER_REWARDS, EnvConfig
 from stages.base import StageConfig
+from stages.limits import EPISODES_BOUND, MAX_EPISODES, MAX_NUM_ENVS, NUM_ENVS_BOUND
 from stages.evaluate.courses import default_tiles, grid_shape
 from stages.settings import env_config
 
@@ -22,15 +23,17 @@ class EvaluateConfig(StageConfig):
     # terrains trained on a narrower range (laptop-scale experts) are judged at the top of it; it may name terrains
     # a stage does not evaluate, so a pipeline's defaults can hold every terrain's
     terrain_difficulty: dict[str, Annotated[float, Field(ge=0.0, le=1.0)]] = Field(default_factory=dict)
-    episodes: int = Field(1000, ge=1, description="roll-outs per (policy, terrain)")
+    episodes: int = Field(1000, ge=1, le=MAX_EPISODES, description="roll-outs per (policy, terrain); " + EPISODES_BOUND)
     # Each tile is one random draw of its terrain (the walk course runs stairs-first or ramp-first, stones and gaps
     # move): every roll-out runs on a course of its own (stages.evaluate.courses), from min(episodes, 100) tiles
     tiles: int | None = Field(None, ge=1, description="tiles of each terrain at its difficulty the roll-outs' "
                               "courses are drawn from (default min(episodes, 100))")
-    num_envs: int = Field(64, ge=1, description="envs per policy (capped at `episodes`): its slice of a shared env")
-    max_envs: int = Field(1024, ge=1, description="most envs in one simulation; policies that read the same "
-                          "observations share one, in turns when their slices do not fit together; = num_envs: one "
-                          "policy per turn, cells independent of the other policies (stages.evaluate.runner)")
+    num_envs: int = Field(64, ge=1, le=MAX_NUM_ENVS, description="envs per policy (capped at `episodes`): its slice "
+                          "of a shared env; " + NUM_ENVS_BOUND)
+    max_envs: int = Field(1024, ge=1, le=MAX_NUM_ENVS, description="most envs in one simulation; policies that read "
+                          "the same observations share one, in turns when their slices do not fit together; = "
+                          "num_envs: one policy per turn, cells independent of the other policies "
+                          "(stages.evaluate.runner); " + NUM_ENVS_BOUND)
     workers: int = Field(2, ge=1, description="simulations stepped at once (threads sharing the stage's cores)")
     env: dict[str, Any] = Field(default_factory=dict, description="EnvConfig overrides (noise, terminations, ...)")
     # the paper's success rates are of the deterministic policy; "sampled" draws from its Gaussian instead (seeded),

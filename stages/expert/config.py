@@ -9,6 +9,7 @@ from pydantic import Field, field_validator, model_validator
 from sim.config import EnvConfig
 from sim.layout import CRITIC_OBS, EXPERT_OBS
 from stages.base import StageConfig
+from stages.limits import EPISODES_BOUND, ITERATIONS_BOUND, MAX_EPISODES, MAX_ITERATIONS, MAX_NUM_ENVS, NUM_ENVS_BOUND
 from stages.settings import PPOSettings, env_config
 
 EXPERT_ENV_OBS = tuple(dict.fromkeys(EXPERT_OBS + CRITIC_OBS + ("terrain_id",)))
@@ -21,12 +22,13 @@ class ExpertConfig(StageConfig):
     REPLACED = ("terrains",)
 
     terrains: dict[str, float] = Field(default_factory=lambda: {"walk": 1.0})
-    num_envs: int = Field(256, ge=1)
-    iterations: int = Field(300, ge=1)
+    num_envs: int = Field(256, ge=1, le=MAX_NUM_ENVS, description=NUM_ENVS_BOUND)
+    iterations: int = Field(300, ge=1, le=MAX_ITERATIONS, description=ITERATIONS_BOUND)
     checkpoint_every: int = Field(10, ge=1)
     ppo: PPOSettings = Field(default_factory=PPOSettings)
     env: dict[str, Any] = Field(default_factory=dict, description="EnvConfig overrides (rows, rewards, ...)")
-    eval_episodes: int = Field(64, ge=0, description="final success per difficulty row, episodes per row")
+    eval_episodes: int = Field(64, ge=0, le=MAX_EPISODES, description="final success per difficulty row, "
+                               "episodes per row; " + EPISODES_BOUND)
     # A policy trained with a large std can come to rely on its noise (the laptop walk expert: 94 % success with
     # sampled actions, 0 % with the mean); starting from a smaller one trains the gait the mean will execute.
     init_from_std: float | None = Field(None, gt=0, description="action std after loading `init_from` (default: "

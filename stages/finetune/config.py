@@ -9,6 +9,7 @@ from pydantic import Field, field_validator, model_validator
 from sim.config import EnvConfig
 from sim.layout import CRITIC_OBS, STUDENT_OBS
 from stages.base import StageConfig
+from stages.limits import ITERATIONS_BOUND, MAX_ITERATIONS, MAX_NUM_ENVS, NUM_ENVS_BOUND
 from stages.rl_config import TERRAIN_GROUP, FinetuneSettings
 from stages.settings import PPOSettings, env_config
 
@@ -24,9 +25,11 @@ class FinetuneConfig(StageConfig):
 
     terrains: dict[str, float] = Field(default_factory=lambda: {"walk": 1.0},
                                        description="terrain mix, e.g. the previous terrains plus a new one at 0.03")
-    num_envs: int = Field(256, ge=1)
-    critic_warmup_iterations: int = Field(_DEFAULT.warmup_iterations, ge=0)
-    iterations: int = Field(1500, ge=0, description="PPO iterations after the warm-up (0: warm-up only)")
+    num_envs: int = Field(256, ge=1, le=MAX_NUM_ENVS, description=NUM_ENVS_BOUND)
+    critic_warmup_iterations: int = Field(_DEFAULT.warmup_iterations, ge=0, le=MAX_ITERATIONS,
+                                          description=ITERATIONS_BOUND)
+    iterations: int = Field(1500, ge=0, le=MAX_ITERATIONS, description="PPO iterations after the warm-up (0: "
+                            "warm-up only); " + ITERATIONS_BOUND)
     learning_rate: float = Field(_DEFAULT.ppo.learning_rate, gt=0, description="fixed; 10x below expert training")
     init_std: float = Field(_DEFAULT.ppo.init_std, gt=0, description="replaces the loaded action std")
     warmup_learning_rate: float = Field(_DEFAULT.warmup_learning_rate, gt=0)

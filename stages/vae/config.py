@@ -6,6 +6,7 @@ from pydantic import Field
 
 from sim.config import FrozenModel
 from stages.hierarchical.config import HighLevelConfig
+from stages.limits import ITERATIONS_BOUND, MAX_ITERATIONS
 
 
 class MotionVAESettings(FrozenModel):
@@ -13,7 +14,8 @@ class MotionVAESettings(FrozenModel):
 
     latent_dim: int = Field(16, ge=1)
     hidden_dims: tuple[int, ...] = (256, 128)
-    iterations: int = Field(100, ge=1, description="collect-and-update rounds on the experts' roll-outs")
+    iterations: int = Field(100, ge=1, le=MAX_ITERATIONS, description="collect-and-update rounds on the experts' "
+                            "roll-outs; " + ITERATIONS_BOUND)
     num_steps_per_env: int = Field(24, ge=1)
     updates_per_iteration: int = Field(20, ge=1)
     batch_size: int = Field(1024, ge=1)
