@@ -93,8 +93,9 @@ def test_a_reward_term_is_one_entry():
     assert config.PAPER_REWARDS is rewards.PAPER_REWARDS  # the config reads the entries, no copy of its own
     assert config.RewardConfig().weights == rewards.PAPER_REWARDS
     assert {n: w for n, w in rewards.PAPER_REWARDS.items() if n in TABLE_2} == TABLE_2
-    assert {n for n, w in rewards.PAPER_REWARDS.items() if n not in TABLE_2} == set(rewards.EXPLORATION)
-    assert all(rewards.PAPER_REWARDS[n] == 0.0 for n in rewards.EXPLORATION)  # not in Table 2: off by default
+    beyond_table_2 = {n for n in rewards.PAPER_REWARDS if n not in TABLE_2}  # exploration terms, a user's own
+    assert set(rewards.EXPLORATION) <= beyond_table_2
+    assert all(rewards.PAPER_REWARDS[n] == 0.0 for n in beyond_table_2)  # not in Table 2: off by default
     for name, entry in rewards.REGISTRY.items():
         assert rewards.TERMS[name] is entry.func is getattr(rewards, name)
     # every public function of one step's inputs is a registered term
