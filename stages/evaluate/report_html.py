@@ -18,6 +18,8 @@ td.c small{color:#333}table.lineage td,table.lineage th{text-align:left}tr.sep t
 .note{color:#555;font-size:13px}.warn{background:#fff4d6;border-left:4px solid #e0a000;padding:4px 8px;margin:4px 0}
 .policy{display:inline-block;vertical-align:top;margin:0 18px 18px 0}
 img,video{max-width:100%}
+/* a matrix of many policies is wider than the page: it scrolls in its box, and a long policy name wraps */
+.wide{overflow-x:auto;max-width:100%}table.matrix th{font-size:12px;max-width:9em;overflow-wrap:anywhere}
 """
 
 
@@ -62,7 +64,7 @@ def matrix_html(matrix: SuccessMatrix) -> str:
                              f"<br><small>{100 * lo:.0f}–{100 * hi:.0f}</small></td>")
             cls = ' class=sep' if gi and ti == 0 else ""
             rows.append(f"<tr{cls}><td class=t>{esc(t)}</td>{''.join(cells)}</tr>")
-    return "<table>" + "".join(rows) + "</table>"
+    return "<div class=wide><table class=matrix>" + "".join(rows) + "</table></div>"
 
 
 def lineage_html(policies: list[dict]) -> str:
