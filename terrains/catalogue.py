@@ -50,8 +50,9 @@ BUILTINS: dict[str, Builtin] = {
     "stepping_stones": Builtin(sparse.stepping_stones, sparse.SteppingStonesConfig, "expert"),
     "parkour_line": Builtin(parkour_line.parkour_line, parkour_line.ParkourLineConfig, "finetune",
                             ("terrains.obstacles",)),
-    "scan": Builtin(scan.scan, scan.ScanConfig, "finetune", ("terrains.rubble",)),
+    "scan": Builtin(scan.scan, scan.ScanConfig, "finetune", ("terrains.rubble", "terrains.scanset")),
     "rubble": Builtin(scan.rubble, scan.RubbleTerrainConfig, "finetune", ("terrains.rubble",)),
+    "scan_test": Builtin(scan.scan_test, scan.ScanTestConfig, "unseen", ("terrains.rubble", "terrains.scanset")),
     "arranged_rocks": Builtin(rocks.arranged_rocks, rocks.ArrangedRocksConfig, "unseen"),
     "gap_climb": Builtin(combos.gap_climb, combos.GapClimbConfig, "unseen"),
     "climb_down_stones": Builtin(combos.climb_down_stones, combos.ClimbDownStonesConfig, "unseen"),
@@ -200,9 +201,10 @@ def terrain_fingerprint(name: str) -> str:
 
 
 def register_user_terrain(name: str, *, mesh: Path | None = None, spec: Path | None = None, scale: float = 1.0,
-                          up: str = "z") -> TerrainInfo:
+                          up: str = "z", force: bool = False) -> TerrainInfo:
     """Add (or replace) a user terrain from a mesh file (scale/up as in `load_scan`) or a spec YAML; validated
-    before anything is written. Mesh files are copied into the store so the catalogue does not depend on them."""
+    before anything is written (a mesh by `scan.check_mesh`: its up axis, `force` keeping an `up` it disagrees
+    with, and its ground). Mesh files are copied into the store so the catalogue does not depend on them."""
     if (mesh is None) == (spec is None):
         raise ValueError("register_user_terrain: give exactly one of mesh= or spec=")
     if not _NAME.match(name):
@@ -212,7 +214,7 @@ def register_user_terrain(name: str, *, mesh: Path | None = None, spec: Path | N
     home = terrains_home()
     if mesh is not None:
         mesh = Path(mesh)
-        scan.load_mesh(mesh, scale, up)  # ScanError naming the file if it is not a usable mesh
+        scan.check_mesh(mesh, scale, up, force)  # ScanError naming the file if it is not a usable mesh
         doc = {"generator": "scan", "params": {"path": f"{name}{mesh.suffix.lower()}", "scale": scale, "up": up}}
         source = mesh
     else:
@@ -221,7 +223,7 @@ def register_user_terrain(name: str, *, mesh: Path | None = None, spec: Path | N
         doc = {"generator": parsed.generator, "params": dict(parsed.params)}
         source = Path(cfg.path) if getattr(cfg, "path", None) else None
         if source is not None:
-            scan.load_mesh(source, cfg.scale, cfg.up)
+            scan.check_mesh(source, cfg.scale, cfg.up, force)
             doc["params"]["path"] = f"{name}{source.suffix.lower()}"
     home.mkdir(parents=True, exist_ok=True)
     if source is not None and source.resolve() != (home / doc["params"]["path"]).resolve():

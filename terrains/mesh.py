@@ -170,11 +170,13 @@ def top_surface(tile: Tile, overhangs: bool = False) -> np.ndarray:
 _UNITS = ((100.0, "millimetres", 0.001), (10.0, "centimetres", 0.01))  # span in tiles above which, unit, --scale
 
 
-def mesh_checks(vertices: np.ndarray, scale: float, up: str, tile_size: float) -> tuple[list[str], list[str]]:
+def mesh_checks(vertices: np.ndarray, scale: float, up: str, tile_size: float,
+                extent_up: bool = True) -> tuple[list[str], list[str]]:
     """What a scan's extent says before it becomes a terrain: (problems that refuse it, hints). `vertices` are the
     file's, before `--up`/`--scale`. Hints name the `--scale` or `--up` that would fit: a span of hundreds of tiles
-    reads as centimetres or millimetres, an "up" extent far above the thinnest one as a Y-up export; a scan larger
-    than a tile is cropped to its centre."""
+    reads as centimetres or millimetres, an "up" extent far above the thinnest one (with `extent_up`: where the
+    face normals do not tell the up axis, terrains/orient.py) as a Y-up export; a scan larger than a tile is cropped
+    to its centre."""
     axes = "xyz"
     if not np.isfinite(scale) or scale <= 0:
         return [f"--scale must be > 0 (mesh units to metres), got {scale:g}"], []
@@ -182,13 +184,13 @@ def mesh_checks(vertices: np.ndarray, scale: float, up: str, tile_size: float) -
     if v.ndim != 2 or len(v) < 3 or not np.isfinite(v).all():
         return ["degenerate mesh: fewer than 3 finite vertices"], []
     extent = (v.max(0) - v.min(0)) * scale
-    k = axes.index(up)
+    k = axes.index(up.lstrip("-"))
     height, footprint = extent[k], np.delete(extent, k)
     if np.sort(extent)[1] <= 0:
         return [f"degenerate mesh: extent {' x '.join(f'{e:.3g}' for e in extent)} m (flat in two axes)"], []
     hints = []
     flattest = axes[int(np.argmin(extent))]
-    if flattest != up and height > 4 * extent.min():
+    if extent_up and flattest != up.lstrip("-") and height > 4 * extent.min():
         hints.append(f"with --up {up} the mesh stands {height:.3g} m tall on a {footprint[0]:.3g} x "
                      f"{footprint[1]:.3g} m footprint: its up axis looks like {flattest} (--up {flattest})")
     span = footprint.max()

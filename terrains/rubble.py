@@ -51,21 +51,19 @@ def _unit_shapes() -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.
     return (np.asarray(ico.vertices), np.asarray(ico.faces)), (np.asarray(cube.vertices), np.asarray(cube.faces))
 
 
-def _rotation(roll: float, pitch: float, yaw: float) -> np.ndarray:
+def rotation(roll: float, pitch: float, yaw: float) -> np.ndarray:
     import trimesh
 
     return trimesh.transformations.euler_matrix(roll, pitch, yaw, "sxyz")[:3, :3]
 
 
-def _box(extents, center) -> tuple[np.ndarray, np.ndarray]:
+def box_part(extents, center) -> tuple[np.ndarray, np.ndarray]:
     v, f = _unit_shapes()[1]
     return v * np.asarray(extents) + np.asarray(center), f
 
 
 def rubble_mesh(difficulty: float, rng: np.random.Generator, cfg: RubbleConfig | None = None) -> trimesh.Trimesh:
     """One scan-like mesh in the tile frame (z up, ground at z = 0), ~8 x 8 m."""
-    import trimesh
-
     d = check_difficulty(difficulty)
     cfg = cfg or RubbleConfig()
     height, size, tilt = (lerp(cfg.heap_height_range, d), lerp(cfg.chunk_size_range, d),
@@ -76,7 +74,7 @@ def rubble_mesh(difficulty: float, rng: np.random.Generator, cfg: RubbleConfig |
     (ico_v, ico_f), (cube_v, cube_f) = _unit_shapes()
     parts = [(np.array([[-g, -g, 0], [g, -g, 0], [g, g, 0], [-g, g, 0]], float), np.array([[0, 1, 2], [0, 2, 3]]))]
     count = int(np.ceil(cfg.coverage * (hi - lo) * cfg.ground_size / (np.pi * size**2)))
-    pile = _Pile(cfg.ground_size)
+    pile = Pile(cfg.ground_size)
     for _ in range(count):
         r = size * rng.uniform(0.6, 1.4)
         x = rng.uniform(lo + r, hi - r) if hi - lo > 2 * r else cx
@@ -84,10 +82,10 @@ def rubble_mesh(difficulty: float, rng: np.random.Generator, cfg: RubbleConfig |
         ridge = height * np.cos(0.5 * np.pi * (x - cx) / half)
         if rng.random() < cfg.slab_fraction:  # a concrete slab, tilted
             v = cube_v * (2 * r, r * rng.uniform(0.8, 1.6), rng.uniform(0.08, 0.15))
-            v, f = v @ _rotation(*rng.uniform(-tilt, tilt, 2), rng.uniform(0, np.pi)).T, cube_f
+            v, f = v @ rotation(*rng.uniform(-tilt, tilt, 2), rng.uniform(0, np.pi)).T, cube_f
         else:  # a lumpy boulder: a randomly scaled icosphere
             v = ico_v * radius_scale(rng, r) * rng.uniform(0.85, 1.15, (len(ico_v), 1))
-            v, f = v @ _rotation(0.0, 0.0, rng.uniform(0, np.pi)).T, ico_f
+            v, f = v @ rotation(0.0, 0.0, rng.uniform(0, np.pi)).T, ico_f
         # drop it onto the heap: it rests (sunk a little) on what is already there, never above the ridge
         lo_z, hi_z = v[:, 2].min(), v[:, 2].max()
         rest = min(pile.support(x, y, r), max(ridge - (hi_z - lo_z), 0.0))
@@ -98,8 +96,15 @@ def rubble_mesh(difficulty: float, rng: np.random.Generator, cfg: RubbleConfig |
     for y in lanes[: cfg.lintels]:  # a slab on two pillars: an overhang the hfield alone cannot hold
         c = cfg.lintel_clearance
         x = rng.uniform(-2.0, -1.8)  # at the foot of the heap, clear of the spawn patch
-        parts.append(_box((0.6, 1.2, 0.12), (x, y, c + 0.06)))
-        parts += [_box((0.1, 0.1, c), (x, y + dy, c / 2)) for dy in (-0.55, 0.55)]
+        parts.append(box_part((0.6, 1.2, 0.12), (x, y, c + 0.06)))
+        parts += [box_part((0.1, 0.1, c), (x, y + dy, c / 2)) for dy in (-0.55, 0.55)]
+    return join_parts(parts)
+
+
+def join_parts(parts: list[tuple[np.ndarray, np.ndarray]]) -> trimesh.Trimesh:
+    """One mesh of (vertices, faces) parts, left overlapping as a scan's skin is."""
+    import trimesh
+
     offsets = np.cumsum([0] + [len(v) for v, _ in parts[:-1]])
     return trimesh.Trimesh(vertices=np.concatenate([v for v, _ in parts]),
                            faces=np.concatenate([f + o for (_, f), o in zip(parts, offsets)]), process=False)
@@ -110,7 +115,7 @@ def radius_scale(rng: np.random.Generator, r: float) -> np.ndarray:
     return r * rng.uniform(0.6, 1.4, 3)
 
 
-class _Pile:
+class Pile:
     """Coarse (0.1 m) height raster of the heap so far, for resting each new chunk on the previous ones."""
 
     def __init__(self, size: float, cell: float = 0.1):

@@ -8,12 +8,13 @@ its edges faded to 0 so tiles join, and spawns/goals are put on the flattest pat
 
 `scan` terrain:
 
-| parameter | difficulty 0 | difficulty 1 | note                                                          |
-|-----------|--------------|--------------|---------------------------------------------------------------|
-| relief    | 0.5          | 1.0          | heights (and boxes) scaled about the ground                   |
-| source    | `path`       | `path`       | a mesh file; without one, slab-rich rubble with 2 lintels (rubble.py) |
+| parameter | difficulty 0 | difficulty 1 | note                                                                  |
+|-----------|--------------|--------------|-----------------------------------------------------------------------|
+| relief    | 0.5          | 1.0          | heights (and boxes) scaled about the ground                           |
+| source    | `path`       | `path`       | a mesh file; without one, the scan family's training part (scanset.py) |
 
-`rubble` terrain: the rubble mesh of terrains/rubble.py at that difficulty, through the same import path.
+`scan_test` terrain (unseen): the held-out test part of the scan family, through the same import path; no test mesh
+is ever a `scan` mesh. `rubble` terrain: the rubble mesh of terrains/rubble.py at that difficulty.
 """
 
 from __future__ import annotations
@@ -27,15 +28,22 @@ from pydantic import Field
 
 from terrains.base import Range, TerrainConfig, check_difficulty, finish, lerp
 from terrains.mesh import top_surface_raster
+from terrains.orient import find_up, ground_incline
 from terrains.rubble import RubbleConfig, rubble_mesh
+from terrains.scanset import Part, ScanFamilyConfig, draw
 from terrains.shapes import Canvas
 from terrains.tile import RESOLUTION, TILE_SIZE, Box, Tile
+from terrains.walk import WalkConfig
 
 if TYPE_CHECKING:
     import trimesh
 
 UpAxis = Literal["x", "y", "z", "-x", "-y", "-z"]
 MIN_OVERHANG_WIDTH = 0.3  # m: a cavity narrower than this (under rubble) stays solid
+_FACING_UP_COS = float(np.cos(np.radians(80)))  # a face within 80 degrees of up faces up
+_WALK = WalkConfig()
+# the steepest ground of the catalogue the robot stands on: walk's stairs at difficulty 1 (rise over tread)
+MAX_GROUND_INCLINE = float(max(_WALK.slope_range[1], np.arctan(_WALK.step_height_range[1] / _WALK.step_depth)))
 _AXES = {"x": (1, 0, 0), "y": (0, 1, 0), "z": (0, 0, 1), "-x": (-1, 0, 0), "-y": (0, -1, 0), "-z": (0, 0, -1)}
 
 
@@ -52,21 +60,24 @@ class ScanConfig(TerrainConfig):
     edge_taper: float = Field(0.3, ge=0)  # m over which heights fade to 0 at the tile edge
     max_boxes: int = Field(256, ge=0)
     strip: float = Field(1.6, gt=0)  # spawn / goal search strip length in x, from the tile edge + 0.4 m
-    rubble: RubbleConfig = RubbleConfig(lintels=2, slab_fraction=0.6)  # the mesh used when `path` is None
+    family: ScanFamilyConfig = Field(ScanFamilyConfig(), description="The meshes used when `path` is None: the "
+                                     "scan family, its training part for `scan`, its test part for `scan_test`.")
+
+
+class ScanTestConfig(ScanConfig):
+    path: None = Field(None, description="Always None: scan_test is the scan family's held-out part, not a file.")
 
 
 class RubbleTerrainConfig(ScanConfig):
     relief_range: Range = (1.0, 1.0)  # difficulty already shapes the rubble
-    rubble: RubbleConfig = RubbleConfig()
+    rubble: RubbleConfig = Field(RubbleConfig(), description="The rubble mesh of the `rubble` terrain.")
 
 
-def load_mesh(path: str | Path, scale: float = 1.0, up: str = "z") -> trimesh.Trimesh:
-    """Read, validate, orient (up -> +z) and scale a mesh file; any problem is a one-line ScanError naming the file."""
+def read_mesh(path: str | Path) -> trimesh.Trimesh:
+    """Read a mesh file as it is (its own frame and units); any problem is a one-line ScanError naming the file."""
     import trimesh
 
     path = Path(path)
-    if up not in _AXES:
-        raise ScanError(f"{path}: up axis must be one of {sorted(_AXES)}, got {up!r}")
     try:
         mesh = trimesh.load(str(path), force="mesh", process=False)
     except Exception as exc:  # trimesh raises many types for unreadable files
@@ -74,8 +85,23 @@ def load_mesh(path: str | Path, scale: float = 1.0, up: str = "z") -> trimesh.Tr
         raise ScanError(f"{path}: cannot read mesh ({reason})") from None
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
         raise ScanError(f"{path}: empty mesh (no triangles)")
-    if not np.all(np.isfinite(mesh.vertices)):
-        raise ScanError(f"{path}: degenerate mesh (non-finite vertex coordinates)")
+    bad = int((~np.isfinite(mesh.vertices)).any(axis=1).sum())
+    if bad:
+        raise ScanError(f"{path}: degenerate mesh ({bad} of {len(mesh.vertices)} vertices are NaN or infinite)")
+    return mesh.copy()
+
+
+def load_mesh(path: str | Path, scale: float = 1.0, up: str = "z") -> trimesh.Trimesh:
+    """Read, validate, orient (up -> +z) and scale a mesh file; any problem is a one-line ScanError naming the file."""
+    path = Path(path)
+    if up not in _AXES:
+        raise ScanError(f"{path}: up axis must be one of {sorted(_AXES)}, got {up!r}")
+    return _oriented(read_mesh(path), scale, up, path)
+
+
+def _oriented(mesh: trimesh.Trimesh, scale: float, up: str, path: Path) -> trimesh.Trimesh:
+    import trimesh
+
     mesh = mesh.copy()
     mesh.apply_transform(trimesh.geometry.align_vectors(_AXES[up], (0, 0, 1)))
     mesh.apply_scale(scale)
@@ -84,6 +110,35 @@ def load_mesh(path: str | Path, scale: float = 1.0, up: str = "z") -> trimesh.Tr
         raise ScanError(f"{path}: degenerate mesh (zero area or footprint {extent[0]:.3g} x {extent[1]:.3g} m "
                         f"after scale {scale} and up={up!r})")
     return mesh
+
+
+def check_mesh(path: str | Path, scale: float = 1.0, up: str = "z", force: bool = False) -> str:
+    """What `add-terrain` checks before a mesh becomes a terrain, beyond `load_mesh`: the up axis its geometry shows
+    (`--force` keeps a disagreeing `--up`), some face facing up, ground no steeper than the steepest terrain the
+    robot stands on. A one-line ScanError naming the file, or the note saying which axis was taken as up and why."""
+    path = Path(path)
+    if up not in _AXES:
+        raise ScanError(f"{path}: up axis must be one of {sorted(_AXES)}, got {up!r}")
+    raw = read_mesh(path)
+    found = find_up(raw.vertices, raw.faces)
+    if not force and not found.agrees(up):
+        raise ScanError(f"{path}: {found.refusal(up)}")
+    mesh = _oriented(raw, scale, up, path)
+    if not np.any(np.abs(mesh.face_normals[:, 2]) >= _FACING_UP_COS):
+        raise ScanError(f"{path}: no face facing up with --up {up} (every face is within "
+                        f"{90 - np.degrees(np.arccos(_FACING_UP_COS)):.0f} degrees of vertical)")
+    lo, hi = mesh.bounds
+    mesh.apply_translation((-(lo[0] + hi[0]) / 2, -(lo[1] + hi[1]) / 2, 0.0))
+    xs = np.arange(-TILE_SIZE / 2, TILE_SIZE / 2 + 1e-9, 0.1)
+    top = _raycast(mesh, xs, np.inf)[0]
+    if not np.isfinite(top).any():
+        raise ScanError(f"{path}: degenerate mesh (no upward-facing surface under the tile grid)")
+    incline = ground_incline(top, xs)
+    if incline > MAX_GROUND_INCLINE:
+        raise ScanError(f"{path}: its ground is inclined {np.degrees(incline):.0f} degrees with --up {up}, steeper "
+                        f"than any terrain the robot stands on ({np.degrees(MAX_GROUND_INCLINE):.0f} degrees, walk's "
+                        "steepest stairs)")
+    return found.note(up, forced=not found.agrees(up))
 
 
 def _opening(mask: np.ndarray, w: int) -> np.ndarray:
@@ -229,16 +284,30 @@ def scan(difficulty: float, rng: np.random.Generator, cfg: ScanConfig | None = N
     d = check_difficulty(difficulty)
     cfg = cfg or ScanConfig()
     if cfg.path is None:
-        raster = _mesh_raster(rubble_mesh(d, rng, cfg.rubble), cfg.min_clearance, name)
-    else:
-        p = Path(cfg.path)
-        try:
-            st = p.stat()
-        except OSError as exc:
-            raise ScanError(f"{p}: cannot read mesh ({exc.strerror})") from None
-        raster = _cached_raster(str(p), st.st_mtime_ns, st.st_size, cfg.scale, cfg.up, cfg.min_clearance)
+        return _family_tile("train", d, rng, cfg, name)
+    p = Path(cfg.path)
+    try:
+        st = p.stat()
+    except OSError as exc:
+        raise ScanError(f"{p}: cannot read mesh ({exc.strerror})") from None
+    raster = _cached_raster(str(p), st.st_mtime_ns, st.st_size, cfg.scale, cfg.up, cfg.min_clearance)
     return mesh_to_tile(raster, name, d, rng, cfg)
 
 
+def scan_test(difficulty: float, rng: np.random.Generator, cfg: ScanTestConfig | None = None) -> Tile:
+    """The held-out scans: a mesh of the scan family's test part (odd seeds), never one `scan` trains on."""
+    return _family_tile("test", check_difficulty(difficulty), rng, cfg or ScanTestConfig(), "scan_test")
+
+
+def _family_tile(part: Part, d: float, rng: np.random.Generator, cfg: ScanConfig, name: str) -> Tile:
+    _, _, mesh = draw(part, d, rng, cfg.family)
+    return mesh_to_tile(_mesh_raster(mesh, cfg.min_clearance, name), name, d, rng, cfg)
+
+
 def rubble(difficulty: float, rng: np.random.Generator, cfg: RubbleTerrainConfig | None = None) -> Tile:
-    return scan(difficulty, rng, cfg or RubbleTerrainConfig(), name="rubble")
+    cfg = cfg or RubbleTerrainConfig()
+    if cfg.path is not None:
+        return scan(difficulty, rng, cfg, name="rubble")
+    d = check_difficulty(difficulty)
+    return mesh_to_tile(_mesh_raster(rubble_mesh(d, rng, cfg.rubble), cfg.min_clearance, "rubble"), "rubble", d, rng,
+                        cfg)

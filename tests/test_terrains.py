@@ -214,7 +214,7 @@ def test_catalogue_lists_the_paper_sets():
     sets = {i.name: i.set for i in list_terrains()}
     assert all(sets[n] == "expert" for n in EXPERT)
     assert all(sets[n] == "finetune" for n in ("parkour_line", "scan", "rubble"))
-    assert all(sets[n] == "unseen" for n in ("arranged_rocks", "gap_climb", "climb_down_stones"))
+    assert all(sets[n] == "unseen" for n in ("scan_test", "arranged_rocks", "gap_climb", "climb_down_stones"))
     assert all(i.source == "builtin" for i in list_terrains() if i.set != "user")
 
 

@@ -51,7 +51,11 @@ def show_cmd(name: str = typer.Argument(..., help="Terrain name (see `parkour te
     typer.echo(str(out))
 
 
-def render_tile(tile, out: Path) -> None:
+def render_tile(tile, out: Path, note: str | None = None) -> None:
+    """The tile's top view and 3-D view as a PNG; `note` (e.g. which axis a scan was taken with as up, and why) is
+    written under them."""
+    import textwrap
+
     import matplotlib
 
     matplotlib.use("Agg")
@@ -90,7 +94,9 @@ def render_tile(tile, out: Path) -> None:
             title="3-D view (hfield + boxes)")
     ax3.set_box_aspect((1, 1, max(0.15, span / tile.size)))
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.06 if note else 0, 1, 1))
+    if note:
+        fig.text(0.01, 0.01, textwrap.fill(note, 180), fontsize=8, va="bottom")
     fig.savefig(out, dpi=110)
     plt.close(fig)
 
@@ -127,6 +133,35 @@ def _restore(home: Path, name: str, before: dict[Path, bytes]) -> None:
         p.write_bytes(data)
 
 
+def _check_mesh(mesh: Path, scale: float, up: str, force: bool) -> tuple[str, list[str]]:
+    """Units from the mesh's extent (warnings), then `scan.check_mesh`: (which axis is taken as up and why, the
+    warnings); a mesh that cannot become a terrain fails here, before anything is written."""
+    import typing
+
+    from terrains import scan
+    from terrains.mesh import mesh_checks
+    from terrains.orient import find_up
+    from terrains.tile import TILE_SIZE
+
+    if up not in typing.get_args(scan.UpAxis):
+        _fail(f"--up must be one of {', '.join(typing.get_args(scan.UpAxis))}, got {up!r}")
+    hints: list[str] = []
+    try:
+        raw = scan.read_mesh(mesh)  # unreadable, empty, NaN vertices
+        found = find_up(raw.vertices, raw.faces)
+        errors, hints = mesh_checks(raw.vertices, scale, up, TILE_SIZE, extent_up=found.axis is None)
+        if errors:
+            _fail(f"{mesh}: {errors[0]}")
+        for h in hints:
+            typer.echo(f"warning: {mesh}: {h}", err=True)
+        note = scan.check_mesh(mesh, scale, up, force)  # up axis, a face facing up, ground not too steep
+    except ValueError as e:
+        _fail(f"{e}{'; ' + '; '.join(hints) if hints else ''}")
+    if not found.agrees(up):
+        typer.echo(f"warning: {mesh}: {note}", err=True)
+    return note, hints
+
+
 def add_terrain(name: str = typer.Argument(..., help="New terrain name (lowercase, digits, _)."),
                 mesh: Path | None = typer.Option(None, "--mesh", help="A mesh file (.ply, .obj, .stl, ...)."),
                 spec: Path | None = typer.Option(None, "--spec", help="A terrain spec YAML."),
@@ -136,12 +171,16 @@ def add_terrain(name: str = typer.Argument(..., help="New terrain name (lowercas
                                                 "paths in it are rewritten to hold from there)."),
                 in_place: bool = typer.Option(False, "--in-place", help="Edit --pipeline itself."),
                 scale: float = typer.Option(1.0, "--scale", help="Mesh units to metres (0.01: centimetres)."),
-                up: str = typer.Option("z", "--up", help="The mesh's up axis (x, y or z)."),
+                up: str = typer.Option("z", "--up", help="The mesh's up axis (x, y, z, or -x, -y, -z for a mesh "
+                                       "upside down along it)."),
+                force: bool = typer.Option(False, "--force", help="Keep --up where the mesh's geometry shows "
+                                           "another up axis."),
                 replace: bool = typer.Option(False, "--replace", help="Overwrite a user terrain of this name."),
                 preview: Path | None = typer.Option(None, "--preview", help="PNG of the new terrain's tile "
                                                     "(default: next to its spec in $PARKOUR_HOME/terrains).")) -> None:
-    """Add a terrain to the catalogue (checked: units and up axis from the mesh's extent, a tile generated, a
-    preview rendered); with --pipeline, append a repeated fine-tune on it (and its evaluation)."""
+    """Add a terrain to the catalogue (checked: units from the mesh's extent, the up axis from its face normals
+    and relief, ground the robot can stand on, a tile generated, a preview rendered); with --pipeline, append a
+    repeated fine-tune on it (and its evaluation)."""
     import numpy as np
 
     from orchestrator.clitools import load_or_fail
@@ -158,35 +197,24 @@ def add_terrain(name: str = typer.Argument(..., help="New terrain name (lowercas
             new_entries(base, name, mix)  # fail before touching the catalogue
     except PipelineError as e:
         _fail(str(e))
-    from terrains import catalogue, scan
-    from terrains.mesh import mesh_checks
-    from terrains.tile import TILE_SIZE
+    from terrains import catalogue
 
     existing = {i.name: i for i in catalogue.list_terrains()}
     if name in existing and existing[name].set == "user" and not replace:
         _fail(f"terrain {name!r} exists ({existing[name].source}); pass --replace to overwrite it")
-    hints: list[str] = []
-    if mesh is not None:
-        try:
-            errors, hints = mesh_checks(scan.load_mesh(mesh, 1.0, "z").vertices, scale, up, TILE_SIZE)
-        except ValueError as e:  # unreadable, empty, non-finite
-            _fail(str(e))
-        if errors:
-            _fail(f"{mesh}: {errors[0]}")
-        for h in hints:
-            typer.echo(f"warning: {mesh}: {h}", err=True)
+    note, hints = _check_mesh(mesh, scale, up, force) if mesh is not None else (None, [])
     home = catalogue.terrains_home()
     before = _snapshot(home, name)
     try:
-        info = catalogue.register_user_terrain(name, mesh=mesh, spec=spec, scale=scale, up=up)
+        info = catalogue.register_user_terrain(name, mesh=mesh, spec=spec, scale=scale, up=up, force=force)
         tile = catalogue.generate(name, 0.5, np.random.default_rng(0))  # what `terrain show` and training will do
     except (ValueError, OSError) as e:
         _restore(home, name, before)
         message = str(e).replace(str(home / f"{name}{mesh.suffix.lower()}"), str(mesh)) if mesh else str(e)
         _fail(f"{message}{'; ' + '; '.join(hints) if hints else ''}")
     target = preview or home / f"{name}.png"
-    render_tile(tile, target)
-    typer.echo(f"terrain {info.name} added ({info.source}); preview: {target}")
+    render_tile(tile, target, note)
+    typer.echo(f"terrain {info.name} added ({info.source}); preview: {target}" + (f"; {note}" if note else ""))
     if base is None:
         return
     try:
