@@ -5,7 +5,7 @@
 # a new terrain (climb_down_stones is built in, so here no mesh is needed). Every other stage has full.yaml's content
 # key, so after full.yaml has run only these two stages train:
 #   finetune_climb_down_stones  4096 x 24 x 1500 = 147 M steps at ~0.65k steps/s  ~ 63 h on 2 cores
-#   evaluate_climb_down_stones  2 policies x 15 terrains x 1000 episodes          ~ 1 h
+#   evaluate_climb_down_stones  2 policies x 16 terrains x 1000 episodes          ~ 1 h
 name: down_stones
 executor: local
 
@@ -58,7 +58,7 @@ stages:
                  "${distill}", "${finetune}"]
     config:
       terrains: [walk, climb, climb_down, jump, tables, rock_pile, low_wall, beams, stepping_stones, parkour_line, scan,
-                 rubble, arranged_rocks, gap_climb, climb_down_stones]
+                 rubble, scan_test, arranged_rocks, gap_climb, climb_down_stones]
       difficulty: 0.9
       episodes: 1000
 
@@ -81,6 +81,6 @@ stages:
       policies: ['${finetune}', '${finetune_climb_down_stones}']
     config:
       terrains: [walk, climb, climb_down, jump, tables, rock_pile, low_wall, beams, stepping_stones, parkour_line,
-        scan, rubble, arranged_rocks, gap_climb, climb_down_stones]
+        scan, rubble, scan_test, arranged_rocks, gap_climb, climb_down_stones]
       difficulty: 0.9
       episodes: 1000

@@ -1,7 +1,8 @@
 # The paper's pipeline at paper scale (Rudin et al., "Parkour in the wild"):
 #   9 expert skills (PPO on elevation maps; low wall starts from climb)
 #   -> multi-expert DAgger into one depth student (the foundation policy)
-#   -> RL fine-tuning of the student on the 9 expert terrains + parkour line + scans
+#   -> RL fine-tuning of the student on the 9 expert terrains + parkour line + scans (the scan family's training
+#      part; its held-out part, scan_test, is only evaluated)
 #   -> success-rate matrix of every policy on every terrain (Table 3's layout).
 #
 # Compute needs (environment steps = num_envs x 24 steps/iteration x iterations; rates measured on 2 CPU cores;
@@ -9,7 +10,7 @@
 #   experts    9 x 4096 x 24 x 1500 = 9 x 147 M steps  at ~6.5k steps/s per 2 cores  ~ 6.3 h each, ~57 core-pair-hours
 #   distill    4096 x 24 x 1000     = 98 M steps       at ~1.7k steps/s (4 depth cameras)             ~ 16 h
 #   finetune   4096 x 24 x 1500     = 147 M steps      at ~0.65k steps/s (CNN + LSTM student)         ~ 63 h
-#   evaluate   11 policies x 15 terrains x 1000 episodes (~500 steps each)  ~ 82 M steps               ~ 5 h
+#   evaluate   11 policies x 16 terrains x 1000 episodes (~500 steps each)  ~ 88 M steps             ~ 5.3 h
 #   In total ~140 h on one 2-core machine; ~10 h on a 16-node Ray cluster (`parkour pipeline run pipelines/full.yaml
 #   --executor ray` with RAY_ADDRESS set). Memory: ~2 GB per 4096-env expert, ~6 GB for distillation (depth buffers).
 # A re-run reuses every finished stage (content keys) and resumes an interrupted one from its last checkpoint.
@@ -65,6 +66,6 @@ stages:
                  "${distill}", "${finetune}"]
     config:
       terrains: [walk, climb, climb_down, jump, tables, rock_pile, low_wall, beams, stepping_stones, parkour_line, scan,
-                 rubble, arranged_rocks, gap_climb, climb_down_stones]
+                 rubble, scan_test, arranged_rocks, gap_climb, climb_down_stones]
       difficulty: 0.9
       episodes: 1000

@@ -5,7 +5,7 @@
 # (tests/test_pipeline_schema.py checks it).
 #
 # Wall time: UNMEASURED until a GPU run. Environment steps as in full.yaml: experts 9 x 147 M, distill 98 M,
-# finetune 147 M, evaluate ~82 M; each stage takes (its steps) / (its measured env steps/s on the GPU). The rates come
+# finetune 147 M, evaluate ~88 M; each stage takes (its steps) / (its measured env steps/s on the GPU). The rates come
 # from `parkour bench train --backend warp --device cuda --num-envs 4096 --json` (experts) and `parkour bench env
 # --backend warp --device cuda --num-envs 4096 --obs student --json` (depth students); no GPU rate has been measured
 # for this project yet, so none is assumed here. On one GPU the 9 experts run one after another.
@@ -63,6 +63,6 @@ stages:
                  "${distill}", "${finetune}"]
     config:
       terrains: [walk, climb, climb_down, jump, tables, rock_pile, low_wall, beams, stepping_stones, parkour_line, scan,
-                 rubble, arranged_rocks, gap_climb, climb_down_stones]
+                 rubble, scan_test, arranged_rocks, gap_climb, climb_down_stones]
       difficulty: 0.9
       episodes: 1000

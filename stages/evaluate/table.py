@@ -20,7 +20,7 @@ EVALUATED_PREFIX = "eval_success_"
 TABLE3_GROUPS = (
     ("walk", "climb", "climb_down", "jump", "tables", "rock_pile", "low_wall", "beams", "stepping_stones"),
     ("parkour_line", "scan", "rubble"),
-    ("arranged_rocks", "gap_climb", "climb_down_stones"),
+    ("scan_test", "arranged_rocks", "gap_climb", "climb_down_stones"),
 )
 
 
