@@ -13,12 +13,22 @@ EVAL_PREFIX = "success/"  # an evaluation's metric per cell: success/<policy lab
 TRAIN_PREFIX = "success_"  # a policy's training metric per terrain: success_<terrain>
 
 
-def terrain_success(metrics: dict[str, float], terrains=()) -> dict[str, float]:
-    """{terrain: rate} of a policy's training metrics (success over the stage's last iterations), in the order of
-    `terrains` (the artifact's), then alphabetical."""
-    found = {k[len(TRAIN_PREFIX):]: v for k, v in metrics.items() if k.startswith(TRAIN_PREFIX)}
+def _ordered(found: dict[str, float], terrains=()) -> dict[str, float]:
+    """`found` in the order of `terrains` (the artifact's), then alphabetical."""
     order = {t: i for i, t in enumerate(terrains)}
     return dict(sorted(found.items(), key=lambda kv: (order.get(kv[0], len(order)), kv[0])))
+
+
+def terrain_success(metrics: dict[str, float], terrains=()) -> dict[str, float]:
+    """{terrain: rate} of a policy's training metrics (success over the stage's last iterations: for a distillation
+    a few sampled-action roll-outs a terrain), in the order of `terrains` (the artifact's), then alphabetical."""
+    return _ordered({k[len(TRAIN_PREFIX):]: v for k, v in metrics.items() if k.startswith(TRAIN_PREFIX)}, terrains)
+
+
+def evaluated_success(metrics: dict[str, float], terrains=()) -> dict[str, float]:
+    """{terrain: rate} the policy's latest evaluation of each terrain measured (the evaluate stage attaches them)."""
+    return _ordered({k[len(EVALUATED_PREFIX):]: v for k, v in metrics.items() if k.startswith(EVALUATED_PREFIX)},
+                    terrains)
 
 
 def eval_matrix(metrics: dict[str, float], labels=(), terrains=()
@@ -43,27 +53,24 @@ def pct(v: float) -> str:
 
 
 def metrics_summary(kind: str, metrics: dict[str, float], terrains=()) -> str:
-    """One cell of `registry list`: `walk=69% climb=16%` for a policy, `matrix 3x5, mean 23%` for an
-    evaluation (policies x terrains), else the overall success if any."""
+    """One cell of `registry list`: `matrix 3x5, mean 23%` for an evaluation (policies x terrains); for a policy its
+    latest evaluated rates and its rates in training, each labelled (`evaluated: walk=10%  train: walk=50%`): a
+    distillation's training figure is a few sampled-action roll-outs, not the evaluation's deterministic ones."""
     if kind == "evaluation":
         labels, terrains, cells = eval_matrix(metrics, (), terrains)
         if cells:
             mean = sum(cells.values()) / len(cells)
             return f"matrix {len(labels)}x{len(terrains)}, mean {pct(mean)}"  # policies x terrains
-    per_terrain = terrain_success(metrics, terrains)
-    if per_terrain:
-        return " ".join(f"{t}={pct(v)}" for t, v in per_terrain.items())
-    if "success" in metrics:
-        return f"success={pct(metrics['success'])}"
-    # no training record (an imported checkpoint): the rates its last evaluation measured
-    evaluated = {k[len(EVALUATED_PREFIX):]: v for k, v in metrics.items() if k.startswith(EVALUATED_PREFIX)}
-    return "evaluated: " + " ".join(f"{t}={pct(v)}" for t, v in evaluated.items()) if evaluated else "-"
+    trained = terrain_success(metrics, terrains) or ({"success": metrics["success"]} if "success" in metrics else {})
+    parts = [f"{label}: " + " ".join(f"{t}={pct(v)}" for t, v in rates.items())
+             for label, rates in (("evaluated", evaluated_success(metrics, terrains)), ("train", trained)) if rates]
+    return "  ".join(parts) or "-"
 
 
 def other_metrics(metrics: dict[str, float]) -> dict[str, float]:
     """The metrics not in the success summary (rewards, losses, ...)."""
     return {k: v for k, v in metrics.items()
-            if not k.startswith((EVAL_PREFIX, TRAIN_PREFIX)) and k != "success"}
+            if not k.startswith((EVAL_PREFIX, TRAIN_PREFIX, EVALUATED_PREFIX)) and k != "success"}
 
 
 # -- lineage --------------------------------------------------------------------------------------------------------
@@ -166,7 +173,8 @@ def tree_has_recorded(node: dict[str, Any]) -> bool:
 
 def success_table(kind: str, metrics: dict[str, float], metadata: dict[str, Any], terrains=()):
     """A rich Table: an evaluation's matrix (policy x terrain, each label with the ref it stands for), or a
-    policy's training success per terrain; None when the metrics hold neither."""
+    policy's success per terrain, its latest evaluation's and its training's side by side; None when the metrics
+    hold neither."""
     from rich.table import Table
 
     table = Table(box=None, pad_edge=False, header_style="bold")
@@ -183,13 +191,15 @@ def success_table(kind: str, metrics: dict[str, float], metadata: dict[str, Any]
             name = f"{label} ({ref})" if ref and ref.split("@")[0] != label else label
             table.add_row(name, *(pct(cells[(label, t)]) if (label, t) in cells else "-" for t in terrains))
         return table
-    per_terrain = terrain_success(metrics, terrains)
-    if not per_terrain:
+    columns = {"evaluated": evaluated_success(metrics, terrains), "in training": terrain_success(metrics, terrains)}
+    columns = {name: rates for name, rates in columns.items() if rates}
+    if not columns:
         return None
     table.add_column("terrain", no_wrap=True)
-    table.add_column("success", justify="right", no_wrap=True)
-    for t, v in per_terrain.items():
-        table.add_row(t, pct(v))
+    for name in columns:
+        table.add_column(name, justify="right", no_wrap=True)
+    for t in _ordered({t: 0.0 for rates in columns.values() for t in rates}, terrains):
+        table.add_row(t, *(pct(rates[t]) if t in rates else "-" for rates in columns.values()))
     return table
 
 

@@ -93,8 +93,8 @@ def test_list_at_80_columns_keeps_full_refs_and_shows_success_per_terrain(stores
     assert "…" not in result.stdout and "(+" not in result.stdout
     row = next(ln for ln in lines if ln.startswith(f"{LONG}@v1 "))
     assert "expert" in row and "walk=69%" in row
-    distill = next(ln for ln in lines if ln.startswith("demo_distill@v1 "))
-    assert "walk=50% climb=25%" in distill
+    distill = lines.index(next(ln for ln in lines if ln.startswith("demo_distill@v1 ")))
+    assert "train: walk=50% climb=25%" in " ".join(" ".join(lines[distill:distill + 2]).split())
     jump = lines.index(next(ln for ln in lines if ln.startswith("demo_expert_jump@v1 ")))
     assert "evaluated: jump=100% walk=5%" in " ".join(" ".join(lines[jump:jump + 2]).split())
     assert "matrix 2x2, mean 34%" in " ".join(result.stdout.split())  # policies x terrains
@@ -227,3 +227,15 @@ def test_registry_ui_on_a_port_in_use_is_one_line(stores):
         result = cli(homes["a"], "registry", "ui", "--port", str(port))
     assert result.exit_code == 2 and len(result.stderr.strip().splitlines()) == 1
     assert f"127.0.0.1:{port} is in use" in result.stderr
+
+
+def test_a_students_evaluated_and_training_rates_are_labelled_apart(store_home, tmp_path):
+    """demo_distill's training success (a few sampled-action roll-outs) read as walk=50 % under the same heading as
+    the 10 % its evaluation measured: each figure now says where it comes from, in `list` and in `show`."""
+    rec = _register("demo_distill", "foundation", tiny_expert(tmp_path), {"success_walk": 0.5})
+    Registry().attach_metrics(rec.ref, {"eval_success_walk": 0.1})
+    listed = cli(store_home, "registry", "list", columns=120)
+    row = next(ln for ln in listed.stdout.splitlines() if ln.startswith("demo_distill@v1 "))
+    assert "evaluated: walk=10%  train: walk=50%" in row, listed.stdout
+    shown = cli(store_home, "registry", "show", "demo_distill@v1", columns=120)
+    assert re.search(r"terrain\s+evaluated\s+in training\n\s+walk\s+10%\s+50%", shown.stdout), shown.stdout

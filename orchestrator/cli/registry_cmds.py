@@ -135,7 +135,7 @@ def show_cmd(ref: str = _REF, as_json: bool = _JSON) -> None:
     table = success_table(rec.kind, rec.metrics, rec.metadata, rec.terrains)
     if table is not None:
         what = "success (episodes at the target)" if rec.kind == "evaluation" else \
-            "success in training, per terrain"
+            "success per terrain (evaluated: its latest evaluation; in training: the stage's own roll-outs)"
         c.print(f"  {what}:")
         # at its natural width: a console too narrow for the matrix would drop whole terrain columns
         _print_trimmed(Console(highlight=False, width=10_000, force_terminal=c.is_terminal),
