@@ -1,4 +1,5 @@
-"""`parkour stage run KIND --config FILE.yaml`: one stage outside a pipeline, cached and registered the same way."""
+"""`parkour stage run KIND --config FILE.yaml`: one stage outside a pipeline, cached and registered the same way;
+`parkour config-docs`: the reference of the stage kinds' configs (orchestrator/config_docs.py)."""
 
 from __future__ import annotations
 
@@ -51,4 +52,18 @@ def run_cmd(kind: str = typer.Argument(..., help="Stage kind: expert, distill, f
 
 
 def register_top_level(root: typer.Typer) -> None:
-    """No top-level commands here: `parkour evaluate` and `parkour report` live in eval_cmds."""
+    """`parkour config-docs` (`parkour evaluate` and `parkour report` live in eval_cmds)."""
+
+    @root.command("config-docs")
+    def config_docs_cmd(out: Path = typer.Option(Path("docs/config.md"), "--out", help="Markdown file to write."),
+                        check: bool = typer.Option(False, "--check", help="Write nothing; exit 1 if --out is not "
+                                                   "current.")) -> None:
+        """The config reference of every stage kind (field, type, default, description), from the pydantic models."""
+        from orchestrator.config_docs import COMMAND, render, write
+
+        if check:
+            if not out.is_file() or out.read_text() != render():
+                fail(f"{out} is out of date: run `{COMMAND}`", 1)
+            typer.echo(f"{out} is current")
+            return
+        typer.echo(f"{out}: {'written' if write(out) else 'unchanged'}")
