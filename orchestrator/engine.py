@@ -19,6 +19,7 @@ from orchestrator.context import read_curves, read_params, read_progress, write_
 from orchestrator.display import Display, NullDisplay
 from orchestrator.errors import PipelineError
 from orchestrator.executors import make_executor
+from orchestrator.expand import group_metadata
 from orchestrator.plan import Blocked, flat_records, resolve_inputs, stage_key, workdir
 from orchestrator.schema import Pipeline, Stage, StageRef
 from orchestrator.worker import StageTask, TaskResult, input_artifact
@@ -147,7 +148,7 @@ class Engine:
         rec = self.registry.register(name=st.artifact_name, output=output, content_key=r.key, digest=result.digest,
                                      parents=flat_records(r.inputs), config=st.config.model_dump(mode="json"),
                                      stage_kind=st.kind, stage_id=st.id, pipeline=self.pipeline.name,
-                                     run_id=r.run_id)
+                                     run_id=r.run_id, group=group_metadata(st))
         if output.kind == "evaluation":
             with self.registry.writing() as m:
                 m.log_artifacts(r.run_id, Path(output.path), "evaluation")
@@ -259,7 +260,7 @@ class Engine:
         if rec.name == st.artifact_name:
             return rec
         linked = self.registry.link(rec, name=st.artifact_name, parents=flat_records(inputs), stage_id=st.id,
-                                    pipeline=self.pipeline.name)
+                                    pipeline=self.pipeline.name, group=group_metadata(st))
         self.display.event(st.id, "cached", f"{linked.ref} (the artifact of {rec.ref})")
         return linked
 

@@ -12,7 +12,9 @@ from typing import Any
 
 from pydantic import ValidationError
 
+from orchestrator.comparisons import check_comparisons
 from orchestrator.errors import PipelineError, dotted
+from orchestrator.expand import expand
 from orchestrator.keys import terrain_fingerprint, terrain_names
 from orchestrator.profiles import apply_includes, merge as _merge
 from orchestrator.schema import STAGE_ID_PATTERN, InputRef, Pipeline, PipelineSpec, Stage, StageRef
@@ -68,9 +70,10 @@ def _validation_error(doc: YamlDoc, err: ValidationError, prefix: tuple, data: A
 def _parse_input(doc: YamlDoc, path: tuple, value: str) -> InputRef:
     m = _STAGE_REF.match(value.strip())
     if m:
-        if not re.match(STAGE_ID_PATTERN, m["id"]):
+        sid, group = (m["id"][:-3], True) if m["id"].endswith("[*]") else (m["id"], False)  # [*]: the whole group
+        if not re.match(STAGE_ID_PATTERN, sid):
             raise doc.error(path, f"bad stage reference {value!r}")
-        return StageRef(m["id"])
+        return StageRef(sid, group)
     try:
         return parse_ref(value)
     except ValueError:
@@ -205,7 +208,7 @@ def _order(doc: YamlDoc, stages: dict[str, Stage]) -> list[str]:
     return order
 
 
-def build_pipeline(doc: YamlDoc, default_name: str) -> Pipeline:
+def build_pipeline(doc: YamlDoc, default_name: str, seeds: dict[str, list[int]] | None = None) -> Pipeline:
     if not isinstance(doc.data, dict):
         raise doc.error((), "a pipeline file is a mapping with a `stages:` section", "")
     doc = apply_includes(doc)  # `include:` profiles' defaults under the file's own (orchestrator/profiles.py)
@@ -224,19 +227,23 @@ def build_pipeline(doc: YamlDoc, default_name: str) -> Pipeline:
                 if sid not in stages:
                     raise doc.error(("report", "compare", "methods", method, start), f"no stage {sid!r} in stages",
                                     f"report.compare.methods.{method}.{start}")
+    # seeds and sweeps: one stage per (sweep point, seed), after the file's own stages are checked
+    stages, order, groups = expand(doc, spec, stages, _order(doc, stages), _stage, seeds)
+    check_comparisons(doc, spec, stages, groups)
     names: dict[str, str] = {}
     for sid, st in stages.items():
         if st.artifact_name in names:
             raise doc.error(("stages", sid), f"registered name {st.artifact_name!r} also used by stage "
                             f"{names[st.artifact_name]!r}", f"stages.{sid}")
         names[st.artifact_name] = sid
-    return Pipeline(name=spec.name or default_name, file=doc.file, stages=stages, order=_order(doc, stages),
-                    executor=spec.executor, spec=spec)
+    return Pipeline(name=spec.name or default_name, file=doc.file, stages=stages, order=order,
+                    executor=spec.executor, spec=spec, groups=groups)
 
 
-def load_pipeline(path: str | Path) -> Pipeline:
+def load_pipeline(path: str | Path, seeds: dict[str, list[int]] | None = None) -> Pipeline:
+    """`seeds`: YAML stage -> the seeds it runs with instead of the file's (`pipeline run --until-settled`)."""
     path = Path(path)
-    return build_pipeline(load_yaml(path), re.sub(r"[^A-Za-z0-9_.\-]", "_", path.stem))
+    return build_pipeline(load_yaml(path), re.sub(r"[^A-Za-z0-9_.\-]", "_", path.stem), seeds)
 
 
 def parse_pipeline(text: str, file: str = "<pipeline>", name: str = "pipeline") -> Pipeline:

@@ -51,6 +51,11 @@ class StageSpec(BaseModel):
     name: str | None = Field(None, pattern=r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$")  # registered model name
     # fixed thread budget (torch's sums, so the floats, depend on it); default: a fair share of what is free
     threads: int | None = Field(None, ge=1)
+    # seeds and sweeps (orchestrator/expand.py): one stage per (sweep point, seed)
+    replicates: int | None = Field(None, ge=1, description="run this stage with seeds 0..N-1 (one group)")
+    seeds: list[int] | None = Field(None, min_length=1, description="run this stage once per seed listed")
+    sweep: dict[str, list[Any]] = Field(default_factory=dict, description="config field (dotted path) -> values: "
+                                        "one stage per combination")
 
 
 class CompareSpec(BaseModel):
@@ -64,6 +69,17 @@ class CompareSpec(BaseModel):
                                                "scratch) -> the id of the stage that trained it")
     terrain_sets: dict[str, list[str]] = Field(min_length=1, description="set name -> its terrains")
     smooth: int = Field(5, ge=1, description="iterations in the curves' moving average")
+
+
+class ComparisonSpec(BaseModel):
+    """Two replicate groups judged on one evaluation (`parkour compare`, `pipeline run --until-settled`)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    a: str = Field(description="the stage (or sweep point, e.g. finetune-learning_rate_3e-5) of arm a")
+    b: str = Field(description="the stage (or sweep point) of arm b")
+    evaluation: str = Field(description="the evaluate stage whose matrix holds both arms' seeds")
+    terrain: str | None = Field(None, description="judge on this terrain; default: the IQM over every terrain")
 
 
 class ReportSpec(BaseModel):
@@ -84,6 +100,9 @@ class PipelineSpec(BaseModel):
     defaults: dict[str, dict[str, Any]] = Field(default_factory=dict)
     stages: dict[str, StageSpec] = Field(min_length=1)
     report: ReportSpec = Field(default_factory=ReportSpec)
+    replicates: int | None = Field(None, ge=1, description="seeds 0..N-1 for every stage that sets none")
+    seeds: list[int] | None = Field(None, min_length=1, description="these seeds for every stage that sets none")
+    comparisons: dict[str, ComparisonSpec] = Field(default_factory=dict, description="named comparisons of groups")
 
     @field_validator("executor", mode="before")
     @classmethod
@@ -93,12 +112,14 @@ class PipelineSpec(BaseModel):
 
 @dataclass(frozen=True)
 class StageRef:
-    """`${stage_id}`: the artifact another stage of this pipeline produces."""
+    """`${stage_id}`: the artifact another stage of this pipeline produces; `${stage_id[*]}` (`group`): every seed
+    and sweep point of it, as a list."""
 
     stage: str
+    group: bool = False
 
     def __str__(self) -> str:
-        return "${" + self.stage + "}"
+        return "${" + self.stage + ("[*]" if self.group else "") + "}"
 
 
 InputRef = StageRef | Ref
@@ -114,6 +135,12 @@ class Stage:
     threads: int | None = None
     raw_config: dict[str, Any] = field(default_factory=dict)  # as written in the file (add-terrain copies it)
     where: dict[str, str] = field(default_factory=dict)  # input name -> "file:line", for errors found after loading
+    # a member of a replicate group / sweep (orchestrator/expand.py): its YAML stage, group name, seed, sweep values
+    base: str = ""
+    group: str = ""
+    seed: int | None = None
+    point: dict[str, Any] = field(default_factory=dict)
+    group_seeds: tuple[int, ...] = ()
 
     def input_refs(self) -> list[InputRef]:
         out: list[InputRef] = []
@@ -133,12 +160,18 @@ class Pipeline:
     order: list[str]  # topological, file order among independent stages
     executor: ExecutorSpec
     spec: PipelineSpec | None = None
+    groups: dict[str, list[str]] = field(default_factory=dict)  # YAML stage or sweep point -> its expanded stages
+
+    def members(self, ids: set[str]) -> set[str]:
+        """Stage ids with every group name (a replicated or swept YAML stage) replaced by its expanded stages."""
+        return {m for i in ids for m in self.groups.get(i, [i])}
 
     def children(self, stage_id: str) -> list[str]:
         return [s for s in self.order if stage_id in self.stages[s].upstream()]
 
     def only(self, targets: set[str]) -> "Pipeline":
         """The sub-pipeline that makes `targets`: them and every stage they (transitively) read from."""
+        targets = self.members(set(targets))
         unknown = set(targets) - set(self.stages)
         if unknown:
             raise KeyError(f"--stage: no stage {', '.join(sorted(unknown))} in {self.file}")

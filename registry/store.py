@@ -27,6 +27,13 @@ from registry.refs import LATEST, Ref, check_alias, parse_ref
 __all__ = ["DamagedArtifact", "Registry", "RegistryError", "StoreError"]
 
 
+_GROUP_KEYS = ("group", "seed", "group_seeds", "point", "stage")  # another group's membership is not copied
+
+
+def _group_tags(group: dict[str, Any] | None) -> dict[str, str]:
+    return {"group": str(group["group"]), "seed": str(group.get("seed"))} if group else {}
+
+
 
 
 class Registry:
@@ -159,16 +166,19 @@ class Registry:
     # -- writes --------------------------------------------------------------------------------------------------
     def register(self, *, name: str, output: Any, content_key: str, digest: str,
                  parents: list[ArtifactRecord], config: dict[str, Any], stage_kind: str, stage_id: str = "",
-                 pipeline: str = "standalone", run_id: str | None = None) -> ArtifactRecord:
+                 pipeline: str = "standalone", run_id: str | None = None,
+                 group: dict[str, Any] | None = None) -> ArtifactRecord:
         """Register a finished stage output (a `stages.base.StageOutput`: kind, path, terrains, env_spec, metrics,
-        metadata) as a new version of `name` (the files are copied into the store)."""
+        metadata) as a new version of `name` (the files are copied into the store). `group`: a replicate's group,
+        seed and sweep point, kept in its metadata and as MLflow tags (`group`, `seed`)."""
         files = Path(output.path)
         if not files.is_dir() or not any(files.iterdir()):
             raise RegistryError(f"stage output {files} is missing or empty; nothing registered")
         parent_refs = [p.ref for p in parents]
         tags = {"kind": output.kind, "stage_kind": stage_kind, "stage_id": stage_id, "pipeline": pipeline,
                 "content_key": content_key, "digest": digest, "terrains": json.dumps(list(output.terrains)),
-                "parents": json.dumps(parent_refs), "env_spec": json.dumps(output.env_spec, sort_keys=True)}
+                "parents": json.dumps(parent_refs), "env_spec": json.dumps(output.env_spec, sort_keys=True),
+                **_group_tags(group)}
         with self.writing() as mirror:
             version, model_id, uri = mirror.register(
                 name, files, experiment=pipeline, run_id=run_id, tags=tags, params=flatten_params(config),
@@ -187,28 +197,30 @@ class Registry:
             rec = ArtifactRecord(name=name, version=version, kind=output.kind, content_key=content_key, digest=digest,
                                  path=str(path), terrains=tuple(output.terrains), env_spec=dict(output.env_spec),
                                  parents=tuple(parent_refs), metrics=dict(output.metrics),
-                                 metadata=dict(output.metadata), config=config, stage_kind=stage_kind,
+                                 metadata={**output.metadata, **(group or {})}, config=config, stage_kind=stage_kind,
                                  stage_id=stage_id, pipeline=pipeline, model_id=model_id, run_id=run_id or "",
                                  created=time.time())
             self.index.insert(rec)
         return self._with_latest(rec)
 
     def link(self, rec: ArtifactRecord, *, name: str, parents: list[ArtifactRecord], stage_id: str,
-             pipeline: str) -> ArtifactRecord:
+             pipeline: str, group: dict[str, Any] | None = None) -> ArtifactRecord:
         """Register `rec`'s artifact (same files, same MLflow LoggedModel) as a new version of `name` too: two
         pipelines whose stages have the same content key share one artifact, and each finds it under its own name
         (design: name_prefix)."""
         tags = {"kind": rec.kind, "stage_kind": rec.stage_kind, "stage_id": stage_id, "pipeline": pipeline,
                 "content_key": rec.content_key, "digest": rec.digest, "same_as": rec.ref,
                 "terrains": json.dumps(list(rec.terrains)), "parents": json.dumps([p.ref for p in parents]),
-                "env_spec": json.dumps(rec.env_spec, sort_keys=True)}
+                "env_spec": json.dumps(rec.env_spec, sort_keys=True), **_group_tags(group)}
         with self.writing() as mirror:
             version = mirror.new_version(name, rec.model_id, None, tags) if rec.model_id else \
                 (self.index.latest_version(name) or 0) + 1
             new = ArtifactRecord(name=name, version=version, kind=rec.kind, content_key=rec.content_key,
                                  digest=rec.digest, path=rec.path, terrains=rec.terrains, env_spec=dict(rec.env_spec),
                                  parents=tuple(p.ref for p in parents), metrics=dict(rec.metrics),
-                                 metadata={**rec.metadata, "same_as": rec.ref}, config=dict(rec.config),
+                                 metadata={**{k: v for k, v in rec.metadata.items() if k not in _GROUP_KEYS},
+                                           "same_as": rec.ref, **(group or {})},
+                                 config=dict(rec.config),
                                  stage_kind=rec.stage_kind, stage_id=stage_id, pipeline=pipeline,
                                  model_id=rec.model_id, run_id=rec.run_id, created=time.time())
             files = self.index.manifest(rec.name, rec.version)

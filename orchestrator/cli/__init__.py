@@ -12,7 +12,7 @@ import typer
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 from orchestrator.cli import bench, bench_sim, eval_cmds, pipeline, registry_cmds, sim_cmds, stage_cmds, terrain_cmds
-from orchestrator.cli import store_cmds
+from orchestrator.cli import compare_cmds, store_cmds
 
 app = store_cmds.OneLineErrors(help="Train, distil, fine-tune and evaluate parkour policies as versioned experiments.",
                                no_args_is_help=True, pretty_exceptions_enable=False)
@@ -58,3 +58,4 @@ app.add_typer(bench.app, name="bench", help="Benchmarks printing JSON.")
 pipeline.register_top_level(app)  # add-terrain
 stage_cmds.register_top_level(app)  # evaluate, report
 eval_cmds.register_top_level(app)  # evaluate REF..., report PIPELINE
+compare_cmds.register_top_level(app)  # compare A B

@@ -25,18 +25,22 @@ def _load(file: Path, only: Optional[list[str]]):
         fail(e.args[0])
 
 
-def _print_plan(rows, as_json: bool) -> None:
+def _print_plan(rows, as_json: bool, pipeline=None) -> None:
+    from orchestrator.expand import fan_in
+
+    fan = fan_in(pipeline) if pipeline is not None else {}
     if as_json:
         print_json([{"id": r.id, "kind": r.kind, "status": r.status, "key": r.key, "artifact": r.artifact,
-                     "reason": r.reason} for r in rows])
+                     "reason": r.reason, **({"from": fan[r.id]} if r.id in fan else {})} for r in rows])
         return
     from rich.console import Console
     from rich.table import Table
 
-    table = Table("stage", "kind", "status", "artifact / reason", box=None)
+    table = Table("stage", "kind", "status", "artifact / reason", *(("from",) if fan else ()), box=None)
     style = {"cached": "dim", "run": "cyan", "blocked": "yellow"}
     for r in rows:
-        table.add_row(r.id, r.kind, f"[{style[r.status]}]{r.status}[/]", r.artifact or r.reason)
+        table.add_row(r.id, r.kind, f"[{style[r.status]}]{r.status}[/]", r.artifact or r.reason,
+                      *((fan.get(r.id, ""),) if fan else ()))
     Console().print(table)
 
 
@@ -49,10 +53,10 @@ def plan_cmd(file: Path = _FILE, force: Optional[list[str]] = _FORCE, as_json: b
 
     pipeline = _load(file, only)
     try:
-        rows = plan(pipeline, Registry(), split_ids(force))
+        rows = plan(pipeline, Registry(), pipeline.members(split_ids(force)))
     except KeyError as e:
         fail(e.args[0])
-    _print_plan(rows, as_json)
+    _print_plan(rows, as_json, pipeline)
 
 
 @app.command("run")
@@ -63,13 +67,20 @@ def run_cmd(file: Path = _FILE,
             as_json: bool = _JSON, only: Optional[list[str]] = _ONLY,
             every: Optional[str] = typer.Option(None, "--progress-every", help="Off a terminal: a progress line "
                                                 "every 30s, 2m, 10% or N steps; comma-separated: whichever comes "
-                                                "first (default: $PARKOUR_PROGRESS_EVERY, else 30s,10%).")) -> None:
+                                                "first (default: $PARKOUR_PROGRESS_EVERY, else 30s,10%)."),
+            until_settled: Optional[str] = typer.Option(None, "--until-settled", help="A comparison of the file's "
+                                                        "`comparisons:`: add a seed to both arms and run again until "
+                                                        "its 95 % interval excludes 0."),
+            max_seeds: int = typer.Option(10, "--max-seeds", min=1, help="With --until-settled: the most seeds an "
+                                          "arm gets.")) -> None:
     """Run the pipeline: reuse cached stages, resume interrupted ones, run the rest in parallel."""
     pipeline = _load(file, only)
     if executor not in (None, "local", "ray"):
         fail(f"--executor: expected local or ray, got {executor!r}")
     if dry_run:
         return plan_cmd(file, force, as_json, only)
+    if until_settled is not None:
+        return _until_settled(file, until_settled, max_seeds, executor, as_json, every)
     from orchestrator.display import NullDisplay, RichDisplay
     from orchestrator.engine import Engine
     from orchestrator.errors import PipelineError
@@ -81,7 +92,8 @@ def run_cmd(file: Path = _FILE,
         fail(f"--progress-every: {e}")
     sigterm_as_interrupt()
     try:
-        report = Engine(pipeline, Registry(), display).run(executor=executor, force=split_ids(force))
+        report = Engine(pipeline, Registry(), display).run(executor=executor,
+                                                           force=pipeline.members(split_ids(force)))
     except KeyError as e:
         fail(e.args[0])
     except PipelineError as e:  # a registry ref missing or of the wrong kind: before any work
@@ -104,6 +116,35 @@ def run_cmd(file: Path = _FILE,
             if o.status == "failed":
                 typer.echo(f"failed {o.id}: {o.error}", err=True)
     if not report.ok:
+        raise typer.Exit(1)
+
+
+def _until_settled(file: Path, name: str, max_seeds: int, executor, as_json: bool, every) -> None:
+    from orchestrator.display import NullDisplay, RichDisplay
+    from orchestrator.errors import PipelineError
+    from orchestrator.settle import run_until_settled
+
+    display = NullDisplay() if as_json else RichDisplay(every)
+    sigterm_as_interrupt()
+    try:
+        rounds = run_until_settled(file, name, max_seeds, executor=executor, display=display,
+                                   say=lambda text: None if as_json else typer.echo(text))
+    except (PipelineError, KeyError) as e:
+        display.close()
+        fail(str(e.args[0] if isinstance(e, KeyError) else e))
+    except KeyboardInterrupt:
+        display.close()
+        typer.echo("interrupted: running stages keep their checkpoints and resume at the next run", err=True)
+        raise typer.Exit(130)
+    display.close()
+    last = rounds[-1]
+    if as_json:
+        print_json({"comparison": name, "rounds": [{"seeds": r.seeds, "ok": r.report.ok, **r.comparison.to_json()}
+                                                   for r in rounds]})
+    elif not last.comparison.settled:
+        why = "a stage failed" if not last.report.ok else f"--max-seeds {max_seeds} spent"
+        typer.echo(f"{name}: stopped at {last.seeds} seed(s) an arm, not settled ({why})")
+    if not last.report.ok:
         raise typer.Exit(1)
 
 
