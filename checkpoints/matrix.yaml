@@ -19,8 +19,9 @@ terrain_difficulty:
   arranged_rocks: 0.27
   gap_climb: 0.27
   climb_down_stones: 0.27
+# scan_test (unseen: the scan family's held-out meshes) is judged at the difficulty of scan, the family's training part
 terrains: [walk, climb, climb_down, jump, tables, rock_pile, low_wall, beams, stepping_stones, parkour_line, scan,
-           rubble, arranged_rocks, gap_climb, climb_down_stones]
+           rubble, scan_test, arranged_rocks, gap_climb, climb_down_stones]
 policies:  # column groups in Table 3's order: the nine experts, foundation students, fine-tuned students
   expert: [lt_expert_walk_window_fixed, lt_expert_climb, lt_expert_climb_down11, lt_expert_jump6, lt_expert_tables2,
            lt_expert_rock_pile9, lt_expert_low_wall16, lt_expert_beams3, lt_expert_stones7]
