@@ -76,7 +76,36 @@ class ParkourEnv(VecEnv):
         return self._obs
 
     def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
-        cfg = self.cfg
+        a, bad_action = self._apply_actions(actions)
+        prev = self._state
+        self.backend.step(self.cfg.decimation)
+        state = self.backend.state()
+        self.episode_length_buf += 1
+        steps = self.episode_length_buf.numpy()
+
+        nan = self.backend.nan_resets | bad_action
+        heading = mat_yaw(state.rot)
+        at_target = success(state.base_pos[:, :2], heading, self.target_pos[:, :2], self.target_heading)
+        terminated, timeouts = self._episode_ends(state, steps, nan)
+        reward, terms = self._reward(state, prev, heading, steps, at_target, terminated)
+        reward[nan] = 0.0
+        self.last_action = a.astype(np.float32)
+
+        done = terminated | timeouts | nan
+        ended = np.flatnonzero(done)
+        log = self._step_log(terms, ended, timeouts & at_target, terminated, nan, bad_action)
+        if ended.size:
+            self._reset_envs(ended)
+            state = self.backend.state()
+        self._state = state
+        self._obs = self._observe(state)
+        extras = {"time_outs": torch.from_numpy(timeouts), "log": log,
+                  "episode_end": {"ids": ended, "success": timeouts[ended] & at_target[ended],
+                                  "terrain": self.terrain_of_env[ended], "row": self.curriculum.rows[ended]}}
+        return self._obs, torch.from_numpy(reward.astype(np.float32)), torch.from_numpy(done), extras
+
+    def _apply_actions(self, actions: torch.Tensor) -> tuple[np.ndarray, np.ndarray]:
+        """(clipped actions, envs whose action was not finite): PD targets set, and the periodic push applied."""
         a = np.clip(actions.detach().cpu().numpy().astype(np.float64), -100.0, 100.0)
         # A non-finite action would poison the physics and the reward: the env holds the pose and resets it.
         bad_action = ~np.isfinite(a).all(1)
@@ -85,43 +114,40 @@ class ParkourEnv(VecEnv):
         self.targets = self.default_pose + self.robot.action_scale * a
         self.backend.set_targets(self.targets)
         self.common_step += 1
-        if cfg.randomization.enabled and self.common_step % self.push_steps == 0:
-            kick = self.rng.uniform(-1, 1, size=(self.num_envs, 2)) * cfg.randomization.push_velocity
+        if self.cfg.randomization.enabled and self.common_step % self.push_steps == 0:
+            kick = self.rng.uniform(-1, 1, size=(self.num_envs, 2)) * self.cfg.randomization.push_velocity
             self.backend.apply_push(np.arange(self.num_envs), kick)
-        prev = self._state
-        self.backend.step(cfg.decimation)
-        state = self.backend.state()
-        self.episode_length_buf += 1
-        steps = self.episode_length_buf.numpy()
+        return a, bad_action
 
-        nan = self.backend.nan_resets | bad_action
-        heading = mat_yaw(state.rot)
-        time_left = (self.time_limit - steps) * self.dt - cfg.episode_margin_s
-        at_target = success(state.base_pos[:, :2], heading, self.target_pos[:, :2], self.target_heading)
+    def _episode_ends(self, state, steps: np.ndarray, nan: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(terminated: tilted past the limit, joints too fast, fallen off the world; timed out); a NaN reset is
+        neither."""
+        cfg = self.cfg
         tilt = np.degrees(np.arccos(np.clip(-state.gravity_b[:, 2], -1.0, 1.0)))
         terminated = tilt > cfg.termination_tilt_deg
         if cfg.joint_velocity_termination:
             terminated |= (np.abs(state.joint_vel) > self.robot.velocity_limit).any(1)
         terminated |= state.base_pos[:, 2] < -5.0  # fell off the world
         terminated &= ~nan
-        timeouts = (steps >= self.time_limit) & ~terminated & ~nan
+        return terminated, (steps >= self.time_limit) & ~terminated & ~nan
 
-        inputs = reward_terms.RewardInputs(
+    def _reward(self, state, prev, heading, steps, at_target, terminated) -> tuple[np.ndarray, dict]:
+        """Table 2's reward of this step (sim/rewards.py) and its terms."""
+        time_left = (self.time_limit - steps) * self.dt - self.cfg.episode_margin_s
+        return reward_terms.compute(reward_terms.RewardInputs(
             state=state, prev=prev, targets=self.targets, prev_targets=self.prev_targets, target_pos=self.target_pos,
             target_heading=self.target_heading, heading=heading, time_left=time_left, at_target=at_target,
             terminated=terminated, dt=self.dt, default_pose=self.default_pose,
-            velocity_limit=self.robot.velocity_limit, effort_limit=self.robot.effort_limit, cfg=cfg.rewards,
-            shaping_progress=self.shaping_progress)
-        reward, terms = reward_terms.compute(inputs)
-        reward[nan] = 0.0
-        self.last_action = a.astype(np.float32)
+            velocity_limit=self.robot.velocity_limit, effort_limit=self.robot.effort_limit, cfg=self.cfg.rewards,
+            shaping_progress=self.shaping_progress))
 
-        done = terminated | timeouts | nan
+    def _step_log(self, terms: dict, ended: np.ndarray, won_all: np.ndarray, terminated: np.ndarray,
+                  nan: np.ndarray, bad_action: np.ndarray) -> dict:
+        """The step's log (reward terms, success per terrain, curriculum, NaN counts); the ended episodes move the
+        curriculum and the success average first. `won_all`: timed out at the target (S_L at the episode's end)."""
         log = {f"/reward/{k}": float(v.mean()) for k, v in terms.items()}
-        ended = np.flatnonzero(done)
         if ended.size:
-            # S_L is judged at the episode's end: only a timeout can be a success.
-            won = timeouts[ended] & at_target[ended]
+            won = won_all[ended]
             for t, name in enumerate(self.world.terrain_names):
                 mine = self.terrain_of_env[ended] == t
                 if mine.any():
@@ -136,16 +162,7 @@ class ParkourEnv(VecEnv):
         log["/episode/termination_rate"] = float(terminated.mean())
         log["/episode/success_mean"] = self.success_mean
         log["/curriculum/shaping_progress"] = self.shaping_progress
-
-        if ended.size:
-            self._reset_envs(ended)
-            state = self.backend.state()
-        self._state = state
-        self._obs = self._observe(state)
-        extras = {"time_outs": torch.from_numpy(timeouts), "log": log,
-                  "episode_end": {"ids": ended, "success": timeouts[ended] & at_target[ended],
-                                  "terrain": self.terrain_of_env[ended], "row": self.curriculum.rows[ended]}}
-        return self._obs, torch.from_numpy(reward.astype(np.float32)), torch.from_numpy(done), extras
+        return log
 
     # --- internals ---
     def _track_success(self, won: np.ndarray) -> None:
