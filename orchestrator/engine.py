@@ -23,13 +23,12 @@ from orchestrator.expand import group_metadata
 from orchestrator.plan import Blocked, flat_records, resolve_inputs, stage_key, workdir
 from orchestrator.schema import Pipeline, Stage, StageRef
 from orchestrator.worker import StageTask, TaskResult, input_artifact
-from registry.contract import input_kind_error
 from registry.gc import DRIVER_TAG, driver_alive, driver_id
 from registry.locks import FileLock, is_locked
 from registry.mirror import flatten_params
 from registry.record import ArtifactRecord
 from registry.store import Registry, RegistryError
-from stages.base import STAGE_KINDS
+from stages.base import STAGE_KINDS, input_kind_error
 
 POLL_S = 0.5
 DISK_LOW = 4 << 20  # bytes free below which a failed stage blames the disk

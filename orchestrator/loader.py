@@ -19,12 +19,10 @@ from orchestrator.keys import terrain_fingerprint, terrain_names
 from orchestrator.profiles import apply_includes, merge as _merge
 from orchestrator.schema import STAGE_ID_PATTERN, InputRef, Pipeline, PipelineSpec, Stage, StageRef
 from orchestrator.yamlsrc import YamlDoc, load_yaml, parse_yaml
-from registry.contract import input_kind_error, output_kind
 from registry.refs import parse_ref
-from stages.base import STAGE_KINDS, config_class
+from stages.base import STAGE_KINDS, Input, config_class, declared_inputs, input_kind_error
 
 _STAGE_REF = re.compile(r"^\$\{(?P<id>[^}]*)\}$")
-_ARITIES = ("one", "many", "optional")
 
 
 def load_plugins() -> None:
@@ -80,14 +78,14 @@ def _parse_input(doc: YamlDoc, path: tuple, value: str) -> InputRef:
         raise doc.error(path, f"bad input {value!r}: expected ${{stage_id}}, name@alias or name@v3") from None
 
 
-def _inputs(doc: YamlDoc, sid: str, kind: str, raw: dict, declared: dict[str, str] | None) -> dict:
+def _inputs(doc: YamlDoc, sid: str, kind: str, raw: dict, declared: dict[str, Input] | None) -> dict:
     out: dict[str, InputRef | list[InputRef]] = {}
     base = ("stages", sid, "inputs")
     for name, value in raw.items():
         if declared is not None and name not in declared:
             accepted = ", ".join(sorted(declared)) or "none"
             raise doc.error((*base, name), f"stage kind {kind!r} takes no input {name!r} (accepts: {accepted})")
-        arity = declared.get(name, "") if declared else ""
+        arity = declared[name].arity if declared else ""
         if isinstance(value, list):
             if arity in ("one", "optional") and len(value) != 1:
                 raise doc.error((*base, name), f"input {name!r} takes one artifact, got a list of {len(value)}")
@@ -101,10 +99,8 @@ def _inputs(doc: YamlDoc, sid: str, kind: str, raw: dict, declared: dict[str, st
         else:
             ref = _parse_input(doc, (*base, name), value)
             out[name] = [ref] if arity == "many" else ref
-    for name, arity in (declared or {}).items():
-        if arity not in _ARITIES:
-            raise PipelineError(f"{kind} config declares input {name!r} with bad arity {arity!r}")
-        if arity in ("one", "many") and name not in raw:
+    for name, spec in (declared or {}).items():
+        if spec.arity in ("one", "many") and name not in raw:
             raise doc.error(base if "inputs" in doc.data["stages"][sid] else ("stages", sid),
                             f"missing input {name!r} required by stage kind {kind!r}", f"stages.{sid}.inputs.{name}")
     return out
@@ -135,7 +131,7 @@ def _stage(doc: YamlDoc, spec: PipelineSpec, sid: str) -> Stage:
     except (TypeError, KeyError) as e:  # a validator that raised something other than ValueError
         raise doc.error(("stages", sid, "config"), f"{type(e).__name__}: {e}") from None
     _check_terrains(doc, sid, s.kind, config, s.config, defaults)
-    inputs = _inputs(doc, sid, s.kind, s.inputs, getattr(cls, "INPUTS", None))
+    inputs = _inputs(doc, sid, s.kind, s.inputs, declared_inputs(cls))
     where = {name: f"{doc.file}:{doc.line(('stages', sid, 'inputs', name))}" for name in inputs}
     return Stage(id=sid, kind=s.kind, config=config, inputs=inputs, artifact_name=s.name or spec.name_prefix + sid,
                  threads=s.threads, raw_config=dict(s.config), where=where)
@@ -193,7 +189,7 @@ def _order(doc: YamlDoc, stages: dict[str, Stage]) -> list[str]:
                     raise doc.error(path, f"unknown stage {ref.stage!r} in {ref}")
                 if isinstance(ref, StageRef):
                     producer = stages[ref.stage]
-                    made = output_kind(producer.kind, producer.config)
+                    made = producer.config.output_kind()
                     wrong = made and input_kind_error(st.kind, name, f"the output of stage {ref.stage!r}", made)
                     if wrong:
                         raise doc.error(("stages", sid, "inputs", name), wrong)

@@ -12,9 +12,9 @@ from typing import Any
 
 from orchestrator.keys import content_key
 from orchestrator.schema import Pipeline, Stage, StageRef
-from registry.contract import input_kind_error
 from registry.record import ArtifactRecord
 from registry.store import Registry, RegistryError
+from stages.base import input_kind_error
 
 
 class Blocked(Exception):

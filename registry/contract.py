@@ -26,35 +26,12 @@ from typing import Any
 ARTIFACT_KINDS = ("expert", "foundation", "finetuned", "evaluation", "hierarchical", "vae")
 POLICY_ARTIFACT_KINDS = tuple(k for k in ARTIFACT_KINDS if k != "evaluation")  # the ones holding a policy.pt
 STUDENT_KINDS = ("foundation", "finetuned")  # artifact kinds that hold a student
-# The artifact kind each built-in stage kind registers (`import`: the kind its config names), and the kinds each of
-# their inputs accepts: the loader checks a pipeline against these before any work (the stages check again when they
-# run). Plugin kinds are absent: their inputs are checked against the artifacts once those exist.
-STAGE_OUTPUTS = {"expert": "expert", "distill": "foundation", "finetune": "finetuned", "evaluate": "evaluation",
-                 "hierarchical": "hierarchical", "vae": "vae"}
-INPUT_KINDS = {("expert", "init_from"): ("expert",), ("distill", "experts"): ("expert",),
-               ("distill", "start"): STUDENT_KINDS, ("finetune", "start"): STUDENT_KINDS,
-               ("evaluate", "policies"): POLICY_ARTIFACT_KINDS, ("hierarchical", "experts"): ("expert",),
-               ("vae", "experts"): ("expert",)}
+# Which artifact kind each stage kind registers and each of its inputs accepts is declared on the kind
+# (stages.base.StageConfig.INPUTS / OUTPUT): the registry stores artifacts and knows no stage kind.
 POLICY_FILE, CURVES_FILE, CONFIG_FILE, LINEAGE_FILE = "policy.pt", "curves.csv", "config.json", "lineage.json"
 NOT_IDENTITY = (LINEAGE_FILE,)  # history: re-packing with later metrics is the same artifact
 _CLOCK_NAMES = {"seconds", "elapsed_s", "wall_s", "time_s", "started", "ended"}
 _TORCH_SKIP = (".data/serialization_id",)
-
-
-def output_kind(stage_kind: str, config: Any) -> str | None:
-    """The artifact kind a stage of `stage_kind` registers, if known before it runs."""
-    if stage_kind == "import":
-        return getattr(config, "kind", None)
-    return STAGE_OUTPUTS.get(stage_kind)
-
-
-def input_kind_error(stage_kind: str, input_name: str, artifact: str, artifact_kind: str) -> str:
-    """"" when a `stage_kind` stage may read an `artifact_kind` artifact as `input_name`, else why not."""
-    accepted = INPUT_KINDS.get((stage_kind, input_name))
-    if accepted is None or artifact_kind in accepted:
-        return ""
-    return (f"input {input_name!r} of a {stage_kind} stage takes {' or '.join(accepted)} artifacts; "
-            f"{artifact} is a{'n' * (artifact_kind[:1] in 'aeiou')} {artifact_kind}")
 
 
 def is_wall_clock(name: Any) -> bool:

@@ -12,11 +12,29 @@ import importlib
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, ClassVar, Protocol
+from typing import Any, ClassVar, Literal, Protocol
 
 from pydantic import BaseModel, ConfigDict
 
 from registry.contract import ARTIFACT_KINDS  # defined with the artifact files
+
+ARITIES = ("one", "many", "optional")
+
+
+@dataclass(frozen=True)
+class Input:
+    """One input a stage kind takes: how many artifacts ("one"; "many": a list of one or more; "optional": zero or
+    one) and which artifact kinds (`registry.contract.ARTIFACT_KINDS`; empty: any). The loader checks a pipeline
+    against it before any work, and the engine every artifact an input resolves to."""
+
+    arity: Literal["one", "many", "optional"]
+    accepts: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.arity not in ARITIES:
+            raise TypeError(f"input arity {self.arity!r}: one of {ARITIES}")
+        if unknown := [k for k in self.accepts if k not in ARTIFACT_KINDS]:
+            raise TypeError(f"input accepts unknown artifact kinds {unknown}; known: {ARTIFACT_KINDS}")
 
 
 class StageConfig(BaseModel):
@@ -24,9 +42,12 @@ class StageConfig(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    # Inputs the stage accepts, checked when a pipeline loads: name -> "one" (exactly one artifact), "many" (a list of
-    # one or more) or "optional" (zero or one). None accepts any inputs (the stage checks them at run time).
-    INPUTS: ClassVar[dict[str, str] | None] = None
+    # Everything the orchestrator knows of a kind before it runs is declared here, on its torch-free config.
+    # Inputs the stage accepts: name -> Input(arity, accepted artifact kinds); a bare arity string accepts any kind.
+    # None accepts any inputs (the stage checks them at run time).
+    INPUTS: ClassVar[dict[str, Input | str] | None] = None
+    # The artifact kind the stage registers (registry.contract.ARTIFACT_KINDS); None: known only once it has run.
+    OUTPUT: ClassVar[str | None] = None
     # Fields a stage's own value replaces whole instead of being merged into the pipeline defaults' value: a terrain
     # mix of {climb_down_stones: 1.0} under defaults of {walk: 0.3, ...} means that terrain alone, not one more.
     REPLACED: ClassVar[tuple[str, ...]] = ()
@@ -35,6 +56,18 @@ class StageConfig(BaseModel):
     LIGHT: ClassVar[bool] = False
 
     seed: int = 0
+
+    @classmethod
+    def __pydantic_init_subclass__(cls, **kwargs: Any) -> None:
+        # a bad declaration fails when its module is imported, not when a pipeline first uses the input
+        super().__pydantic_init_subclass__(**kwargs)
+        declared_inputs(cls)
+        if cls.OUTPUT is not None and cls.OUTPUT not in ARTIFACT_KINDS:
+            raise TypeError(f"{cls.__name__}.OUTPUT: unknown artifact kind {cls.OUTPUT!r}; known: {ARTIFACT_KINDS}")
+
+    def output_kind(self) -> str | None:
+        """The artifact kind this stage registers, if known before it runs (`import`: the kind its files are)."""
+        return self.OUTPUT
 
     def env_spec(self) -> dict[str, Any]:
         """The observation/action layout this config trains against (part of the content key). Torch-free: the
@@ -140,6 +173,22 @@ def _entry(kind: str) -> tuple[str, str]:
     if kind not in STAGE_KINDS:
         raise KeyError(f"unknown stage kind {kind!r}; known: {', '.join(sorted(STAGE_KINDS))}")
     return STAGE_KINDS[kind]
+
+
+def declared_inputs(cls: type[StageConfig]) -> dict[str, Input] | None:
+    """A config's `INPUTS` with bare arity strings as `Input`s that accept any artifact kind."""
+    if cls.INPUTS is None:
+        return None
+    return {name: spec if isinstance(spec, Input) else Input(spec) for name, spec in cls.INPUTS.items()}
+
+
+def input_kind_error(kind: str, input_name: str, artifact: str, artifact_kind: str) -> str:
+    """"" when a `kind` stage may read an `artifact_kind` artifact as `input_name`, else why not."""
+    spec = (declared_inputs(config_class(kind)) or {}).get(input_name) if kind in STAGE_KINDS else None
+    if spec is None or not spec.accepts or artifact_kind in spec.accepts:
+        return ""
+    return (f"input {input_name!r} of a {kind} stage takes {' or '.join(spec.accepts)} artifacts; "
+            f"{artifact} is a{'n' * (artifact_kind[:1] in 'aeiou')} {artifact_kind}")
 
 
 def stage_class(kind: str) -> type[Stage]:

@@ -18,7 +18,7 @@ from typing import Any
 import torch
 from tensordict import TensorDict
 
-from stages.evaluate.policy import PolicyArtifact, read_policy, stage_env
+from stages.policy import PolicyArtifact, read_policy, stage_env
 
 FORMATS = {"torchscript": ".pt", "onnx": ".onnx"}
 ONNX_OPSET = 18

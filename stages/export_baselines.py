@@ -1,4 +1,4 @@
-"""Deployment export of the skill-combination baselines (`stages.hierarchical.compose.ComposedPolicy`).
+"""Deployment export of the skill-combination baselines (`stages.skills.compose.ComposedPolicy`).
 
 `ComposedExport.forward(proprio, command, depth, *low_inputs, h, c) -> (actions, high_level, h, c)`: the high level
 is the student's export (`stages.export_student.StudentPolicy`: explicit LSTM state, normalizer inside), its output

@@ -27,7 +27,7 @@ class ImportConfig(StageConfig):
     """A packed policy directory; a relative `path` is read from the pipeline file's directory."""
 
     INPUTS = {}
-    LIGHT = True
+    LIGHT = True  # OUTPUT: the kind its files are (output_kind)
 
     path: str
     kind: PolicyKind | None = None  # default: the kind lineage.json records
@@ -59,6 +59,9 @@ class ImportConfig(StageConfig):
         object.__setattr__(self, "kind", kind)
         object.__setattr__(self, "digest", actual)
         return self
+
+    def output_kind(self) -> str | None:
+        return self.kind
 
 
 class ImportStage(Stage):

@@ -15,13 +15,13 @@ import torch
 import torch.nn as nn
 from tensordict import TensorDict
 
+from registry.contract import STUDENT_KINDS
 from sim.layout import GROUPS, layout_hash
 
 if TYPE_CHECKING:
     from stages.base import InputArtifact
 
 POLICY_KINDS = ("expert", "student")
-STUDENT_KINDS = ("foundation", "finetuned")  # artifact kinds that hold a student
 
 
 def obs_layout(obs: TensorDict, groups: list[str] | tuple[str, ...]) -> dict[str, list[int]]:

@@ -11,7 +11,7 @@ from orchestrator.keys import CODE_PACKAGES
 
 def test_the_expert_depends_on_the_simulation_not_on_evaluation_or_distillation():
     expert = module_closure(("stages.expert.stage", "stages.expert.config"), CODE_PACKAGES)
-    assert {"sim.env", "sim.rewards", "terrains.walk", "stages.training", "stages.evaluate.rollout"} <= set(expert)
+    assert {"sim.env", "sim.rewards", "terrains.walk", "stages.training", "stages.rollout"} <= set(expert)
     assert "stages.models" in expert  # named by a "module:Class" string in rl_config (rsl_rl builds it)
     assert not {"stages.evaluate.runner", "stages.distill.stage", "stages.finetune.stage", "stages.imported"} & \
         set(expert)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 
-from stages.evaluate.policy import read_policy
+from stages.policy import read_policy
 from stages.export import export_policy, layout_obs
 from tests.test_stage_evaluate import tiny_expert
 
@@ -191,7 +191,7 @@ def test_student_export_json_describes_inputs_state_and_depth_preprocessing(foun
     assert json.loads((tmp_path / "ts_other" / "export.json").read_text())["depth_preprocessing"]["blur_sigma"] == 0.5
 
     # a student's camera aim is its sensor: evaluations take it, and refuse students aimed differently
-    from stages.evaluate.policy import trained_env
+    from stages.policy import trained_env
 
     config["stage"]["env"]["camera_pitch_deg"] = {"front_lower": 80.0}
     (other / "config.json").write_text(json.dumps(config))

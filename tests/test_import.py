@@ -121,7 +121,7 @@ def test_pack_refuses_non_policies_and_foreign_directories(tmp_path, store_home,
 def test_policy_only_pack_keeps_what_evaluation_needs(tmp_path, store_home, expert_dir):
     import torch
 
-    from stages.evaluate.policy import read_policy
+    from stages.policy import read_policy
 
     register("walk", expert_dir)
     small = pack(Registry(), "walk", tmp_path / "small", policy_only=True)

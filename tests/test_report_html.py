@@ -97,7 +97,7 @@ def test_the_table_separates_imported_from_trained_and_explains_an_experts_zero(
     """The committed tables expert never learned its skill (its training ended at 0 %): its 0 % on tables comes
     with the range it trained on and how its training ended, and the imported column is marked as such."""
     from stages.evaluate.config import EvaluateConfig
-    from stages.evaluate.policy import trained_env
+    from stages.policy import trained_env
     from stages.evaluate.stage import EvaluateStage
 
     dirs = [CHECKPOINTS / "lt_expert_tables", CHECKPOINTS / "lt_expert_climb"]

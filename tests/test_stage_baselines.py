@@ -10,9 +10,9 @@ import torch
 
 from orchestrator.context import WorkerContext
 from stages.base import InputArtifact
-from stages.evaluate.policy import read_policy
+from stages.policy import read_policy
 from stages.export import export_policy, layout_obs
-from stages.hierarchical.compose import COMPOSED_CLASS, PPO, PRETRAIN, WARMUP
+from stages.skills.compose import COMPOSED_CLASS, PPO, PRETRAIN, WARMUP
 from stages.hierarchical.config import HierarchicalConfig
 from stages.hierarchical.model import RESIDUAL_DIM, SkillDistribution, shifted_command
 from stages.hierarchical.stage import HierarchicalStage

@@ -51,7 +51,7 @@ def test_policy_device_follows_the_physics():
 
 def test_a_gpu_checkpoint_resumes_and_acts_the_same_on_the_cpu(tmp_path):
     from sim.env import ParkourEnv
-    from stages.evaluate.policy import read_policy
+    from stages.policy import read_policy
     from stages.expert.config import ExpertConfig
     from stages.expert.stage import ExpertStage
 

@@ -88,7 +88,7 @@ def test_distillation_loss_falls_by_half(tmp_path, experts):
 
 
 def test_each_terrain_takes_its_experts_range_unless_the_pipeline_sets_one(tmp_path, experts):
-    from stages.distill.stage import read_experts, teacher_ranges
+    from stages.experts import read_experts, teacher_ranges
 
     climb = make_expert(tmp_path, "climb", {**SMOKE_ENV, "difficulty_ranges": {"climb": [0.1, 0.2]}})
     out = distill(tmp_path / "run", [experts[0], climb], iterations=1)
@@ -163,7 +163,7 @@ def test_distillation_continues_a_start_student(tmp_path, experts):
 
 
 def test_deterministic_envs_are_a_seeded_share():
-    from stages.distill.stage import deterministic_envs
+    from stages.experts import deterministic_envs
 
     cfg = DistillConfig(deterministic_fraction=0.25, seed=3)
     mask = deterministic_envs(cfg, 128)

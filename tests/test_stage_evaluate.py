@@ -78,7 +78,7 @@ def stand_here(parkour_home, tmp_path) -> str:
 
 
 def _run_slices(cfg: EvaluateConfig, terrain: str, policies: list) -> list:
-    from stages.evaluate.rollout import success_rates
+    from stages.rollout import success_rates
     from stages.evaluate.courses import CoursePlan
     from stages.evaluate.runner import make_env, reseed
 
@@ -194,7 +194,7 @@ def test_cli_evaluate_json(expert_dir):
 def test_cli_evaluate_defaults_to_the_policies_training_terminations_and_legs(expert_dir, tmp_path):
     import shutil
 
-    from stages.evaluate.policy import trained_env
+    from stages.policy import trained_env
 
     lax = tmp_path / "lax"
     shutil.copytree(expert_dir, lax)
@@ -212,7 +212,7 @@ def test_cli_evaluate_defaults_to_the_policies_training_terminations_and_legs(ex
 
 def test_sampled_actions_come_from_the_policys_gaussian_and_its_seed(expert_dir):
     from sim.env import ParkourEnv
-    from stages.evaluate.policy import read_policy
+    from stages.policy import read_policy
 
     art = read_policy(expert_dir)
     env = ParkourEnv(EvaluateConfig(terrains=["walk"], episodes=64, num_envs=64).env_config("walk",
@@ -258,7 +258,7 @@ def test_policies_side_by_side_act_on_their_own_slices(stand_here):
 
 def test_reseed_in_place_repeats_every_draw(stand_here):
     """The sensors hold the env's Generator: reseeding it in place gives the next turn the same noise and resets."""
-    from stages.evaluate.rollout import success_rates
+    from stages.rollout import success_rates
     from stages.evaluate.runner import make_env, reseed
 
     cfg = EvaluateConfig(terrains=[stand_here], episodes=4, num_envs=4)

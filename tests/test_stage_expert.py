@@ -56,7 +56,7 @@ def test_init_from_loads_the_expert_and_can_reset_its_std(tmp_path):
 
 def test_an_expert_that_also_reads_the_scan_starts_from_one_that_does_not(tmp_path):
     from sim.env import ParkourEnv
-    from stages.evaluate.policy import read_policy
+    from stages.policy import read_policy
     from stages.expert.config import ExpertConfig
     from stages.expert.stage import ExpertStage
 

@@ -136,7 +136,7 @@ def test_freezing_an_unknown_part_is_refused_by_name():
 
 
 def test_an_elevation_student_distils_fine_tunes_and_evaluates_without_depth(tmp_path):
-    from stages.evaluate.policy import read_policy
+    from stages.policy import read_policy
 
     elevation = {**TINY_STUDENT, "perception": "elevation", "memory_obs": ["proprio", "elevation_fine"]}
     made = distill(tmp_path / "d", [make_expert(tmp_path, "walk")], student=elevation)

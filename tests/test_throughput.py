@@ -70,7 +70,7 @@ def test_a_stage_steps_its_physics_on_its_own_threads():
 def test_env_leg_capsules_reaches_the_robot_and_the_bench_yardstick_keeps_todays_model():
     from sim.config import EnvConfig
     from sim.env import ParkourEnv
-    from stages.bench_train import Yardstick
+    from stages.expert.bench import Yardstick
 
     def colliding(model: mujoco.MjModel) -> set[str]:
         return {model.geom(g).name for g in range(model.ngeom) if model.geom_contype[g] and model.geom_bodyid[g]}

@@ -12,7 +12,7 @@ from pathlib import Path
 import stages.rl_config as rl_config
 from orchestrator.cli.bench_sim import _expert_config
 from orchestrator.context import WorkerContext
-from stages.bench_train import bench_train
+from stages.expert.bench import bench_train
 
 rounds = int(sys.argv[1]) if len(sys.argv) > 1 else 2
 pipeline, stage = sys.argv[2:4] if len(sys.argv) > 3 else ("experiments/laptop/pipeline.yaml", "expert_climb")

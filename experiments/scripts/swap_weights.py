@@ -8,8 +8,8 @@ import sys
 
 from sim.env import ParkourEnv
 from stages.evaluate.config import EvaluateConfig
-from stages.evaluate.policy import read_policy, trained_env
-from stages.evaluate.rollout import success_rate
+from stages.policy import read_policy, trained_env
+from stages.rollout import success_rate
 
 a_dir, b_dir, terrain, difficulty, n = sys.argv[1], sys.argv[2], sys.argv[3], float(sys.argv[4]), int(sys.argv[5])
 a, b = read_policy(a_dir), read_policy(b_dir)

@@ -80,7 +80,7 @@ def register(app: typer.Typer) -> None:
         from orchestrator.context import WorkerContext
         from orchestrator.errors import PipelineError
         from sim.backend import BackendError, resolve_backend
-        from stages.bench_train import bench_train
+        from stages.expert.bench import bench_train
 
         try:
             cfg = _expert_config(config, stage)

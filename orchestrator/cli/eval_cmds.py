@@ -82,7 +82,7 @@ def evaluate_cmd(refs: list[str] = typer.Argument(..., help="Policies: name@v3, 
     from pydantic import ValidationError
 
     from stages.evaluate.config import EvaluateConfig
-    from stages.evaluate.policy import trained_env
+    from stages.policy import trained_env
     from stages.evaluate.stage import EvaluateStage
     from stages.evaluate.table import SuccessMatrix
 

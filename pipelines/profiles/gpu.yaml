@@ -12,3 +12,7 @@ defaults:
     num_envs: 1000
     max_envs: 9000
     env: *gpu
+  hierarchical:
+    env: *gpu
+  vae:
+    env: *gpu

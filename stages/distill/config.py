@@ -8,7 +8,8 @@ from pydantic import Field, model_validator
 
 from sim.config import EnvConfig
 from sim.layout import EXPERT_OBS
-from stages.base import StageConfig
+from registry.contract import STUDENT_KINDS
+from stages.base import Input, StageConfig
 from stages.limits import ITERATIONS_BOUND, MAX_ITERATIONS, MAX_NUM_ENVS, NUM_ENVS_BOUND
 from stages.rl_config import TERRAIN_GROUP, DistillSettings, StudentSettings, student_env_obs
 from stages.settings import env_config
@@ -18,7 +19,8 @@ class DistillConfig(StageConfig):
     """Multi-expert DAgger: the depth student acts (with Gaussian action noise), each env's terrain expert labels."""
 
     # `start`: continue distilling a student (a foundation or fine-tuned artifact) instead of a fresh one
-    INPUTS = {"experts": "many", "start": "optional"}
+    INPUTS = {"experts": Input("many", ("expert",)), "start": Input("optional", STUDENT_KINDS)}
+    OUTPUT = "foundation"
     REPLACED = ("terrains",)
 
     terrains: dict[str, float] | None = Field(

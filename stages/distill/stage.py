@@ -12,71 +12,15 @@ from pathlib import Path
 
 import torch
 
-from stages.artifacts import POLICY_FILE, policy_env_spec, trained_on, write_policy_artifact
-from stages.base import InputArtifact, Stage, StageContext, StageOutput
+from stages.artifacts import POLICY_FILE, policy_env_spec, write_policy_artifact
+from stages.base import Stage, StageContext, StageOutput
 from stages.distill.config import DistillConfig
+from stages.experts import deterministic_envs, expert_inputs, read_experts, teacher_ranges, world_terrains
 from stages.models_io import (check_layout, load_student_weights, policy_infos, read_student_start,
                                student_start)
 from stages.rl_config import distill_cfg, student_env_obs
-from stages.teacher import ExpertCheckpoint, load_teacher, read_expert
+from stages.teacher import load_teacher
 from stages.training import physics, policy_device, recent_means, resume, run_iterations, stage_threads
-
-
-def expert_inputs(ctx: StageContext, stage: str = "distill") -> list[InputArtifact]:
-    experts = ctx.inputs.get("experts")
-    if experts is None:
-        raise ValueError(f"{stage}: input 'experts' is missing (a list of expert artifacts)")
-    experts = experts if isinstance(experts, list) else [experts]
-    if not experts:
-        raise ValueError(f"{stage}: input 'experts' is empty")
-    wrong = [f"{e.ref} ({e.kind})" for e in experts if e.kind and e.kind != "expert"]
-    if wrong:
-        raise ValueError(f"{stage}: inputs.experts must be expert artifacts; got {wrong}")
-    return experts
-
-
-def read_experts(inputs: list[InputArtifact]) -> list[ExpertCheckpoint]:
-    # the artifact's ref names the expert (unique even for two versions of one name); its terrains override the file's
-    return [read_expert(Path(a.path) / POLICY_FILE, name=a.ref, terrains=list(a.terrains) or None) for a in inputs]
-
-
-def world_terrains(cfg: DistillConfig, experts: list[ExpertCheckpoint]) -> dict[str, float]:
-    """The configured mix, or every expert terrain at equal fractions; refuses a terrain no expert covers."""
-    covered = list(dict.fromkeys(t for e in experts for t in e.spec["terrains"]))
-    terrains = dict(cfg.terrains) if cfg.terrains is not None else {t: 1.0 for t in covered}
-    orphans = [t for t in terrains if t not in covered]
-    if orphans:
-        raise ValueError(f"distill: config.terrains {orphans} have no expert; the experts "
-                         f"{[e.name for e in experts]} cover {covered}")
-    return terrains
-
-
-def teacher_ranges(cfg: DistillConfig, inputs: list[InputArtifact], experts: list[ExpertCheckpoint],
-                   terrains: dict[str, float]) -> DistillConfig:
-    """The config with each terrain the pipeline gives no difficulty range (no `env.difficulty_ranges` entry and no
-    `env.difficulty_range`) on the range its expert trained it on (the expert's config.json): the student learns a
-    skill on the rows where its teacher has it, and a pipeline need not repeat every expert's range."""
-    if "difficulty_range" in cfg.env:
-        return cfg
-    ranges = dict(cfg.env.get("difficulty_ranges") or {})
-    for a, e in zip(inputs, experts):
-        trained = trained_on(Path(a.path))
-        for t in e.spec["terrains"]:
-            if t in terrains and t in trained:
-                ranges.setdefault(t, list(trained[t]))
-    if not ranges:
-        return cfg
-    return cfg.model_copy(update={"env": {**cfg.env, "difficulty_ranges": ranges}})
-
-
-def deterministic_envs(cfg: DistillConfig, num_envs: int, device: str = "cpu") -> torch.Tensor | None:
-    """A fixed, seeded share of the envs that act without noise (None for none), the same on every device."""
-    k = round(cfg.deterministic_fraction * num_envs)
-    if k == 0:
-        return None
-    mask = torch.zeros(num_envs, dtype=torch.bool)
-    mask[torch.randperm(num_envs, generator=torch.Generator().manual_seed(cfg.seed))[:k]] = True
-    return mask.to(device)
 
 
 class DistillStage(Stage):

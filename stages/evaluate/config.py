@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any, ClassVar, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import Field, field_validator, model_validator
 
 from sim.config import PAPER_REWARDS, EnvConfig
-from stages.base import StageConfig
+from registry.contract import POLICY_ARTIFACT_KINDS
+from stages.base import Input, StageConfig
 from stages.limits import EPISODES_BOUND, MAX_EPISODES, MAX_NUM_ENVS, NUM_ENVS_BOUND
 from stages.evaluate.courses import default_tiles, grid_shape
 from stages.settings import env_config
@@ -16,7 +17,8 @@ from stages.settings import env_config
 class EvaluateConfig(StageConfig):
     """Success rate S_L of each input policy on each terrain at a fixed difficulty: the paper's Table 3."""
 
-    INPUTS: ClassVar[dict[str, str] | None] = {"policies": "many"}
+    INPUTS = {"policies": Input("many", POLICY_ARTIFACT_KINDS)}
+    OUTPUT = "evaluation"
 
     terrains: list[str] = Field(min_length=1)
     difficulty: float = Field(0.9, ge=0.0, le=1.0)

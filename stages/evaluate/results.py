@@ -143,7 +143,7 @@ def write_between_markers(page: Path, text: str) -> None:
 def evaluate_config(spec: MatrixSpec, **extra: Any):
     """The evaluate stage's config for the spec (the policies' PD gains and terminations, as `parkour evaluate`)."""
     from stages.evaluate.config import EvaluateConfig
-    from stages.evaluate.policy import trained_env
+    from stages.policy import trained_env
 
     return EvaluateConfig(terrains=spec.terrains, difficulty=spec.difficulty,
                           terrain_difficulty=spec.terrain_difficulty, episodes=spec.episodes, num_envs=spec.episodes,

@@ -38,7 +38,7 @@ from sim.config import EnvConfig
 from stages.evaluate.cells import CellRecord, CellStore
 from stages.evaluate.config import EvaluateConfig
 from stages.evaluate.courses import CoursePlan
-from stages.evaluate.rollout import success_rates
+from stages.rollout import success_rates
 from stages.training import policy_device
 
 

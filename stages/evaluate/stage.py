@@ -45,7 +45,7 @@ class EvaluateStage(Stage):
     Config = EvaluateConfig
 
     def run(self, ctx: StageContext) -> StageOutput:
-        from stages.evaluate.policy import read_policy
+        from stages.policy import read_policy
         from stages.evaluate.trained import zero_notes
 
         cfg: EvaluateConfig = self.config

@@ -31,7 +31,7 @@ def single_policy_env(artifact_dir: str | Path, terrain: str, difficulty: float,
     rewards) under the policy's PD gains and terminations, one MuJoCo thread, `overrides` on top."""
     from sim.env import ParkourEnv
     from stages.evaluate.config import EvaluateConfig
-    from stages.evaluate.policy import read_policy, trained_env
+    from stages.policy import read_policy, trained_env
 
     art = read_policy(artifact_dir, name)
     cfg = EvaluateConfig(terrains=[terrain], difficulty=difficulty, episodes=num_envs, num_envs=num_envs, tiles=tiles,

@@ -8,7 +8,7 @@ from pydantic import Field, field_validator, model_validator
 
 from sim.config import EnvConfig
 from sim.layout import CRITIC_OBS, EXPERT_OBS
-from stages.base import StageConfig
+from stages.base import Input, StageConfig
 from stages.limits import EPISODES_BOUND, ITERATIONS_BOUND, MAX_EPISODES, MAX_ITERATIONS, MAX_NUM_ENVS, NUM_ENVS_BOUND
 from stages.settings import PPOSettings, env_config
 
@@ -18,7 +18,9 @@ EXPERT_ENV_OBS = tuple(dict.fromkeys(EXPERT_OBS + CRITIC_OBS + ("terrain_id",)))
 class ExpertConfig(StageConfig):
     """PPO on one terrain (or a mix) with elevation-map perception: the paper's expert skill training."""
 
-    INPUTS = {"init_from": "optional"}  # a typo in an input name is a load error, not training from scratch
+    # a typo in an input name is a load error, not training from scratch
+    INPUTS = {"init_from": Input("optional", ("expert",))}
+    OUTPUT = "expert"
     REPLACED = ("terrains",)
 
     terrains: dict[str, float] = Field(default_factory=lambda: {"walk": 1.0})

@@ -9,7 +9,7 @@ import torch
 
 from stages.artifacts import POLICY_FILE, policy_env_spec, write_policy_artifact
 from stages.base import InputArtifact, Stage, StageContext, StageOutput
-from stages.evaluate.rollout import success_rate
+from stages.rollout import success_rate
 from stages.expert.config import ExpertConfig
 from stages.models_io import check_layout, load_checkpoint, policy_infos, read_policy_infos, widen_inputs
 from stages.rl_config import expert_ppo_cfg
@@ -75,7 +75,7 @@ class ExpertStage(Stage):
         """Success per difficulty row with the deterministic policy: the curriculum's view of the expert."""
         if cfg.eval_episodes == 0:
             return {}
-        from stages.evaluate.policy import LoadedPolicy
+        from stages.policy import LoadedPolicy
 
         policy = LoadedPolicy(runner.get_inference_policy(), None, device=runner.device)
         metrics = {}

@@ -8,7 +8,8 @@ from pydantic import Field, field_validator, model_validator
 
 from sim.config import EnvConfig
 from sim.layout import CRITIC_OBS, STUDENT_OBS
-from stages.base import StageConfig
+from registry.contract import STUDENT_KINDS
+from stages.base import Input, StageConfig
 from stages.limits import ITERATIONS_BOUND, MAX_ITERATIONS, MAX_NUM_ENVS, NUM_ENVS_BOUND
 from stages.rl_config import TERRAIN_GROUP, FinetuneSettings
 from stages.settings import PPOSettings, env_config
@@ -20,7 +21,8 @@ STUDENT_PARTS = ("encoder", "memory", "mlp", "obs_normalizer")  # stages.models.
 class FinetuneConfig(StageConfig):
     """RL fine-tuning of a student: critic warm-up with the actor frozen, then PPO at a fixed, low learning rate."""
 
-    INPUTS = {"start": "one"}
+    INPUTS = {"start": Input("one", STUDENT_KINDS)}
+    OUTPUT = "finetuned"
     REPLACED = ("terrains",)
 
     terrains: dict[str, float] = Field(default_factory=lambda: {"walk": 1.0},

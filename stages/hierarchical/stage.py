@@ -12,19 +12,14 @@ from pathlib import Path
 
 from stages.artifacts import policy_env_spec
 from stages.base import Stage, StageContext, StageOutput
-from stages.distill.stage import expert_inputs, read_experts
-from stages.hierarchical.compose import LowLevel, metrics, train_high_level, write_composed
+from stages.experts import expert_inputs, expert_terrains, read_experts
+from stages.skills.compose import LowLevel, metrics, train_high_level, write_composed
 from stages.hierarchical.config import HierarchicalConfig
 from stages.teacher import teacher_state_dict
 
 SKILLS_CLASS = "stages.hierarchical.model:ExpertSkills"
 LABELS_CLASS = "stages.hierarchical.model:SkillLabels"
 DISTRIBUTION_CLASS = "stages.hierarchical.model:SkillDistribution"
-
-
-def expert_terrains(experts) -> dict[str, float]:
-    """Every expert terrain at equal fractions (the distillation's default world)."""
-    return {t: 1.0 for t in dict.fromkeys(t for e in experts for t in e.spec["terrains"])}
 
 
 class HierarchicalStage(Stage):

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pydantic import Field
 
 from sim.config import FrozenModel
-from stages.hierarchical.config import HighLevelConfig
+from stages.skills.config import HighLevelConfig
 from stages.limits import ITERATIONS_BOUND, MAX_ITERATIONS
 
 
@@ -28,5 +28,7 @@ class MotionVAESettings(FrozenModel):
 
 class VAEConfig(HighLevelConfig):
     """Skills embedded in a latent space (Bohez et al. 2022, Luo et al. 2024): a policy drives the frozen decoder."""
+
+    OUTPUT = "vae"
 
     vae: MotionVAESettings = Field(default_factory=MotionVAESettings)

@@ -3,7 +3,7 @@
 Phase 1 (`vae.pt` in the work directory): the experts act on their own terrains (each env its terrain's expert,
 with Gaussian noise on the executed action so the data covers states beside their path); every round of roll-outs
 joins a buffer of the last few, and the VAE takes minibatch steps on reconstruction + beta KL. Phase 2 is the shared
-high-level training (`stages.hierarchical.compose`) with the frozen decoder as the low level: `pretrain: true`
+high-level training (`stages.skills.compose`) with the frozen decoder as the low level: `pretrain: true`
 regresses the latent that encodes each env's terrain expert's action, then PPO outputs latents on the `terrains` mix.
 """
 
@@ -16,9 +16,8 @@ import torch
 
 from stages.artifacts import policy_env_spec
 from stages.base import Stage, StageContext, StageOutput
-from stages.distill.stage import expert_inputs, read_experts
-from stages.hierarchical.compose import LowLevel, metrics, train_high_level, write_composed
-from stages.hierarchical.stage import expert_terrains
+from stages.experts import expert_inputs, expert_terrains, read_experts
+from stages.skills.compose import LowLevel, metrics, train_high_level, write_composed
 from stages.rl_config import GAUSSIAN_CLASS, TERRAIN_GROUP
 from stages.teacher import teacher_state_dict
 from stages.training import EpisodeTracker, save_atomic, stage_threads

@@ -24,14 +24,14 @@ from tensordict import TensorDict
 from rsl_rl.utils import resolve_class
 
 from stages.artifacts import POLICY_FILE, write_curves
-from stages.hierarchical.config import HighLevelConfig
+from stages.skills.config import HighLevelConfig
 from stages.models_io import check_layout, load_checkpoint, load_student_weights, policy_infos
 from stages.rl_config import (DistillSettings, FinetuneSettings, critic_warmup, distill_cfg, finetune_cfg,
                               student_obs)
 from stages.teacher import ExpertCheckpoint
 from stages.training import recent_means, resume, run_iterations, save_atomic, stage_threads
 
-COMPOSED_CLASS = "stages.hierarchical.compose:ComposedPolicy"
+COMPOSED_CLASS = "stages.skills.compose:ComposedPolicy"
 PRETRAIN, WARMUP, PPO = "pretrain", "critic_warmup", "ppo"
 
 
@@ -121,7 +121,7 @@ def pretrain(ctx, cfg: HighLevelConfig, terrains: dict[str, float], experts, inp
     """DAgger in the distillation setup with the teacher's labels; the student's state dict and the curves."""
     from rsl_rl.runners import DistillationRunner
 
-    from stages.distill.stage import deterministic_envs
+    from stages.experts import deterministic_envs
 
     torch.manual_seed(cfg.seed)
     env, wrapped = make_env(ctx, cfg, terrains, experts, inputs, low)
@@ -184,7 +184,7 @@ def train_high_level(ctx, cfg: HighLevelConfig, experts: list[ExpertCheckpoint],
 
 def write_composed(out: Path, cfg: HighLevelConfig, trained: dict[str, Any], low: LowLevel,
                    extra_config: dict[str, Any] | None = None) -> dict[str, Any]:
-    """policy.pt (the composed model's weights, loadable by `stages.evaluate.policy.read_policy`), curves.csv and
+    """policy.pt (the composed model's weights, loadable by `stages.policy.read_policy`), curves.csv and
     config.json; returns the policy infos."""
     import json
 

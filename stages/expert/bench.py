@@ -1,5 +1,5 @@
-"""`parkour bench train`: PPO iteration throughput of the expert training path against collection alone and against
-bare physics of the same world.
+"""`parkour bench train`: PPO iteration throughput of the expert kind's training path against collection alone and
+against bare physics of the same world.
 
 Targets: a whole iteration (collect + update) >= 0.6 x collection and >= 0.6 x bare physics. The
 yardstick is `mujoco.batch` stepping the model `sim.model.build_model` compiles by default for the same robot and

@@ -21,6 +21,8 @@ from stages.artifacts import POLICY_FILE
 from stages.models_io import check_layout, load_checkpoint, read_policy_infos
 
 ACTOR_SET = "actor"
+# model classes that moved after artifacts recorded their path: a registered baseline still loads
+MOVED_CLASSES = {"stages.hierarchical.compose:ComposedPolicy": "stages.skills.compose:ComposedPolicy"}
 
 
 @dataclass
@@ -52,7 +54,9 @@ class PolicyArtifact:
 
         what = what or str(self.path)
         check_layout(self.info, obs, what, actuation)
-        cls, cfg = resolve_class(dict(self.info["model_cfg"]))
+        model_cfg = dict(self.info["model_cfg"])
+        model_cfg["class_name"] = MOVED_CLASSES.get(model_cfg["class_name"], model_cfg["class_name"])
+        cls, cfg = resolve_class(model_cfg)
         model = cls(obs, {ACTOR_SET: self.obs_groups}, ACTOR_SET, 12, **cfg)
         model.load_state_dict(self.state_dict, strict=True)  # copies the (CPU-loaded) weights onto the device
         model.to(device).eval()
