@@ -56,6 +56,16 @@ def test_three_seeds_are_three_versions_in_one_group_and_a_fourth_trains_one_sta
         [(f"g_expert-s{k}", 1, k, k) for k in range(3)]
     assert len({r.content_key for r in group}) == 3
     assert group[0].metadata["group_seeds"] == [0, 1, 2]
+    from typer.testing import CliRunner
+
+    from orchestrator.cli import app
+
+    env = {"PARKOUR_HOME": str(store_home), "COLUMNS": "120"}
+    listed = CliRunner().invoke(app, ["registry", "list"], env=env).stdout
+    row = ["g_expert-s2@v1", "expert", "g_expert", "seed", "2"]
+    assert any(line.split()[:5] == row for line in listed.splitlines()), listed
+    shown = CliRunner().invoke(app, ["registry", "show", "g_tune-s1"], env=env).stdout
+    assert "group: g_tune: seed 1 of 0, 1, 2" in shown
 
     path.write_text(path.read_text().replace("replicates: 3", "replicates: 4"))
     rows = {r.id: r.status for r in plan(load_pipeline(path), Registry())}

@@ -63,7 +63,8 @@ def list_cmd(kind: Optional[str] = typer.Option(None, "--kind", help="expert, fo
             fail(f"--kind: unknown kind {kind!r}; known kinds: {', '.join(known)}")
         rows = [r for r in rows if r.kind == kind]
     if as_json:
-        print_json([r.summary() for r in rows])
+        print_json([{**r.summary(), **({k: r.metadata[k] for k in ("group", "seed") if k in r.metadata})}
+                    for r in rows])
         return
     if not rows:
         what = f"no {kind} artifacts in" if kind else "nothing registered in"
@@ -75,13 +76,17 @@ def list_cmd(kind: Optional[str] = typer.Option(None, "--kind", help="expert, fo
     from orchestrator.registry_view import metrics_summary, other_metrics
 
     table = Table(box=None, pad_edge=False, header_style="bold")
-    for name in ("artifact", "kind", "aliases", *(("parents", "content key", "terrains") if wide else ())):
+    grouped = any(r.metadata.get("group") for r in rows)  # replicates: their group and seed (orchestrator/expand.py)
+    for name in ("artifact", "kind", *(("group",) if grouped else ()), "aliases",
+                 *(("parents", "content key", "terrains") if wide else ())):
         table.add_column(name, no_wrap=True)
     table.add_column("success per terrain", overflow="fold")
     if wide:
         table.add_column("other metrics", overflow="fold")
     for r in rows:
         cells = [r.ref, r.kind, ", ".join(r.aliases) or "-"]
+        if grouped:
+            cells.insert(2, f"{r.metadata['group']} seed {r.metadata.get('seed')}" if r.metadata.get("group") else "-")
         if wide:
             cells += [", ".join(r.parents) or "-", r.content_key[:12], ", ".join(r.terrains) or "-"]
         cells.append(metrics_summary(r.kind, r.metrics, r.terrains))
@@ -96,6 +101,8 @@ def list_cmd(kind: Optional[str] = typer.Option(None, "--kind", help="expert, fo
         fixed = [max(len(c) for c in col) for col in zip(*((r.ref, r.kind, ", ".join(r.aliases) or "-")
                                                             for r in rows))]
         width = max(width, sum(fixed) + 2 * len(fixed) + 16)
+        if grouped:
+            width += max(len(str(r.metadata.get("group", ""))) for r in rows) + 10
     _print_trimmed(Console(highlight=False, width=width, force_terminal=console.is_terminal), table)
 
 
@@ -124,6 +131,9 @@ def show_cmd(ref: str = _REF, as_json: bool = _JSON) -> None:
             ("stage", f"{rec.stage_id} ({rec.stage_kind}) in {rec.pipeline}"),
             ("terrains", ", ".join(rec.terrains) or "-"), ("parents", ", ".join(rec.parents) or "-"),
             ("mlflow", f"model {rec.model_id}, run {rec.run_id}")]
+    if rec.metadata.get("group"):
+        seeds = ", ".join(str(s) for s in rec.metadata.get("group_seeds") or ())
+        rows.append(("group", f"{rec.metadata['group']}: seed {rec.metadata.get('seed')} of {seeds}"))
     if rec.metadata.get("num_threads"):
         rows.append(("threads", f"{rec.metadata['num_threads']} (a rerun at another count draws other floats)"))
     if (sim := physics_line(rec)) is not None:
