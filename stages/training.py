@@ -89,7 +89,7 @@ def run_iterations(runner, env, total: int, ctx, checkpoint: Path, curves: list[
                    update: Callable[[], tuple[dict, dict]] | None = None, checkpoint_every: int = 10,
                    extra_infos: dict | None = None) -> list[dict]:
     """Run PPO-style iterations from `runner.current_learning_iteration` up to `total`."""
-    alg, cfg, device = runner.alg, runner.cfg, runner.device
+    alg, device = runner.alg, runner.device
     update = update or alg.update
     tracker = EpisodeTracker(list(env.world.terrain_names))
     threads = max(1, getattr(ctx, "num_threads", 1))
@@ -101,39 +101,13 @@ def run_iterations(runner, env, total: int, ctx, checkpoint: Path, curves: list[
     nan_seen = 0.0  # the env's running count of simulations reset after diverging, at the last iteration's end
     for it in range(start_it, total):
         t0 = time.perf_counter()
-        rewards_sum = torch.zeros((), device=device)  # summed on the device: no host sync per step
-        nan_total = nan_seen
-        env_logs: dict[str, float] = defaultdict(float)
         torch.set_num_threads(1)
-        with torch.inference_mode():
-            for _ in range(cfg["num_steps_per_env"]):
-                actions = alg.act(obs)
-                obs, rewards, dones, extras = env.step(actions)
-                obs, rewards, dones = obs.to(device), rewards.to(device), dones.to(device)  # no-ops on one device
-                alg.process_env_step(obs, rewards, dones, extras)
-                tracker.add(extras)
-                rewards_sum = rewards_sum + rewards.mean()
-                log = extras.get("log", {})
-                for k, v in log.items():
-                    if isinstance(v, float) and k.startswith(_CURVE_LOGS):
-                        env_logs[k] += v
-                nan_total = log.get("/sim/nan_resets", nan_total)
-            alg.compute_returns(obs)
+        obs, rollout = _collect(runner, env, obs, tracker, nan_seen)
         t1 = time.perf_counter()
         torch.set_num_threads(threads)
         losses, _ = update()  # (mean losses, rsl_rl's logging statistics)
-        t2 = time.perf_counter()
-        steps = cfg["num_steps_per_env"] * env.num_envs
-        row = {"phase": phase, "iteration": it, "steps_per_s": steps / (t2 - t0),
-               "collect_steps_per_s": steps / (t1 - t0),
-               "mean_step_reward": float(rewards_sum) / cfg["num_steps_per_env"],
-               "mean_row": float(env.curriculum.rows.mean()),
-               "learning_rate": float(getattr(alg, "learning_rate", 0.0)),
-               "action_std": float(alg.get_policy().output_std.detach().mean())
-               if hasattr(alg.get_policy(), "output_std") else 0.0}
-        row.update({k.strip("/").replace("/", "_"): v / cfg["num_steps_per_env"] for k, v in env_logs.items()})
-        row.update({f"loss_{k}": float(v) for k, v in losses.items()})
-        row["sim_nan_resets"], nan_seen = float(nan_total - nan_seen), nan_total  # this iteration's: curves, MLflow
+        row = _iteration_row(runner, env, phase, it, (t0, t1, time.perf_counter()), rollout, losses, nan_seen)
+        nan_seen = rollout["nan_total"]
         rates = tracker.rates()
         row.update({f"success_{k}": v for k, v in rates.items()})
         if rates:
@@ -148,6 +122,49 @@ def run_iterations(runner, env, total: int, ctx, checkpoint: Path, curves: list[
         if (it + 1) % checkpoint_every == 0 or it + 1 == total:
             save_checkpoint(runner, checkpoint, curves, extra_infos, env)
     return curves
+
+
+def _collect(runner, env, obs, tracker: EpisodeTracker, nan_seen: float) -> tuple[Any, dict]:
+    """One roll-out of `num_steps_per_env` steps into the algorithm's storage, and its returns: (the last
+    observations, {"rewards_sum": summed mean step rewards (on the device: no host sync per step), "env_logs": the
+    curve logs summed over the steps, "nan_total": the env's running count of diverged simulations})."""
+    alg, device = runner.alg, runner.device
+    rewards_sum = torch.zeros((), device=device)
+    nan_total = nan_seen
+    env_logs: dict[str, float] = defaultdict(float)
+    with torch.inference_mode():
+        for _ in range(runner.cfg["num_steps_per_env"]):
+            actions = alg.act(obs)
+            obs, rewards, dones, extras = env.step(actions)
+            obs, rewards, dones = obs.to(device), rewards.to(device), dones.to(device)  # no-ops on one device
+            alg.process_env_step(obs, rewards, dones, extras)
+            tracker.add(extras)
+            rewards_sum = rewards_sum + rewards.mean()
+            log = extras.get("log", {})
+            for k, v in log.items():
+                if isinstance(v, float) and k.startswith(_CURVE_LOGS):
+                    env_logs[k] += v
+            nan_total = log.get("/sim/nan_resets", nan_total)
+        alg.compute_returns(obs)
+    return obs, {"rewards_sum": rewards_sum, "env_logs": env_logs, "nan_total": nan_total}
+
+
+def _iteration_row(runner, env, phase: str, it: int, times: tuple[float, float, float], rollout: dict,
+                   losses: dict, nan_seen: float) -> dict:
+    """The iteration's curves row: rates from `times` (start, collected, updated), the roll-out's means, the
+    losses, and the simulations reset after diverging in this iteration alone."""
+    alg, n = runner.alg, runner.cfg["num_steps_per_env"]
+    t0, t1, t2 = times
+    steps = n * env.num_envs
+    policy = alg.get_policy()
+    row = {"phase": phase, "iteration": it, "steps_per_s": steps / (t2 - t0), "collect_steps_per_s": steps / (t1 - t0),
+           "mean_step_reward": float(rollout["rewards_sum"]) / n, "mean_row": float(env.curriculum.rows.mean()),
+           "learning_rate": float(getattr(alg, "learning_rate", 0.0)),
+           "action_std": float(policy.output_std.detach().mean()) if hasattr(policy, "output_std") else 0.0}
+    row.update({k.strip("/").replace("/", "_"): v / n for k, v in rollout["env_logs"].items()})
+    row.update({f"loss_{k}": float(v) for k, v in losses.items()})
+    row["sim_nan_resets"] = float(rollout["nan_total"] - nan_seen)  # this iteration's: curves, MLflow
+    return row
 
 
 def save_checkpoint(runner, path: Path, curves: list[dict], extra_infos: dict | None = None, env=None) -> None:
