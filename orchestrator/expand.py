@@ -54,8 +54,11 @@ def value_text(v: Any, i: int) -> str:
     """A sweep value as a name part: 1e-4, 0p5, true, walk; the value's index for a list or mapping."""
     if isinstance(v, bool):
         return str(v).lower()
-    if isinstance(v, float):
+    if isinstance(v, float):  # the shorter of 0.5 and 1e-4 spellings
+        mant, _, exp = f"{v:e}".partition("e")
+        sci = f"{mant.rstrip('0').rstrip('.')}e{int(exp)}"
         v = re.sub(r"e([+-])0*(\d)", lambda m: f"e{m[1].replace('+', '')}{m[2]}", f"{v:g}")
+        v = sci if len(sci) < len(v) and float(sci) == float(v) else v
     if isinstance(v, (int, str)):
         return re.sub(r"[^A-Za-z0-9_\-]", "_", str(v).replace(".", "p")) or str(i)
     return str(i)

@@ -99,7 +99,7 @@ def test_sweep_expands_to_readable_names_and_keys_and_composes_with_replicates()
           follow: {kind: t_seeded, inputs: {init_from: "${tune}"}}
           all: {kind: t_rollouts, inputs: {policies: ["${follow[*]}"]}}
         """))
-    names = [f"tune-learning_rate_{lr}-rate_0p5-s{s}" for lr in ("0p0001", "3e-5") for s in (3, 7)]
+    names = [f"tune-learning_rate_{lr}-rate_0p5-s{s}" for lr in ("1e-4", "3e-5") for s in (3, 7)]
     assert p.groups["tune"] == names
     assert p.groups["tune-learning_rate_3e-5-rate_0p5"] == names[2:]
     st = p.stages[names[3]]
