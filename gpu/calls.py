@@ -20,6 +20,7 @@ from parts import CALL_LIMIT, MIB, PartError, folder_bytes, verify_all  # noqa: 
 CARRY = {1: ".gpu/a", 2: ".gpu/b"}
 START_S = 120  # a fresh machine's start before call 1 (minutes, counted in the device budget)
 GAP_S = 30  # a machine stays warm this long after a call: call 2 must come inside it
+RETRY_LOSS_S = 140  # a missed window: the cold call 2 restarts a machine (~2 min) before it says part A is missing
 
 
 def calls(seconds: int) -> list[dict]:
@@ -31,6 +32,8 @@ def calls(seconds: int) -> list[dict]:
 
 def preflight(repo: Path) -> list[dict]:
     """Each call's bytes (light tree + its carry), checked against the limit; raises PartError naming the part."""
+    if not (repo / ".gpu" / "a" / "manifest.json").is_file():
+        raise PartError(f"part a: {repo / '.gpu' / 'a'} holds no pack: run `make gpu-pack` first")
     verify_all(repo / ".gpu")
     tree = light.travel_bytes(repo, light=False)
     out = []
@@ -58,10 +61,13 @@ def check(repo: Path, seconds: int, minutes: float) -> int:
     budget = START_S + 20 + GAP_S + calls(seconds)[1]["timeout_s"]
     for s, c in zip(sizes, calls(seconds)):
         print(f"call {s['call']} ({s['total_mib']} MiB): {json.dumps(c)}")
-    print(f"Make call 2 as the very next action after call 1 replies (it stays warm {GAP_S} s); about "
-          f"{budget / 60:.1f} device minutes with the start. If call 2 says part A is missing, the machine went cold: "
-          "make call 1 again, then call 2 with --seconds cut to the minutes `status` leaves (docs/design.md §9). "
-          "Then `make gpu-restore`, and `make gpu-eval BACK=<call 2's files_at>`.")
+    retry = max(120, seconds - RETRY_LOSS_S)
+    print(f"call 2 after a cold restart: {json.dumps(calls(retry)[1])}")
+    print(f"Make call 2 as the very next action after call 1 replies: the machine stays warm {GAP_S} s, and part A "
+          f"with it. About {budget / 60:.1f} of the 15 device minutes, the machine's start included. If call 2 says "
+          "part A is missing, the machine went cold: make call 1 again at once (the machine that answered is warm), "
+          "then the cold-restart call 2 (docs/design.md §9). Then `make gpu-restore` (a watchdog does it on its own "
+          "otherwise), and `make gpu-eval BACK=<call 2's files_at>`.")
     return 0
 
 

@@ -38,7 +38,8 @@ PROFILES = {
     "emulate": {"backend": "batch", "device": "cpu", "sizes": (8, 16, 32), "steps": 5, "rows": 1,
                 "compare": ("--device", "cpu", "--num-envs", "2", "--steps", "4"), "train_envs": 16,
                 "bench_iterations": 1, "threads": 2, "max_iterations": 3, "fallback_iterations": 2,
-                "limits": {"imports": 60, "compare": 60, "env_first": 60, "env": 60, "train_bench": 120},
+                # generous: this runs on a shared 2-core machine (an import alone took 60 s under load)
+                "limits": {"imports": 240, "compare": 120, "env_first": 120, "env": 120, "train_bench": 240},
                 "reserve_s": 10},
 }
 MODULES = {"warp-lang": "warp", "mujoco-warp": "mujoco_warp", "mujoco": "mujoco", "pydantic": "pydantic",
@@ -75,22 +76,22 @@ class Run:
             return self.record({"step": name, "rc": None, "error": "skipped: no time left"})
         argv = [*self.python, "-m", "orchestrator.cli", *args] if cli else [*self.python, *args]
         t = time.monotonic()
-        log = self.out / f".{name}.log"
-        with open(log, "wb") as f:
-            proc = subprocess.Popen(argv, cwd=REPO, env=self.env, stdout=f, stderr=subprocess.STDOUT,
-                                    start_new_session=True)
+        logs = (self.out / f".{name}.out", self.out / f".{name}.err")
+        with open(logs[0], "wb") as out, open(logs[1], "wb") as err:
+            proc = subprocess.Popen(argv, cwd=REPO, env=self.env, stdout=out, stderr=err, start_new_session=True)
             rc = _wait(proc, limit)
-        text = log.read_bytes()
-        log.unlink()
+        stdout, stderr = (p.read_bytes().decode(errors="replace") for p in logs)
+        for p in logs:
+            p.unlink()
         with open(self.out / "log.txt", "ab") as f:
-            f.write(f"\n===== {name}: {' '.join(args)} (rc {rc})\n".encode() + text[-LOG_TAIL:])
-        lines = text.decode(errors="replace").splitlines()
-        result = next((r for r in map(_json_object, reversed(lines)) if r is not None), None)
+            f.write(f"\n===== {name}: {' '.join(args)[:300]} (rc {rc})\n".encode()
+                    + (stdout + stderr).encode()[-LOG_TAIL:])
         line = {"step": name, "rc": rc, "seconds": round(time.monotonic() - t, 1), "limit_s": round(limit)}
-        if result is not None:
+        if (result := last_json(stdout)) is not None:
             line["result"] = result
         if rc != 0:
-            line["error"] = "timed out" if rc == -9 else next((ln for ln in reversed(lines) if ln.strip()), "")[-300:]
+            last = next((ln for ln in reversed((stdout + stderr).splitlines()) if ln.strip()), "")
+            line["error"] = "timed out" if rc == -9 else last[-300:]
         return self.record(line)
 
 
@@ -108,15 +109,19 @@ def _wait(proc: subprocess.Popen, limit: float) -> int:
         return -9
 
 
-def _json_object(line: str) -> dict | None:
-    line = line.strip()
-    if not line.startswith("{"):
-        return None
-    try:
-        obj = json.loads(line)
-    except ValueError:
-        return None
-    return obj if isinstance(obj, dict) else None
+def last_json(text: str) -> dict | None:
+    """The last JSON object a step printed: one line (`--json` of the benches) or indented (`stage run --json`)."""
+    lines = text.splitlines()
+    for i in reversed(range(len(lines))):
+        if lines[i].startswith("{"):
+            for chunk in (lines[i], "\n".join(lines[i:])):
+                try:
+                    obj = json.loads(chunk)
+                except ValueError:
+                    continue
+                if isinstance(obj, dict):
+                    return obj
+    return None
 
 
 def imports_step(run: Run, packages: dict) -> dict:

@@ -112,7 +112,7 @@ def evaluate_here(walk: Path, episodes: int) -> dict:
                           capture_output=True, text=True)
     if proc.returncode != 0:
         raise RuntimeError(f"evaluate {walk}: {proc.stderr.strip()[-300:]}")
-    return json.loads(proc.stdout.strip().splitlines()[-1])
+    return json.loads(proc.stdout)[0]
 
 
 def emulate(work: Path, episodes: int = 2) -> dict:

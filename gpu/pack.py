@@ -16,6 +16,7 @@ import json
 import lzma
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import tarfile
@@ -207,7 +208,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--relock", action="store_true", help="pin the downloaded wheels' sha256 in the lock")
     ap.add_argument("--lock", type=Path, default=LOCK)
     ap.add_argument("--offline", action="store_true", help="no download: the wheels folder must hold them all")
-    ap.add_argument("--preset", type=int, default=None, help="xz preset (default: 9e for wheels, 0 for installed)")
+    ap.add_argument("--preset", type=int, default=None, help="xz preset (default: 9 for wheels, 0 for installed)")
     ap.add_argument("--repo", type=Path, default=Path("."), help="the checkout whose light tree travels with a part")
     args = ap.parse_args(argv)
     from light import travel_bytes
@@ -229,7 +230,7 @@ def main(argv: list[str] | None = None) -> int:
                 for w in wheels:
                     unpack_wheel(w, stage)
                 info = {"source": "wheels", "python": "3.12", "packages": packages, "missing_here": []}
-                preset = 9 | lzma.PRESET_EXTREME if args.preset is None else args.preset
+                preset = 9 if args.preset is None else args.preset  # 9e: a few % smaller, twice the time
             else:
                 found, missing = stage_installed(packages, stage)
                 info = {"source": "installed", "python": f"{sys.version_info.major}.{sys.version_info.minor}",
@@ -247,4 +248,5 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))  # a stopped pack still removes its staging folder
     sys.exit(main())

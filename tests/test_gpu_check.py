@@ -201,12 +201,12 @@ def test_gpu_check_refuses_a_heavy_call_and_prints_calls_that_fit_the_tool(clone
     heavy = clone / "checkpoints" / "big.bin"  # tracked, so it travels unless the checkout is light
     heavy.write_bytes(os.urandom(1 << 20) * 70)
     subprocess.run(["git", "-C", str(clone), "add", "checkpoints/big.bin"], check=True)
-    with pytest.raises(parts.PartError, match=r"^part a: call 1 would carry .* the checkout is not light"):
+    with pytest.raises(parts.PartError, match=r"^part a: call 1 would carry .*\(the checkout is not light"):
         calls.preflight(clone)
     assert calls.check(clone, 540, minutes=None) == 0
     printed = capsys.readouterr().out.splitlines()
     made = [json.loads(ln.split(": ", 1)[1]) for ln in printed if ln.startswith("call ")]
-    assert made == calls.calls(540) and len(made) == 2
+    assert made == [*calls.calls(540), calls.calls(400)[1]]  # call 1, call 2, call 2 after a cold restart
     for call in made:
         assert len(call["command"]) <= 2000 and len(call["carry"]) <= 8 and call["timeout_s"] <= 600
         ignored = subprocess.run(["git", "-C", str(clone), "check-ignore", "-q", *call["carry"]])
