@@ -162,6 +162,18 @@ def write_report(artifacts: list[ReportArtifact], out: Path, title: str, *, medi
         say("comparison of methods")
         _compare_section(compare, evals, out, md, body)
 
+    _lineage_section(policies, md, body)
+    _curves_section(policies, out, md, body)
+    if media and policies:
+        _episodes_section(policies, _eval_difficulty(evals), out, say, md, body)
+    say("writing report.html")
+    (out / "report.md").write_text("\n".join(md) + "\n")
+    (out / "report.html").write_text(page(f"Report: {title}", body, subtitle))
+    return out / "report.md"
+
+
+def _lineage_section(policies: list[ReportArtifact], md: list[str], body: list[str]) -> None:
+    """One row per policy: its kind, the stage that made it, its parents and the terrains it trained on."""
     rows = [{"name": a.name, "kind": a.kind, "made_by": a.made_by, "parents": a.parents,
              "trained_on": ", ".join(f"{t} {lo:g}–{hi:g}" for t, (lo, hi) in trained_on(a.path).items())}
             for a in policies]
@@ -171,6 +183,9 @@ def write_report(artifacts: list[ReportArtifact], out: Path, title: str, *, medi
                *[f"| {r['name']} | {r['kind']} | {r['made_by']} | {', '.join(r['parents']) or '–'} |" for r in rows],
                ""]
 
+
+def _curves_section(policies: list[ReportArtifact], out: Path, md: list[str], body: list[str]) -> None:
+    """One picture of training curves per policy that has a curves.csv."""
     md += ["## Training curves", ""]
     body.append("<h2>Training curves</h2>")
     for art in policies:
@@ -181,28 +196,26 @@ def write_report(artifacts: list[ReportArtifact], out: Path, title: str, *, medi
             body += [f"<h3>{esc(art.name)} ({esc(art.kind)})</h3>", f'<img alt="curves of {esc(art.name)}" '
                      f'src="{data_uri(png)}">']
 
-    if media and policies:
-        difficulty = _eval_difficulty(evals)
-        md += ["## One episode of each policy", ""]
-        body.append("<h2>One episode of each policy</h2><p class=note>The evaluation's env on the policy's first "
-                    "training terrain, at the difficulty the matrix judges it at.</p>")
-        for art in policies:
-            terrains = list(trained_on(art.path)) or ["walk"]
-            d = difficulty(terrains[0])
-            say(f"watching {art.name} on {terrains[0]} @ {d:g}")
-            try:
-                ep = watch(art.path, art.name, terrains[0], d, out, say=lambda t, n=art.name: say(f"{n}: {t}"))
-            except (RuntimeError, ValueError, KeyError, FileNotFoundError) as e:
-                body.append(f"<p class=warn>{esc(art.name)}: not watched ({esc(e)})</p>")
-                continue
-            body.append(_episode_html(art.name, ep))
-            md += [f"- `{art.name}` on {ep.terrain} @ {ep.difficulty:g}: {ep.outcome} after {ep.seconds:.1f} s "
-                   f"([contact sheet]({ep.sheet.name})" + (f", [video]({ep.video.name})" if ep.video else "") +
-                   (f", [depth]({ep.depth.name})" if ep.depth else "") + ")"]
-    say("writing report.html")
-    (out / "report.md").write_text("\n".join(md) + "\n")
-    (out / "report.html").write_text(page(f"Report: {title}", body, subtitle))
-    return out / "report.md"
+
+def _episodes_section(policies: list[ReportArtifact], difficulty: Callable[[str], float], out: Path,
+                      say: Callable[[str], None], md: list[str], body: list[str]) -> None:
+    """One watched episode of each policy on its first training terrain, at the difficulty the matrix judges it."""
+    md += ["## One episode of each policy", ""]
+    body.append("<h2>One episode of each policy</h2><p class=note>The evaluation's env on the policy's first "
+                "training terrain, at the difficulty the matrix judges it at.</p>")
+    for art in policies:
+        terrains = list(trained_on(art.path)) or ["walk"]
+        d = difficulty(terrains[0])
+        say(f"watching {art.name} on {terrains[0]} @ {d:g}")
+        try:
+            ep = watch(art.path, art.name, terrains[0], d, out, say=lambda t, n=art.name: say(f"{n}: {t}"))
+        except (RuntimeError, ValueError, KeyError, FileNotFoundError) as e:
+            body.append(f"<p class=warn>{esc(art.name)}: not watched ({esc(e)})</p>")
+            continue
+        body.append(_episode_html(art.name, ep))
+        md += [f"- `{art.name}` on {ep.terrain} @ {ep.difficulty:g}: {ep.outcome} after {ep.seconds:.1f} s "
+               f"([contact sheet]({ep.sheet.name})" + (f", [video]({ep.video.name})" if ep.video else "") +
+               (f", [depth]({ep.depth.name})" if ep.depth else "") + ")"]
 
 
 def _episode_html(name: str, ep: Episode) -> str:
