@@ -58,3 +58,19 @@ def test_bench_env_both_reports_the_student_to_expert_ratio():
     assert out["student_steps_per_s"] > 0 and isinstance(out["ray_packets"], bool)
     bad = CliRunner().invoke(app, ["bench", "env", "--obs", "depth"])
     assert bad.exit_code != 0 and "--obs must be one of" in bad.output
+
+
+def test_depth_bench_prints_a_line_per_env_count_and_names_a_bad_terrain():
+    result = CliRunner().invoke(app, ["sim", "depth-bench", "--num-envs", "2", "--num-envs", "3", "--repeats", "1",
+                                      "--threads", "1"])
+    assert result.exit_code == 0, result.output
+    rows = [json.loads(line) for line in result.stdout.strip().splitlines()]
+    assert [r["num_envs"] for r in rows] == [2, 3] and all(r["cams"] == 4 and r["render_ms"] > 0 for r in rows)
+    bad = CliRunner().invoke(app, ["sim", "depth-bench", "--terrain", "nope"])
+    assert bad.exit_code == 1 and bad.stderr.count("\n") == 1 and "unknown terrain 'nope'" in bad.stderr
+
+
+def test_bench_pipeline_refuses_a_pipeline_that_is_not_cached(parkour_home):
+    result = CliRunner().invoke(app, ["bench", "pipeline", "tests/fixtures/smoke.yaml", "--repeat", "1"],
+                                env={"PARKOUR_HOME": str(parkour_home)})
+    assert result.exit_code == 1 and "stages are not cached" in result.stderr and "Traceback" not in result.output

@@ -1,4 +1,5 @@
-"""`parkour sim …`: depth-camera demo picture and depth benchmark. Heavy imports live inside the commands."""
+"""`parkour sim …`: depth-camera demo picture, depth benchmark (sim/bench_depth.py), backend comparison. Heavy
+imports live inside the commands."""
 
 from __future__ import annotations
 
@@ -103,45 +104,16 @@ def depth_bench(terrain: str = typer.Option("walk", "--terrain"),
                 seed: int = typer.Option(0, "--seed")) -> None:
     """Print one JSON line per env count: ray-cast depth render and noise-model cost for all 4 cameras (ms)."""
     import json
-    import time
 
-    import numpy as np
+    from sim.bench_depth import bench_depth
 
-    from sim.math import yaw_quat
-    from sim.robot import anymal_d
-    from sim.sensors.depth import DepthCameras
-    from sim.sensors.noise import DepthNoiseConfig, DepthNoiseModel
-    from sim.sensors.raycast import RayCaster
-    from terrains.mesh import surface_at, tile_mesh
-
-    rng = np.random.default_rng(seed)
-    tile = _tile(terrain, difficulty, rng)
-    mesh = tile_mesh(tile)
-    caster = RayCaster(mesh, num_threads=threads)
-    cams = DepthCameras(caster, anymal_d().cameras)  # the mounts training renders (the robot spec)
-    half = tile.size / 2 - 1.0
-    for n in num_envs:
-        xy = rng.uniform(-half, half, (n, 2))
-        pos = np.c_[xy, surface_at(tile.heights, tile.boxes, xy, tile.size, tile.resolution) + BASE_HEIGHT]
-        quat = yaw_quat(rng.uniform(-np.pi, np.pi, n))
-        noise_cfg = DepthNoiseConfig()
-        noise = DepthNoiseModel(noise_cfg, n, cams.num_cams, rng)
-        far = noise_cfg.max_depth  # the env's stream stops rays at the noise model's clip, as here
-        cams.render(pos, quat, max_depth=far)  # warm-up
-        render, apply = [], []
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            img = cams.render(pos, quat, max_depth=far)
-            t1 = time.perf_counter()
-            noise.apply(img)
-            render.append(t1 - t0)
-            apply.append(time.perf_counter() - t1)
-        rays = img.size
-        typer.echo(json.dumps({"num_envs": n, "cams": cams.num_cams, "threads": threads,
-                               "triangles": caster.num_triangles, "render_ms": round(1e3 * min(render), 2),
-                               "noise_ms": round(1e3 * min(apply), 2),
-                               "rays_per_s": round(rays / min(render))}))
-
+    try:
+        rows = bench_depth(terrain, difficulty, num_envs, threads, repeats, seed)
+    except ValueError as err:  # unknown terrain (the message lists the available ones), bad spec, bad mesh
+        typer.echo(f"error: {err}", err=True)
+        raise typer.Exit(1) from None
+    for row in rows:
+        typer.echo(json.dumps(row))
 
 
 @app.command("compare-backends")
