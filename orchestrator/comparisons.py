@@ -39,23 +39,6 @@ def check_comparisons(doc: YamlDoc, spec: PipelineSpec, stages: dict[str, Stage]
                             f"{c.terrain!r} (it evaluates {', '.join(terrains)})")
 
 
-def matrix_counts(path: Path, labels: dict[str, str]) -> dict[str, dict[str, Any]]:
-    """policy ref -> terrain -> stats.Counts, from an evaluation's matrix.json (`labels`: column label -> ref)."""
-    from stages.evaluate.stats import Counts
-
-    if not labels:
-        try:
-            labels = json.loads((path / "config.json").read_text()).get("policies", {})
-        except (OSError, ValueError):
-            labels = {}
-    out: dict[str, dict[str, Any]] = {}
-    for cell in json.loads((path / "matrix.json").read_text()):
-        ref = labels.get(cell["policy"], cell["policy"])
-        n = int(cell["episodes"])
-        out.setdefault(ref, {})[cell["terrain"]] = Counts(int(round(cell["success_rate"] * n)), n)
-    return out
-
-
 def evaluation_terrains(path: Path) -> list[str]:
     return list(dict.fromkeys(c["terrain"] for c in json.loads((path / "matrix.json").read_text())))
 
@@ -77,7 +60,7 @@ def pipeline_groups(pipeline: Pipeline, registry, name: str):
     """(group a, group b, terrains) of the pipeline's comparison `name`, from the current artifacts of its stages
     (a seed without one, failed or not run, leaves its group incomplete)."""
     from orchestrator.plan import plan
-    from stages.evaluate.stats import Group
+    from stages.evaluate.stats import Group, matrix_counts
 
     c = pipeline.spec.comparisons[name]
     rows = {r.id: r for r in plan(pipeline, registry)}
@@ -134,7 +117,7 @@ def newest_evaluation(registry, refs: set[str]):
 
 def registry_groups(registry, a: str, b: str, evaluation: str | None = None):
     """(group a, group b, terrains, evaluation ref) for `parkour compare A B`."""
-    from stages.evaluate.stats import Group
+    from stages.evaluate.stats import Group, matrix_counts
 
     arms = [registry_group(registry, a), registry_group(registry, b)]
     if evaluation:

@@ -18,6 +18,7 @@ from stages.artifacts import trained_on
 from stages.evaluate.report_compare import Comparison
 from stages.evaluate.report_html import data_uri, esc, lineage_html, matrix_html, page
 from stages.evaluate.report_media import Episode, plot_curves, watch
+from stages.evaluate.report_seeds import seeds_section
 from stages.evaluate.table import SuccessMatrix
 from stages.evaluate.trained import read_curves, zero_notes
 
@@ -62,7 +63,8 @@ def from_record(rec) -> ReportArtifact:
     src = rec.metadata.get("imported_from")
     made = (f"imported from {src}" + (f" ({rec.metadata['origin']})" if rec.metadata.get("origin") else "")
             if src else f"{rec.stage_kind} stage `{rec.stage_id}`")
-    return ReportArtifact(rec.name, rec.kind, Path(rec.path), rec.ref, tuple(rec.parents), made, bool(src))
+    group = {k: rec.metadata[k] for k in ("group", "seed", "group_seeds") if k in rec.metadata}  # replicates
+    return ReportArtifact(rec.name, rec.kind, Path(rec.path), rec.ref, tuple(rec.parents), made, bool(src), group)
 
 
 @dataclass(frozen=True)
@@ -158,6 +160,7 @@ def write_report(artifacts: list[ReportArtifact], out: Path, title: str, *, medi
     for art in evals:
         say(f"matrix of {art.name}")
         _matrix_section(art, by_ref, md, body)
+        seeds_section(art, by_ref, out, md, body)  # its replicate groups, if any (report_seeds.py)
     if compare is not None:
         say("comparison of methods")
         _compare_section(compare, evals, out, md, body)

@@ -12,8 +12,10 @@ incomplete: it gets no aggregate (an average over the seeds that finished would 
 from __future__ import annotations
 
 import inspect
+import json
 import warnings
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
@@ -70,6 +72,22 @@ class Estimate:
 
     def text(self, scale: float = 100.0, digits: int = 1) -> str:
         return f"{scale * self.value:.{digits}f} ({scale * self.low:.{digits}f} to {scale * self.high:.{digits}f})"
+
+
+def matrix_counts(path: Path, labels: dict[str, str] | None = None) -> dict[str, dict[str, Counts]]:
+    """policy ref -> terrain -> Counts of an evaluation directory's matrix.json; `labels` (column label -> ref)
+    defaults to its config.json's `policies`, a label without one stands for itself."""
+    if not labels:
+        try:
+            labels = json.loads((path / "config.json").read_text()).get("policies", {})
+        except (OSError, ValueError):
+            labels = {}
+    out: dict[str, dict[str, Counts]] = {}
+    for cell in json.loads((path / "matrix.json").read_text()):
+        n = int(cell["episodes"])
+        out.setdefault(labels.get(cell["policy"], cell["policy"]), {})[cell["terrain"]] = \
+            Counts(int(round(cell["success_rate"] * n)), n)
+    return out
 
 
 Strata = list[tuple[np.ndarray, np.ndarray]]  # (successes, episodes) per seed, one entry per stratum
