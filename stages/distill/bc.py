@@ -16,8 +16,8 @@ import torch
 from tensordict import TensorDict
 
 from stages.base import InputArtifact, StageContext
-from stages.record.dataset import Dataset, load_dataset, read_header
-from stages.record.settings import observation_settings, settings_mismatch
+from stages.dataset import Dataset, load_dataset, read_header
+from stages.observation_settings import observation_settings, settings_mismatch
 from stages.training import save_checkpoint
 
 WHO = "distill"
@@ -64,20 +64,25 @@ def _storage(cache: dict, dataset: Dataset, groups: tuple[str, ...], idx: np.nda
     return s
 
 
-def dataset_loss(student, dataset: Dataset, groups: tuple[str, ...], device: str = "cpu", batch: int = 256) -> float:
-    """The student's mean imitation loss (MSE of its mean action against the labels) over every stored step, each
-    sequence from a zero memory state, as behaviour cloning sees them."""
-    total, count, cache = 0.0, 0, {}
+def dataset_loss(student, dataset: Dataset, groups: tuple[str, ...], device: str = "cpu",
+                 batch: int = 256) -> tuple[float, dict[str, float]]:
+    """The student's imitation loss (MSE of its mean action against the labels) over every stored step, each
+    sequence from a zero memory state as behaviour cloning sees them: the mean, and the mean per terrain."""
+    names = dataset.header["terrains"]
+    total, count, cache = np.zeros(len(names)), np.zeros(len(names)), {}
     with torch.inference_mode():
         for idx in np.array_split(np.arange(dataset.num_sequences), max(1, -(-dataset.num_sequences // batch))):
             s = _storage(cache, dataset, groups, idx, device, dataset.arrays["actions"].shape[-1])
+            terrain = dataset.arrays["terrain_id"][idx].astype(np.int64)  # (B, L)
             student.reset()
             for t in range(dataset.sequence_length):
-                total += float((student(s.observations[t]) - s.privileged_actions[t]).square().mean()) * len(idx)
-                count += len(idx)
+                error = (student(s.observations[t]) - s.privileged_actions[t]).square().mean(-1).cpu().numpy()
+                np.add.at(total, terrain[:, t], error)
+                np.add.at(count, terrain[:, t], 1)
                 student.reset(s.dones[t].view(-1))
     student.reset()
-    return total / max(count, 1)
+    per_terrain = {n: float(total[i] / count[i]) for i, n in enumerate(names) if count[i]}
+    return float(total.sum() / max(count.sum(), 1)), per_terrain
 
 
 def behaviour_clone(runner, env, dataset: Dataset, groups: tuple[str, ...], cfg, ctx: StageContext, checkpoint,
@@ -103,7 +108,7 @@ def behaviour_clone(runner, env, dataset: Dataset, groups: tuple[str, ...], cfg,
             order = torch.randperm(dataset.num_sequences, generator=order_rng).numpy()
             if epoch < done:
                 continue  # the draws of the epochs already done, so a resumed run takes the same order
-            start_loss = dataset_loss(student, dataset, groups, runner.device) if epoch == 0 else None
+            start_loss = dataset_loss(student, dataset, groups, runner.device)[0] if epoch == 0 else None
             t0, losses, updates = time.perf_counter(), {}, 0
             for idx in np.array_split(order, max(1, -(-len(order) // cfg.bc_batch_sequences))):
                 alg.storage = _storage(cache, dataset, groups, idx, runner.device, env.num_actions)
@@ -119,7 +124,8 @@ def behaviour_clone(runner, env, dataset: Dataset, groups: tuple[str, ...], cfg,
             if epoch == 0:  # before and after on the whole dataset: what the epochs' running losses only suggest
                 row["bc_loss_start"] = start_loss
             if epoch == cfg.bc_epochs - 1:
-                row["bc_loss_end"] = dataset_loss(student, dataset, groups, runner.device)
+                row["bc_loss_end"], per_terrain = dataset_loss(student, dataset, groups, runner.device)
+                row.update({f"bc_loss_end_{t}": v for t, v in per_terrain.items()})
             curves.append(row)
             ctx.log_metrics({k: v for k, v in row.items() if isinstance(v, float)}, step=len(curves))
             ctx.progress(epoch + 1, cfg.bc_epochs, steps_per_s=row["steps_per_s"])

@@ -14,6 +14,7 @@ import torch
 
 from stages.artifacts import POLICY_FILE, policy_env_spec, write_policy_artifact
 from stages.base import Stage, StageContext, StageOutput
+from stages.distill.bc import behaviour_clone, open_dataset
 from stages.distill.config import DistillConfig
 from stages.experts import deterministic_envs, expert_inputs, read_experts, teacher_ranges, world_terrains
 from stages.models_io import (check_layout, load_student_weights, policy_infos, read_student_start,
@@ -53,6 +54,8 @@ class DistillStage(Stage):
         names = list(env.world.terrain_names)
         train_cfg = distill_cfg(cfg.settings(), cfg.student, [e.spec for e in experts], names,
                                 start_model_cfg=start_info and start_info["model_cfg"])
+        bc_groups = student_env_obs(train_cfg["student"])
+        dataset = open_dataset(ctx, env, bc_groups, cfg)  # refused here, before any work, if recorded otherwise
         runner = DistillationRunner(env, train_cfg, log_dir=None, device=policy_device(env))
         runner.alg.deterministic_envs = deterministic_envs(cfg, env.num_envs, runner.device)
         infos = policy_infos("student", train_cfg["student"], train_cfg["obs_groups"]["student"], obs, tuple(terrains),
@@ -60,7 +63,7 @@ class DistillStage(Stage):
         ctx.log_params({"terrains": ",".join(terrains), "experts": ",".join(e.name for e in experts),
                         "num_envs": cfg.num_envs, "iterations": cfg.iterations,
                         "action_noise_std": cfg.action_noise_std, "deterministic_fraction": cfg.deterministic_fraction,
-                        "start": start.ref if start else "",
+                        "start": start.ref if start else "", "dataset": dataset[0].ref if dataset else "",
                         **{f"distill.{k}": v for k, v in cfg.distill.model_dump().items()}})
 
         checkpoint = ctx.checkpoint_path()
@@ -70,6 +73,8 @@ class DistillStage(Stage):
             load_student_weights(getattr(runner.alg, "_raw_student", runner.alg.student), start_ckpt,
                                  source=start_path)
         load_teacher(runner.alg, experts)  # the experts' files are the truth, resumed or not
+        if dataset is not None:  # behaviour cloning on the recorded roll-outs first; DAgger then fixes its own states
+            curves = behaviour_clone(runner, env, dataset[1], bc_groups, cfg, ctx, checkpoint, curves, infos)
         curves = run_iterations(runner, env, cfg.iterations, ctx, checkpoint, curves, phase="distill",
                                 checkpoint_every=cfg.checkpoint_every, extra_infos=infos)
 
@@ -78,7 +83,8 @@ class DistillStage(Stage):
                               {"stage": cfg.model_dump(mode="json"), "runner": train_cfg, "terrains": terrains})
         return StageOutput(kind="foundation", path=out, terrains=tuple(terrains), env_spec=policy_env_spec(infos),
                            metrics=self._metrics(curves, cfg.success_window),
-                           metadata={"parents": [a.ref for a in inputs] + ([start.ref] if start else []),
+                           metadata={"parents": [a.ref for a in inputs] + ([start.ref] if start else [])
+                                     + ([dataset[0].ref] if dataset else []),
                                      **physics(env)})
 
     @staticmethod
@@ -88,4 +94,6 @@ class DistillStage(Stage):
         metrics.update({k.replace("loss_imitation/", "imitation_loss_"): v for k, v in last.items()
                         if k.startswith("loss_imitation/")})
         metrics.update(recent_means(curves, "success", window))
+        if bc := [r for r in curves if r.get("phase") == "bc" and "bc_loss_end" in r]:
+            metrics["bc_imitation_loss"] = float(bc[-1]["bc_loss_end"])
         return metrics

@@ -3,37 +3,29 @@
 The world holds the experts' terrains (as distill's does); each step the multi-expert teacher (`stages.teacher`)
 labels every env with its own terrain's expert, the env steps with that label plus optional Gaussian noise, and the
 student's observation groups, the labels, the episode ends and the terrain ids go to the dataset
-(`stages.record.dataset`) as one sequence per env every `sequence_length` steps. Physics and depth rendering are
+(`stages.dataset`) as one sequence per env every `sequence_length` steps. Physics and depth rendering are
 paid once; distill's behaviour cloning (`stages.distill.bc`) then takes as many epochs over it as it likes.
 """
 
 from __future__ import annotations
 
+import shutil
 import time
 from pathlib import Path
 
 import numpy as np
 import torch
 
+from stages.artifacts import POLICY_FILE
 from stages.base import Stage, StageContext, StageOutput
-from stages.experts import expert_inputs, read_experts, teacher_ranges
+from stages.experts import expert_inputs, read_experts, teacher_ranges, world_terrains
 from stages.models_io import check_layout
 from stages.record.config import RecordConfig
-from stages.record.dataset import DatasetWriter, group_spec
-from stages.record.settings import observation_settings
+from stages.dataset import HEADER_FILE, DatasetWriter, group_spec
+from stages.observation_settings import observation_settings
 from stages.rl_config import TERRAIN_GROUP
 from stages.teacher import MultiExpertTeacher, teacher_state_dict
 from stages.training import EpisodeTracker, physics, policy_device, recent_means, stage_threads
-
-
-def record_terrains(cfg: RecordConfig, experts) -> dict[str, float]:
-    """The configured mix, or every expert terrain at equal fractions; refuses a terrain no expert covers."""
-    covered = list(dict.fromkeys(t for e in experts for t in e.spec["terrains"]))
-    terrains = dict(cfg.terrains) if cfg.terrains is not None else {t: 1.0 for t in covered}
-    if orphans := [t for t in terrains if t not in covered]:
-        raise ValueError(f"record: config.terrains {orphans} have no expert; the experts "
-                         f"{[e.name for e in experts]} cover {covered}")
-    return terrains
 
 
 def build_teacher(env, obs, experts) -> MultiExpertTeacher:
@@ -55,43 +47,51 @@ class RecordStage(Stage):
         cfg: RecordConfig = self.config
         inputs = expert_inputs(ctx, "record")
         experts = read_experts(inputs)
-        terrains = record_terrains(cfg, experts)
+        terrains = world_terrains(cfg, experts, "record")
         cfg = teacher_ranges(cfg, inputs, experts, terrains)
         torch.manual_seed(cfg.seed)
         env = ParkourEnv(stage_threads(cfg.env_config(
             terrains, expert_obs=tuple(g for e in experts for g in e.spec["obs_groups"])), ctx))
         obs = env.get_observations()
         for a, e in zip(inputs, experts):
-            check_layout(e.spec, obs, f"record: expert {a.ref} ({Path(a.path) / 'policy.pt'})", env.actuation)
+            check_layout(e.spec, obs, f"record: expert {a.ref} ({Path(a.path) / POLICY_FILE})", env.actuation)
         teacher = build_teacher(env, obs, experts).to(policy_device(env))
         groups = {g: group_spec(g, tuple(obs[g].shape[1:]), cfg.depth_dtype, env.cfg.depth_noise.max_depth)
                   for g in cfg.obs_groups}
         meta = {"terrains": list(env.world.terrain_names), "experts": [a.ref for a in inputs],
                 "action_noise_std": cfg.action_noise_std, "seed": cfg.seed,
                 "observation": observation_settings(env, cfg.obs_groups)}
-        writer = DatasetWriter(Path(ctx.output_dir), groups, cfg.sequence_length, cfg.shard_sequences, meta)
+        # shards go to the work directory first: a crashed recording goes on after its last complete shard
+        writer = DatasetWriter(Path(ctx.workdir) / "dataset", groups, cfg.sequence_length, cfg.shard_sequences, meta)
+        resumed = writer.resume() // env.num_envs  # chunks already recorded
         ctx.log_params({"terrains": ",".join(terrains), "experts": ",".join(e.name for e in experts),
                         "num_envs": cfg.num_envs, "sequence_length": cfg.sequence_length,
                         "sequences_per_env": cfg.sequences_per_env, "action_noise_std": cfg.action_noise_std})
-        rows = self._record(env, teacher, writer, ctx)
+        rows = self._record(env, teacher, writer, ctx, resumed)
         header = writer.close()
+        out = Path(ctx.output_dir)
+        for name in [HEADER_FILE] + [s["file"] for s in header["shards"]]:  # not what a crash left half-written
+            shutil.move(writer.out / name, out / name)
         metrics = {"sequences": float(header["num_sequences"]),
                    "steps": float(header["num_sequences"] * cfg.sequence_length),
                    **recent_means(rows, "success", len(rows))}
-        return StageOutput(kind="dataset", path=Path(ctx.output_dir), terrains=tuple(terrains),
+        return StageOutput(kind="dataset", path=out, terrains=tuple(terrains),
                            env_spec={"obs_groups": list(cfg.obs_groups), "observation": meta["observation"]},
-                           metrics=metrics, metadata={"parents": [a.ref for a in inputs], **physics(env)})
+                           metrics=metrics, metadata={"parents": [a.ref for a in inputs], **physics(env),
+                                                     **({"resumed_at_chunk": resumed} if resumed else {})})
 
-    def _record(self, env, teacher: MultiExpertTeacher, writer: DatasetWriter, ctx: StageContext) -> list[dict]:
-        """`sequences_per_env` chunks of `sequence_length` steps of every env; one progress row per chunk."""
+    def _record(self, env, teacher: MultiExpertTeacher, writer: DatasetWriter, ctx: StageContext,
+                start: int) -> list[dict]:
+        """Chunks `start` .. `sequences_per_env` of `sequence_length` steps of every env; a progress row each. A
+        resumed recording starts from a fresh env (as a resumed training does: docs/design.md §7)."""
         cfg: RecordConfig = self.config
-        noise = torch.Generator().manual_seed(cfg.seed)  # the action noise's own stream
+        noise = torch.Generator().manual_seed(cfg.seed + 7919 * start)  # the action noise's own stream
         tracker = EpisodeTracker(list(env.world.terrain_names))
         rows: list[dict] = []
         torch.set_num_threads(1)  # collection: the simulation's threads own the cores (stages/training.py)
         env.desynchronize()  # episodes at random phases, as in distillation: not every sequence starts at a reset
         obs = env.get_observations().to(policy_device(env))
-        for chunk in range(cfg.sequences_per_env):
+        for chunk in range(start, cfg.sequences_per_env):
             t0 = time.perf_counter()
             names = [f"obs.{g}" for g in cfg.obs_groups] + ["actions", "dones", "terrain_id"]
             buf: dict[str, list[np.ndarray]] = {k: [] for k in names}

@@ -2,7 +2,7 @@
 
     dataset.json   the header: format version, sequence length, the groups and arrays (shape, dtype, scale), the
                    world's terrain names (what `terrain_id` indexes), the observation settings it was recorded with
-                   (`observation_settings`), and every shard's file, sequence count and sha256
+                   (`stages.observation_settings`), and every shard's file, sequence count and sha256
     shard_NNNNN.npz  uncompressed numpy arrays, each (sequences, sequence_length, ...): one per observation group
                    (`obs.<group>`), `actions` (the teacher's noise-free labels, float32), `dones` (uint8: the episode
                    ended after this step, as the env's `step` returned it) and `terrain_id` (int16)
@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -22,6 +23,7 @@ from typing import Any
 import numpy as np
 
 HEADER_FILE = "dataset.json"
+PROGRESS_FILE = "shards.json"  # a recording in progress: the shards complete so far
 FORMAT, VERSION = "parkour-dataset", 1
 LABELS = {"actions": "float32", "dones": "uint8", "terrain_id": "int16"}  # per step, beside the observation groups
 
@@ -56,13 +58,25 @@ def decode(stored: np.ndarray, spec: dict[str, Any]) -> np.ndarray:
 
 
 class DatasetWriter:
-    """Collects sequences and writes them as shards of `shard_sequences`; `close()` writes the header."""
+    """Writes sequences as shards and, on `close()`, the header. A shard holds whole `add` calls (at least
+    `shard_sequences` sequences, the last one fewer) and is listed in `shards.json` once complete, so a crashed
+    recording goes on after its last shard (`resume`)."""
 
     def __init__(self, out: Path, groups: dict[str, dict[str, Any]], sequence_length: int, shard_sequences: int,
                  meta: dict[str, Any]) -> None:
         self.out, self.groups, self.length, self.per_shard = Path(out), groups, sequence_length, shard_sequences
         self.meta, self.shards, self._pending = meta, [], []
         self.out.mkdir(parents=True, exist_ok=True)
+
+    def resume(self) -> int:
+        """Take up the complete shards a crashed writer left in `out`; the number of sequences they hold."""
+        f = self.out / PROGRESS_FILE
+        self.shards = []
+        for shard in json.loads(f.read_text()) if f.is_file() else []:
+            if not (self.out / shard["file"]).is_file() or _sha256(self.out / shard["file"]) != shard["sha256"]:
+                break  # the shards after a damaged one are recorded again
+            self.shards.append(shard)
+        return sum(s["sequences"] for s in self.shards)
 
     def add(self, arrays: dict[str, np.ndarray]) -> None:
         """Sequences as float arrays `(S, L, ...)`: `obs.<group>` per group, `actions`, `dones`, `terrain_id`."""
@@ -71,18 +85,22 @@ class DatasetWriter:
         for k, v in stored.items():
             if v.shape[1] != self.length:
                 raise ValueError(f"dataset writer: {k} has sequences of {v.shape[1]} steps, not {self.length}")
-        for i in range(len(stored["actions"])):
-            self._pending.append({k: v[i] for k, v in stored.items()})
-            if len(self._pending) == self.per_shard:
-                self._flush()
+        self._pending.append(stored)
+        if sum(len(p["actions"]) for p in self._pending) >= self.per_shard:
+            self._flush()
 
     def _flush(self) -> None:
         if not self._pending:
             return
-        name = f"shard_{len(self.shards):05d}.npz"
-        np.savez(self.out / name, **{k: np.stack([s[k] for s in self._pending]) for k in self._pending[0]})
-        self.shards.append({"file": name, "sequences": len(self._pending), "sha256": _sha256(self.out / name)})
+        name, tmp = f"shard_{len(self.shards):05d}.npz", self.out / "shard.tmp"
+        with tmp.open("wb") as f:
+            np.savez(f, **{k: np.concatenate([p[k] for p in self._pending]) for k in self._pending[0]})
+        os.replace(tmp, self.out / name)  # a crash mid-write leaves no truncated shard
+        self.shards.append({"file": name, "sequences": sum(len(p["actions"]) for p in self._pending),
+                            "sha256": _sha256(self.out / name)})
         self._pending = []
+        (self.out / "shards.tmp").write_text(json.dumps(self.shards))
+        os.replace(self.out / "shards.tmp", self.out / PROGRESS_FILE)
 
     def close(self) -> dict[str, Any]:
         self._flush()
@@ -90,6 +108,7 @@ class DatasetWriter:
                   "num_sequences": sum(s["sequences"] for s in self.shards), "groups": self.groups,
                   "labels": {k: {"dtype": v} for k, v in LABELS.items()}, **self.meta, "shards": self.shards}
         (self.out / HEADER_FILE).write_text(json.dumps(header, indent=1) + "\n")
+        (self.out / PROGRESS_FILE).unlink(missing_ok=True)
         return header
 
 
