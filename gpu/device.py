@@ -46,6 +46,7 @@ MODULES = {"warp-lang": "warp", "mujoco-warp": "mujoco_warp", "mujoco": "mujoco"
            "tensordict": "tensordict", "rsl-rl-lib": "rsl_rl", "trimesh": "trimesh", "gitpython": "git",
            "embreex": "embreex", "mlflow-skinny": "mlflow", "sqlalchemy": "sqlalchemy", "alembic": "alembic"}
 LOG_TAIL = 256 << 10  # bytes of each step's output kept in log.txt
+MIN_STEP_S = 5  # a step with less time left than this is skipped, not started
 
 
 class Run:
@@ -54,8 +55,9 @@ class Run:
     def __init__(self, out: Path, seconds: float, profile: dict, site: Path, home: Path):
         self.t0, self.deadline, self.out, self.profile = time.monotonic(), time.monotonic() + seconds, out, profile
         self.out.mkdir(parents=True, exist_ok=True)
+        path = [str(site), str(REPO), *filter(None, [os.environ.get("PYTHONPATH")])]
         self.env = {**os.environ, "PYTHONUNBUFFERED": "1", "PARKOUR_HOME": str(home),
-                    "PYTHONPATH": os.pathsep.join([str(site), str(REPO), *filter(None, [os.environ.get("PYTHONPATH")])])}
+                    "PYTHONPATH": os.pathsep.join(path)}
         self.python = [sys.executable, *(["-S"] if sys.flags.no_site else [])]
 
     def left(self) -> float:
@@ -72,7 +74,7 @@ class Run:
     def step(self, name: str, args: list[str], limit: float, cli: bool = True) -> dict:
         """Run one step under min(limit, time left); its last JSON line of stdout is its result."""
         limit = min(limit, self.left() - self.profile["reserve_s"])
-        if limit < 5:
+        if limit < MIN_STEP_S:
             return self.record({"step": name, "rc": None, "error": "skipped: no time left"})
         argv = [*self.python, "-m", "orchestrator.cli", *args] if cli else [*self.python, *args]
         t = time.monotonic()

@@ -113,8 +113,11 @@ def install(root: Path, target: Path) -> dict:
     with lzma.open(io.BufferedReader(joined, 4 * MIB)) as xz, tarfile.open(fileobj=xz, mode="r|") as tar:
         kwargs = {"filter": "data"} if hasattr(tarfile, "data_filter") else {}
         tar.extractall(target, **kwargs)
+        while xz.read(MIB):  # the tar's end padding and the stream's footer: so that the whole stream is hashed
+            pass
     if joined.sha.hexdigest() != manifest["stream"]["sha256"]:
-        raise PartError(f"pack {manifest['pack']}: the joined parts fail the stream's sha256; run `make gpu-pack` again")
+        raise PartError(f"pack {manifest['pack']}: the joined parts fail the stream's sha256; "
+                        "run `make gpu-pack` again")
     marker.write_text(json.dumps(manifest["packages"]))
     return manifest
 

@@ -49,6 +49,11 @@ def test_parts_split_evenly_fit_and_install_back(tmp_path):
     for rel in ("pkg/__init__.py", "pkg/lib.so", "other/data.bin"):
         assert (target / rel).read_bytes() == (tmp_path / "stage" / rel).read_bytes()
     assert (target / f".installed-{manifest['pack']}").is_file()
+    wrong = {**manifest, "stream": {**manifest["stream"], "sha256": "0" * 64}}
+    for name in "ab":  # parts whose own checksums hold, joined into a stream that is not the one packed
+        (out / name / "manifest.json").write_text(json.dumps(wrong))
+    with pytest.raises(parts.PartError, match="the joined parts fail the stream's sha256"):
+        parts.install(out, tmp_path / "site2")
 
 
 def test_a_part_over_the_call_limit_is_refused_naming_it(tmp_path):
@@ -135,13 +140,14 @@ def test_call_1_checks_part_a(tmp_path):
     assert device.main(["1", "--root", str(out), "--out", str(tmp_path / "o")]) == 2
 
 
-def test_a_step_past_its_limit_is_stopped_and_recorded(tmp_path):
+def test_a_step_past_its_limit_is_stopped_and_recorded(tmp_path, monkeypatch):
+    monkeypatch.setattr(device, "MIN_STEP_S", 1)
     run = device.Run(tmp_path / "out", 60, {**device.PROFILES["emulate"], "reserve_s": 0}, tmp_path / "s",
                      tmp_path / "h")
     t = time.monotonic()
-    line = run.step("sleepy", ["-c", "import time; print('{\"partial\": 1}', flush=True); time.sleep(60)"], 6,
+    line = run.step("sleepy", ["-c", "import time; print('{\"partial\": 1}', flush=True); time.sleep(60)"], 2,
                     cli=False)
-    assert line["rc"] == -9 and line["error"] == "timed out" and time.monotonic() - t < 20
+    assert line["rc"] == -9 and line["error"] == "timed out" and time.monotonic() - t < 15
     assert line["result"] == {"partial": 1}  # what it printed before the limit still counts
     assert json.loads((tmp_path / "out" / "steps.jsonl").read_text())["step"] == "sleepy"
 
@@ -195,13 +201,14 @@ def test_run_restores_when_the_command_fails_and_the_watchdog_on_its_own(clone):
     assert not light.is_light(clone) and _index(clone) == index
 
 
-def test_gpu_check_refuses_a_heavy_call_and_prints_calls_that_fit_the_tool(clone, tmp_path, capsys):
+def test_gpu_check_refuses_a_heavy_call_and_prints_calls_that_fit_the_tool(clone, tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(calls, "CALL_LIMIT", 4 << 20)  # a 4 MiB call: the same check, with a small heavy file
     carry = clone / ".gpu"
     pack.build(_stage(tmp_path / "stage"), carry, {"packages": {}}, preset=0, tree_bytes=0)
     heavy = clone / "checkpoints" / "big.bin"  # tracked, so it travels unless the checkout is light
-    heavy.write_bytes(os.urandom(1 << 20) * 70)
+    heavy.write_bytes(os.urandom(5 << 20))
     subprocess.run(["git", "-C", str(clone), "add", "checkpoints/big.bin"], check=True)
-    with pytest.raises(parts.PartError, match=r"^part a: call 1 would carry .*\(the checkout is not light"):
+    with pytest.raises(parts.PartError, match=r"^part a: call 1 would carry .* > 4 MiB \(the checkout is not light"):
         calls.preflight(clone)
     assert calls.check(clone, 540, minutes=None) == 0
     printed = capsys.readouterr().out.splitlines()
