@@ -31,6 +31,7 @@ from registry.store import Registry, RegistryError
 from stages.base import STAGE_KINDS, input_kind_error
 
 POLL_S = 0.5
+SETTLED = "settled"  # what Engine._examine says of a stage whose outcome it recorded without running it
 DISK_LOW = 4 << 20  # bytes free below which a failed stage blames the disk
 
 
@@ -174,40 +175,11 @@ class Engine:
             while pending or running:
                 ready = []
                 for sid in list(pending):
-                    st = p.stages[sid]
-                    bad = [u for u in st.upstream() if u in outcomes and outcomes[u].status not in ("cached", "done")]
-                    if bad:
-                        outcomes[sid] = StageOutcome(sid, st.kind, "blocked", error=f"needs {bad[0]} "
-                                                     f"({outcomes[bad[0]].status})")
+                    step = self._examine(sid, force, outcomes, records, keys)
+                    if step == SETTLED:
                         pending.remove(sid)
-                        self.display.event(sid, "blocked", outcomes[sid].error)
-                        continue
-                    if not all(u in records for u in st.upstream()):
-                        continue
-                    try:
-                        inputs = resolve_inputs(st, self.registry, records)
-                    except Blocked as e:
-                        outcomes[sid] = StageOutcome(sid, st.kind, "blocked", error=str(e))
-                        pending.remove(sid)
-                        self.display.event(sid, "blocked", str(e))
-                        continue
-                    keys[sid] = key = keys.get(sid) or stage_key(st, inputs)
-                    rec = None if sid in force else self.registry.find(key, name=st.artifact_name)
-                    problem = self.registry.damage(rec, pipeline_file=p.file) if rec is not None else ""
-                    if problem:  # not rebuilt behind the user's back: hours at paper scale, and it says why
-                        outcomes[sid] = StageOutcome(sid, st.kind, "failed", artifact=rec.ref, key=key, error=problem)
-                        pending.remove(sid)
-                        self.display.event(sid, "failed", problem)
-                        continue
-                    if rec is not None:
-                        self._drop_leftover_workdir(key)
-                        rec = self._own_name(st, rec, inputs)
-                        records[sid] = rec
-                        outcomes[sid] = StageOutcome(sid, st.kind, "cached", artifact=rec.ref, key=key)
-                        pending.remove(sid)
-                        self.display.event(sid, "cached", rec.ref)
-                        continue
-                    ready.append((st, key, inputs))
+                    elif step is not None:
+                        ready.append(step)
                 if ready:
                     if pool is None:
                         pool = make_executor(kind, p.executor.threads, p.executor.max_workers, p.executor.address)
@@ -241,6 +213,40 @@ class Engine:
         for sid in pending:  # only reachable if the loop broke
             outcomes.setdefault(sid, StageOutcome(sid, p.stages[sid].kind, "blocked", error="unreachable"))
         return RunReport(p.name, [outcomes[s] for s in p.order if s in outcomes])
+
+    def _examine(self, sid: str, force, outcomes: dict[str, StageOutcome], records: dict[str, ArtifactRecord],
+                 keys: dict[str, str]):
+        """What a pending stage does now: None (it waits for an upstream stage), SETTLED (its outcome is recorded
+        here: blocked by an upstream failure or an input, failed on a damaged artifact, or cached), or the
+        (stage, key, inputs) to run."""
+        st = self.pipeline.stages[sid]
+        bad = [u for u in st.upstream() if u in outcomes and outcomes[u].status not in ("cached", "done")]
+        if bad:
+            return self._settle(StageOutcome(sid, st.kind, "blocked", error=f"needs {bad[0]} "
+                                             f"({outcomes[bad[0]].status})"), outcomes)
+        if not all(u in records for u in st.upstream()):
+            return None
+        try:
+            inputs = resolve_inputs(st, self.registry, records)
+        except Blocked as e:
+            return self._settle(StageOutcome(sid, st.kind, "blocked", error=str(e)), outcomes)
+        keys[sid] = key = keys.get(sid) or stage_key(st, inputs)
+        rec = None if sid in force else self.registry.find(key, name=st.artifact_name)
+        problem = self.registry.damage(rec, pipeline_file=self.pipeline.file) if rec is not None else ""
+        if problem:  # not rebuilt behind the user's back: hours at paper scale, and it says why
+            return self._settle(StageOutcome(sid, st.kind, "failed", artifact=rec.ref, key=key, error=problem),
+                                outcomes)
+        if rec is not None:
+            self._drop_leftover_workdir(key)
+            records[sid] = rec = self._own_name(st, rec, inputs)
+            return self._settle(StageOutcome(sid, st.kind, "cached", artifact=rec.ref, key=key), outcomes, rec.ref)
+        return st, key, inputs
+
+    def _settle(self, outcome: StageOutcome, outcomes: dict[str, StageOutcome], shown: str | None = None) -> str:
+        """Record a stage's outcome reached without running it, and show it."""
+        outcomes[outcome.id] = outcome
+        self.display.event(outcome.id, outcome.status, outcome.error if shown is None else shown)
+        return SETTLED
 
     def _show_progress(self, r: _Running) -> None:
         prog = read_progress(workdir(self.registry, r.key))
