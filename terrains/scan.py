@@ -44,7 +44,11 @@ _FACING_UP_COS = float(np.cos(np.radians(80)))  # a face within 80 degrees of up
 _WALK = WalkConfig()
 # the steepest ground of the catalogue the robot stands on: walk's stairs at difficulty 1 (rise over tread)
 MAX_GROUND_INCLINE = float(max(_WALK.slope_range[1], np.arctan(_WALK.step_height_range[1] / _WALK.step_depth)))
-_AXES = {"x": (1, 0, 0), "y": (0, 1, 0), "z": (0, 0, 1), "-x": (-1, 0, 0), "-y": (0, -1, 0), "-z": (0, 0, -1)}
+# `--up` -> the rotation taking that axis to +z about the horizontal axis (up x z; a half turn about x for -z), so
+# the file's other axes keep their directions: a Y-up export's (x, z, -y) comes back as (x, y, z), not spun about z
+_AXES = {"z": np.eye(3), "-z": np.diag([1.0, -1.0, -1.0]),
+         "y": np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]]), "-y": np.array([[1.0, 0, 0], [0, 0, 1], [0, -1, 0]]),
+         "x": np.array([[0.0, 0, -1], [0, 1, 0], [1, 0, 0]]), "-x": np.array([[0.0, 0, 1], [0, 1, 0], [-1, 0, 0]])}
 
 
 class ScanError(ValueError):
@@ -100,10 +104,10 @@ def load_mesh(path: str | Path, scale: float = 1.0, up: str = "z") -> trimesh.Tr
 
 
 def _oriented(mesh: trimesh.Trimesh, scale: float, up: str, path: Path) -> trimesh.Trimesh:
-    import trimesh
-
     mesh = mesh.copy()
-    mesh.apply_transform(trimesh.geometry.align_vectors(_AXES[up], (0, 0, 1)))
+    turn = np.eye(4)
+    turn[:3, :3] = _AXES[up]
+    mesh.apply_transform(turn)
     mesh.apply_scale(scale)
     extent = mesh.bounds[1] - mesh.bounds[0]
     if mesh.area < 1e-6 or min(extent[0], extent[1]) < 2 * RESOLUTION:

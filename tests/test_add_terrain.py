@@ -113,7 +113,10 @@ def test_the_up_axis_is_found_from_the_mesh(tmp_path, parkour_home, up, unit):
         assert f"up axis {up}: 100% of its area faces along {up}" in right.output
     heights, expected = tile_of("site").heights, tile_of("ref").heights
     assert expected.max() > 0.25 and heights.max() == pytest.approx(expected.max(), abs=0.01)  # the mound on top
-    assert np.abs(np.sort(heights.ravel()) - np.sort(expected.ravel())).max() < 0.01  # the same ground, turned
+    # the same ground, the file's horizontal axes kept: a Y-up export exactly; an X-up one (h, x, y) turned about z
+    turned = {"z": expected, "y": expected, "x": np.rot90(expected, 1)}[up]
+    inside = (slice(22, -22),) * 2  # |x|, |y| < 2.9 m: rays on the patch's rim may hit or miss it
+    assert np.abs(heights - turned)[inside].max() < 0.01
     in_cm = add("in_cm", "--mesh", str(patch(tmp_path / f"{up}_cm1.obj", 100.0, up)))  # --scale 1: the units hint
     assert "in centimetres? (--scale 0.01)" in in_cm.output
     assert (in_cm.exit_code, "pass --up" in in_cm.output) == ((0, False) if up == "z" else (2, True))

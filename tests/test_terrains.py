@@ -230,8 +230,7 @@ def test_load_scan_formats_scale_and_up_axis(tmp_path):
     mm = mesh.copy()
     mm.apply_scale(1000.0)
     mm.export(tmp_path / "r_mm.stl")
-    y_up = mesh.copy()
-    y_up.apply_transform(trimesh.geometry.align_vectors((0, 0, 1), (0, 1, 0)))
+    y_up = trimesh.Trimesh(mesh.vertices[:, [0, 2, 1]] * [1, 1, -1], mesh.faces, process=False)  # as exporters do
     y_up.export(tmp_path / "r_y.obj")
     for tile in (load_scan(tmp_path / "r_mm.stl", scale=0.001), load_scan(tmp_path / "r_y.obj", up="y")):
         diff = np.abs(tile.heights - ref.heights)

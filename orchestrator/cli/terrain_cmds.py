@@ -198,7 +198,6 @@ def add_terrain(name: str = typer.Argument(..., help="New terrain name (lowercas
     except PipelineError as e:
         _fail(str(e))
     from terrains import catalogue
-
     existing = {i.name: i for i in catalogue.list_terrains()}
     if name in existing and existing[name].set == "user" and not replace:
         _fail(f"terrain {name!r} exists ({existing[name].source}); pass --replace to overwrite it")
