@@ -61,27 +61,11 @@ def train_vae(ctx: StageContext, cfg: VAEConfig, experts, inputs, terrains: dict
     tracker = EpisodeTracker(list(env.world.terrain_names))
     for it in range(start, s.iterations):
         t0 = time.perf_counter()
-        with torch.inference_mode():
-            for _ in range(s.num_steps_per_env):
-                actions = teacher(obs)
-                buffer.append((obs[STATE_GROUP].clone(), actions.clone()))
-                noise = torch.randn(actions.shape, generator=gen) * s.action_noise_std
-                obs, _, _, extras = env.step(actions + noise)
-                tracker.add(extras)
+        obs = _roll_out(teacher, env, obs, buffer, tracker, s, gen)
         with torch.no_grad():  # outside inference mode: the statistics take part in the updates' graphs
             vae.low.normalizer.update(torch.cat([b[0] for b in buffer[-s.num_steps_per_env:]]))
         buffer = buffer[-s.buffer_iterations * s.num_steps_per_env:]
-        states = torch.cat([b[0] for b in buffer])
-        targets = torch.cat([b[1] for b in buffer])
-        logs = {"reconstruction": 0.0, "kl": 0.0}
-        for _ in range(s.updates_per_iteration):
-            idx = torch.randint(len(states), (min(s.batch_size, len(states)),), generator=gen)
-            loss, parts = vae.loss(states[idx], targets[idx], s.kl_coef, gen)
-            optimizer.zero_grad()
-            loss.backward()
-            optimizer.step()
-            for k, v in parts.items():
-                logs[k] += v / s.updates_per_iteration
+        logs = _update(vae, optimizer, buffer, s, gen)
         steps = s.num_steps_per_env * env.num_envs
         row = {"phase": VAE, "iteration": it, "steps_per_s": steps / (time.perf_counter() - t0),
                **{f"loss_{k}": v for k, v in logs.items()},
@@ -94,6 +78,37 @@ def train_vae(ctx: StageContext, cfg: VAEConfig, experts, inputs, terrains: dict
             save_atomic({"vae": vae.state_dict(), "optimizer": optimizer.state_dict(), "iter": it + 1,
                          "curves": curves}, path)
     return vae.eval(), curves
+
+
+def _roll_out(teacher, env, obs, buffer: list, tracker: EpisodeTracker, s, gen: torch.Generator):
+    """`s.num_steps_per_env` steps of the experts acting with Gaussian noise on their labels; each step's (state,
+    expert action) appended to `buffer`. Returns the last observations."""
+    from stages.vae.model import STATE_GROUP
+
+    with torch.inference_mode():
+        for _ in range(s.num_steps_per_env):
+            actions = teacher(obs)
+            buffer.append((obs[STATE_GROUP].clone(), actions.clone()))
+            noise = torch.randn(actions.shape, generator=gen) * s.action_noise_std
+            obs, _, _, extras = env.step(actions + noise)
+            tracker.add(extras)
+    return obs
+
+
+def _update(vae, optimizer, buffer: list, s, gen: torch.Generator) -> dict[str, float]:
+    """`s.updates_per_iteration` minibatch steps of the VAE's loss on the buffer; the mean of each loss part."""
+    states = torch.cat([b[0] for b in buffer])
+    targets = torch.cat([b[1] for b in buffer])
+    logs = {"reconstruction": 0.0, "kl": 0.0}
+    for _ in range(s.updates_per_iteration):
+        idx = torch.randint(len(states), (min(s.batch_size, len(states)),), generator=gen)
+        loss, parts = vae.loss(states[idx], targets[idx], s.kl_coef, gen)
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        for k, v in parts.items():
+            logs[k] += v / s.updates_per_iteration
+    return logs
 
 
 class VAEStage(Stage):
