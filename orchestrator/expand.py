@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import copy
 import itertools
+import math
 import re
 from dataclasses import dataclass, replace
 from typing import Any, Callable
@@ -31,6 +32,7 @@ from orchestrator.schema import PipelineSpec, Stage, StageRef
 from orchestrator.yamlsrc import YamlDoc
 
 Axis = tuple[str, str]  # (the YAML stage that sweeps it, the config field's dotted path)
+MAX_MEMBERS = 1000  # stages one YAML stage may become: a typo'd grid fails at load instead of filling memory
 
 
 @dataclass
@@ -111,6 +113,8 @@ def _declared(doc: YamlDoc, spec: PipelineSpec, sid: str, override: dict[str, li
         return list(override[sid]), True
     if s.seeds is not None and s.replicates is not None:
         raise doc.error(("stages", sid, "seeds"), "set `replicates` or `seeds`, not both")
+    if (s.replicates or 0) > MAX_MEMBERS:
+        raise doc.error(("stages", sid, "replicates"), f"replicates: {s.replicates}: at most {MAX_MEMBERS}")
     seeds = s.seeds if s.seeds is not None else (list(range(s.replicates)) if s.replicates else None)
     if seeds is not None and len(set(seeds)) != len(seeds):
         raise doc.error(("stages", sid, "seeds"), f"a seed listed twice: {seeds}")
@@ -200,6 +204,10 @@ def expand_stage(doc: YamlDoc, spec: PipelineSpec, st: Stage, shapes: dict[str, 
                     inherited.append((a, list(dict.fromkeys(p[a] for p in sh.points))))
     axes = inherited + own
     seeds = _seeds(doc, spec, st, shapes, override)
+    size = len(seeds or [None]) * math.prod(len(v) for _, v in axes)
+    if size > MAX_MEMBERS:
+        raise doc.error(("stages", sid, "sweep" if own else "inputs"), f"stage {sid!r} would become {size} stages "
+                        f"(sweep points × seeds); at most {MAX_MEMBERS}")
     labels = _labels([a for a, _ in axes])
     out, members = [], {}
     for values in itertools.product(*(v for _, v in axes)):

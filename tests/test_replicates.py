@@ -181,3 +181,11 @@ def test_a_failed_seed_leaves_its_group_incomplete(tmp_path, store_home):
     assert not s.mean and s.iqm is None
     result = compare(a, b, ["walk"], np.random.default_rng(0))
     assert not result.settled and "incomplete" in result.verdict and result.difference is None
+
+
+def test_a_grid_too_large_fails_at_load_time():
+    with pytest.raises(PipelineError, match=r"bad.yaml:4: .*would become 1331 stages"):
+        parse_pipeline("stages:\n  a:\n    kind: t_seeded\n    sweep: {rate: [%s], learning_rate: [%s], sleep: [%s]}\n"
+                       % ((", ".join(str(i / 10) for i in range(11)),) * 3), file="bad.yaml")
+    with pytest.raises(PipelineError, match=r"bad.yaml:2: .*replicates: 100000: at most 1000"):
+        parse_pipeline("stages:\n  a: {kind: t_seeded, replicates: 100000}\n", file="bad.yaml")
