@@ -137,9 +137,11 @@ def parse_yaml(text: str, file: str) -> YamlDoc:
 def load_yaml(path: Path) -> YamlDoc:
     path = Path(path)
     try:
-        if path.stat().st_size > MAX_BYTES:
-            raise PipelineError(f"{path.stat().st_size} bytes: a pipeline file is at most {MAX_BYTES} bytes", str(path))
-        text = path.read_text(encoding="utf-8")
+        with path.open("rb") as f:  # at most one byte past the bound: /dev/zero or a huge file is not read whole
+            raw = f.read(MAX_BYTES + 1)
+        if len(raw) > MAX_BYTES:
+            raise PipelineError(f"more than {MAX_BYTES} bytes: a pipeline file is at most {MAX_BYTES} bytes", str(path))
+        text = raw.decode("utf-8").replace("\r\n", "\n").replace("\r", "\n")  # as read_text's newline handling
     except OSError as e:
         raise PipelineError(f"cannot read: {e.strerror or e}", str(path)) from None
     except UnicodeDecodeError as e:

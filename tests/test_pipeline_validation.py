@@ -119,6 +119,15 @@ UNREADABLE = [
 ]
 
 
+def test_a_device_is_read_no_further_than_the_bound():
+    import time
+
+    start = time.perf_counter()
+    with pytest.raises(PipelineError, match="a pipeline file is at most"):
+        load_pipeline("/dev/zero")  # endless: read whole, it would fill the memory
+    assert time.perf_counter() - start < 1.0
+
+
 @pytest.mark.parametrize("what,content,words", UNREADABLE, ids=[u[0] for u in UNREADABLE])
 def test_a_file_that_is_no_pipeline_is_one_line_within_a_second(tmp_path, parkour_home, what, content, words):
     import time
