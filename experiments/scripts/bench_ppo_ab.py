@@ -10,13 +10,13 @@ import tempfile
 from pathlib import Path
 
 import stages.rl_config as rl_config
-from orchestrator.cli.bench_sim import _expert_config
+from orchestrator.bench.train import expert_config
 from orchestrator.context import WorkerContext
 from stages.expert.bench import bench_train
 
 rounds = int(sys.argv[1]) if len(sys.argv) > 1 else 2
 pipeline, stage = sys.argv[2:4] if len(sys.argv) > 3 else ("experiments/laptop/pipeline.yaml", "expert_climb")
-cfg = _expert_config(pipeline, stage)
+cfg = expert_config(pipeline, stage)
 variants = [("rsl_rl", "rsl_rl.algorithms:PPO", False), ("expert_ppo", "stages.ppo:ExpertPPO", False),
             ("expert_ppo_bf16", "stages.ppo:ExpertPPO", True)]
 for _ in range(rounds):
