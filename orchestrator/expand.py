@@ -233,6 +233,11 @@ def expand_stage(doc: YamlDoc, spec: PipelineSpec, st: Stage, shapes: dict[str, 
 def expand(doc: YamlDoc, spec: PipelineSpec, stages: dict[str, Stage], order: list[str], build: Build,
            override: dict[str, list[int]] | None = None) -> tuple[dict[str, Stage], list[str], dict[str, list[str]]]:
     """(stages, topological order, groups: YAML stage or sweep point id -> its stage ids) after expansion."""
+    if spec.seeds is not None and spec.replicates is not None:
+        raise doc.error(("seeds",), "set `replicates` or `seeds`, not both")
+    if (spec.replicates or 0) > MAX_MEMBERS or len(set(spec.seeds or ())) != len(spec.seeds or ()):
+        raise doc.error(("replicates",) if spec.replicates else ("seeds",),
+                        f"at most {MAX_MEMBERS} seeds, each once (got {spec.replicates or spec.seeds})")
     shapes: dict[str, Shape] = {}
     out: dict[str, Stage] = {}
     groups: dict[str, list[str]] = {}
