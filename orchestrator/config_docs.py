@@ -160,12 +160,17 @@ def _nested(roots: list[type[BaseModel]]) -> list[type[BaseModel]]:
 
 
 def product_kinds() -> dict[str, type[BaseModel]]:
-    """{kind: config class} of the kinds the product ships (`stages.base.STAGE_KINDS` whose config lives in
-    stages/), sorted: a plugin's or a test's kind is not the product's reference."""
+    """{kind: config class} of the kinds the product ships (`stages.base.STAGE_KINDS` whose stage and config both
+    live in stages/), sorted: a plugin's or a test's kind is not the product's reference."""
     from stages.base import STAGE_KINDS, config_class
 
-    kinds = {kind: config_class(kind) for kind in sorted(STAGE_KINDS)}
-    return {kind: cls for kind, cls in kinds.items() if cls.__module__.split(".")[0] == "stages"}
+    def home(target: Any) -> str:  # "module:Class", or a class
+        return target if isinstance(target, str) else getattr(target, "__module__", "")
+
+    def shipped(entry: Any) -> bool:
+        return all(home(t).split(".")[0] == "stages" for t in (entry if isinstance(entry, tuple) else (entry,)))
+
+    return {kind: config_class(kind) for kind in sorted(STAGE_KINDS) if shipped(STAGE_KINDS[kind])}
 
 
 def render(kinds: dict[str, type[BaseModel]] | None = None) -> str:

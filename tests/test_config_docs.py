@@ -64,3 +64,11 @@ def test_the_command_writes_the_reference_and_checks_it(tmp_path):
     written = CliRunner().invoke(app, ["config-docs", "--out", str(out)])
     assert written.exit_code == 0 and out.read_text() == render()
     assert CliRunner().invoke(app, ["config-docs", "--out", str(out), "--check"]).exit_code == 0
+
+
+def test_a_kind_a_test_or_plugin_registers_is_not_in_the_reference(monkeypatch):
+    from stages.base import STAGE_KINDS
+
+    before = render()
+    monkeypatch.setitem(STAGE_KINDS, "t_docs", ("test_config_docs:Nothing", "stages.base:StageConfig"))
+    assert "t_docs" not in product_kinds() and render() == before
