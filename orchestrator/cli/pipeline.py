@@ -39,7 +39,8 @@ def _print_plan(rows, as_json: bool, pipeline=None) -> None:
     table = Table("stage", "kind", "status", "artifact / reason", *(("from",) if fan else ()), box=None)
     style = {"cached": "dim", "run": "cyan", "blocked": "yellow"}
     for r in rows:
-        table.add_row(r.id, r.kind, f"[{style[r.status]}]{r.status}[/]", r.artifact or r.reason,
+        why = f"after {fan[r.id]}" if r.id in fan and r.reason.startswith("after ") else r.reason  # a group short
+        table.add_row(r.id, r.kind, f"[{style[r.status]}]{r.status}[/]", r.artifact or why,
                       *((fan.get(r.id, ""),) if fan else ()))
     Console().print(table)
 
