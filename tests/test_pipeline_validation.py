@@ -161,3 +161,21 @@ def test_sizes_past_their_bound_are_refused_and_the_bound_says_why(tmp_path, par
         load_pipeline(path)
     assert str(err.value).startswith(f"{path}:5: stages.big.config.{name}: Input should be less than or equal to")
     assert "at most" in config_class(kind).model_fields[name].description  # the reason sits in the field's description
+
+
+def test_an_included_profile_that_is_no_yaml_names_the_profile(tmp_path, parkour_home):
+    profile = tmp_path / "profiles" / "bad.yaml"
+    profile.parent.mkdir()
+    profile.write_text(_laughs())
+    path = tmp_path / "uses.yaml"
+    path.write_text("include: profiles/bad.yaml\nstages:\n  walk: {kind: expert}\n")
+    with pytest.raises(PipelineError, match="aliases expand to more than") as err:
+        load_pipeline(path)
+    assert str(err.value).startswith(f"{profile.resolve()}: ")  # the profile's file, not the pipeline's
+
+
+def test_evaluation_tiles_past_the_worlds_grid_are_refused_as_tiles(tmp_path, parkour_home):
+    path = tmp_path / "tiles.yaml"
+    path.write_text("stages:\n  ev:\n    kind: evaluate\n    config:\n      terrains: [walk]\n      tiles: 20000\n")
+    with pytest.raises(PipelineError, match=r":6: stages\.ev\.config\.tiles: Input should be less than or equal to"):
+        load_pipeline(path)

@@ -28,8 +28,9 @@ class EvaluateConfig(StageConfig):
     episodes: int = Field(1000, ge=1, le=MAX_EPISODES, description="roll-outs per (policy, terrain); " + EPISODES_BOUND)
     # Each tile is one random draw of its terrain (the walk course runs stairs-first or ramp-first, stones and gaps
     # move): every roll-out runs on a course of its own (stages.evaluate.courses), from min(episodes, 100) tiles
-    tiles: int | None = Field(None, ge=1, description="tiles of each terrain at its difficulty the roll-outs' "
-                              "courses are drawn from (default min(episodes, 100))")
+    tiles: int | None = Field(None, ge=1, le=10_000, description="tiles of each terrain at its difficulty the "
+                              "roll-outs' courses are drawn from (default min(episodes, 100)); at most 10 000: a "
+                              "near-square world of at most 100 x 100 tiles (env.num_rows' bound: memory)")
     num_envs: int = Field(64, ge=1, le=MAX_NUM_ENVS, description="envs per policy (capped at `episodes`): its slice "
                           "of a shared env; " + NUM_ENVS_BOUND)
     max_envs: int = Field(1024, ge=1, le=MAX_NUM_ENVS, description="most envs in one simulation; policies that read "
