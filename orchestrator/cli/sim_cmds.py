@@ -1,5 +1,5 @@
-"""`parkour sim …`: depth-camera demo picture, depth benchmark (sim/bench_depth.py), backend comparison. Heavy
-imports live inside the commands."""
+"""`parkour sim …`: depth-camera demo picture (sim/depth_demo.py), depth benchmark (sim/bench_depth.py),
+backend comparison (sim/backend_compare.py). Heavy imports live inside the commands."""
 
 from __future__ import annotations
 
@@ -9,52 +9,9 @@ import typer
 
 app = typer.Typer(no_args_is_help=True)
 
-BASE_HEIGHT = 0.55  # m above the spawn point: ANYmal D standing
-
 
 def register_top_level(root: typer.Typer) -> None:
     """No top-level commands from this sub-app."""
-
-
-def _tile(terrain: str, difficulty: float, rng):
-    """A catalogue tile; bad names, specs or meshes end the command with one line naming the problem."""
-    from terrains.catalogue import generate
-
-    try:
-        return generate(terrain, difficulty, rng)
-    except ValueError as err:  # unknown terrain (the message lists the available ones), bad spec, bad mesh
-        typer.echo(f"error: {err}", err=True)
-        raise typer.Exit(1) from None
-
-
-def save_demo_figure(steps: dict, camera_names: list[str], out: str, title: str, max_depth: float) -> None:
-    """One row per camera, one column per processing step (raw first); empty/no-hit pixels drawn at max depth."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
-
-    names = list(steps)
-    rows, cols = len(camera_names), len(names)
-    fig, axes = plt.subplots(rows, cols, figsize=(1.9 * cols + 1.0, 1.35 * rows + 0.5), squeeze=False,
-                             layout="constrained")
-    im = None
-    for c, cam in enumerate(camera_names):
-        for s, step in enumerate(names):
-            img = np.nan_to_num(steps[step][0, c], posinf=max_depth)
-            ax = axes[c, s]
-            im = ax.imshow(np.minimum(img, max_depth), cmap="viridis", vmin=0.0, vmax=max_depth)
-            ax.set_xticks([])
-            ax.set_yticks([])
-            if c == 0:
-                ax.set_title(step, fontsize=9)
-            if s == 0:
-                ax.set_ylabel(cam, fontsize=8)
-    fig.suptitle(title, fontsize=10)
-    fig.colorbar(im, ax=axes, shrink=0.9, label="depth [m]")
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
 
 
 @app.command("depth-demo")
@@ -66,32 +23,15 @@ def depth_demo(terrain: str = typer.Option(..., "--terrain", help="Catalogue ter
                out: str = typer.Option(..., "--out", help="PNG file to write.")) -> None:
     """Render the four depth cameras at the tile's first spawn (or at --x on its lane, facing +x): raw, then after
     each noise-model step."""
-    import numpy as np
+    from sim.depth_demo import demo_steps, save_demo_figure
 
-    from sim.math import yaw_quat
-    from sim.robot import anymal_d
-    from sim.sensors.depth import DepthCameras
-    from sim.sensors.noise import DepthNoiseConfig, DepthNoiseModel
-    from sim.sensors.raycast import RayCaster
-    from terrains.mesh import surface_at, tile_mesh
-
-    tile = _tile(terrain, difficulty, np.random.default_rng(seed))
-    caster = RayCaster(tile_mesh(tile))
-    spawn = tile.spawns[0]
-    pos = np.array([spawn.position]) + np.array([0.0, 0.0, BASE_HEIGHT])
-    yaw = spawn.yaw
-    if x is not None:
-        xy = np.array([[x, spawn.position[1]]])
-        pos = np.c_[xy, surface_at(tile.heights, tile.boxes, xy, tile.size, tile.resolution) + BASE_HEIGHT]
-        yaw = 0.0
-    quat = yaw_quat(np.array([yaw]))
-    cams = DepthCameras(caster, anymal_d().cameras)  # the mounts training renders (the robot spec)
-    cfg = DepthNoiseConfig()
-    noise = DepthNoiseModel(cfg, 1, cams.num_cams, np.random.default_rng(seed))
-    steps = noise.steps(cams.render(pos, quat))
-    save_demo_figure(steps, [m.name for m in cams.mounts], out,
-                     f"{terrain} @ difficulty {difficulty:g}, seed {seed}" + (f", base at x {x:g} m" if x is not None
-                                                                               else ""), cfg.max_depth)
+    try:
+        steps, cameras, max_depth = demo_steps(terrain, difficulty, seed, x)
+    except ValueError as err:  # unknown terrain (the message lists the available ones), bad spec, bad mesh
+        typer.echo(f"error: {err}", err=True)
+        raise typer.Exit(1) from None
+    save_demo_figure(steps, cameras, out, f"{terrain} @ difficulty {difficulty:g}, seed {seed}"
+                     + (f", base at x {x:g} m" if x is not None else ""), max_depth)
     typer.echo(out)
 
 
