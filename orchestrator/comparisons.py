@@ -56,9 +56,19 @@ def _by_digest(registry, counts: dict[str, dict[str, Any]]) -> dict[str, dict[st
     return out
 
 
+def _current_or_newest(registry, row, name: str):
+    from registry import RegistryError
+
+    try:
+        return registry.resolve(row.artifact if row.status == "cached" else name)
+    except RegistryError:
+        return None
+
+
 def pipeline_groups(pipeline: Pipeline, registry, name: str):
     """(group a, group b, terrains) of the pipeline's comparison `name`, from the current artifacts of its stages
-    (a seed without one, failed or not run, leaves its group incomplete)."""
+    (a seed without one, failed or not run, leaves its group incomplete) and the evaluation's current artifact, else
+    its newest (one that ran without a failed seed: that seed shows as not evaluated)."""
     from orchestrator.plan import plan
     from stages.evaluate.stats import Group, matrix_counts
 
@@ -67,8 +77,8 @@ def pipeline_groups(pipeline: Pipeline, registry, name: str):
     counts: dict[str, dict[str, Any]] = {}
     terrains: list[str] = []
     for m in pipeline.groups[c.evaluation]:
-        if rows[m].status == "cached":
-            rec = registry.resolve(rows[m].artifact)
+        rec = _current_or_newest(registry, rows[m], pipeline.stages[m].artifact_name)
+        if rec is not None:
             counts.update(matrix_counts(Path(rec.path), rec.metadata.get("labels") or {}))
             terrains += [t for t in evaluation_terrains(Path(rec.path)) if t not in terrains]
     digests = _by_digest(registry, counts)

@@ -19,7 +19,7 @@ from orchestrator.context import read_curves, read_params, read_progress, write_
 from orchestrator.display import Display, NullDisplay
 from orchestrator.errors import PipelineError
 from orchestrator.executors import make_executor
-from orchestrator.expand import group_metadata
+from orchestrator.expand import group_metadata, without
 from orchestrator.plan import Blocked, flat_records, resolve_inputs, stage_key, workdir
 from orchestrator.schema import Pipeline, Stage, StageRef
 from orchestrator.worker import StageTask, TaskResult, input_artifact
@@ -221,11 +221,17 @@ class Engine:
         (stage, key, inputs) to run."""
         st = self.pipeline.stages[sid]
         bad = [u for u in st.upstream() if u in outcomes and outcomes[u].status not in ("cached", "done")]
-        if bad:
-            return self._settle(StageOutcome(sid, st.kind, "blocked", error=f"needs {bad[0]} "
-                                             f"({outcomes[bad[0]].status})"), outcomes)
-        if not all(u in records for u in st.upstream()):
+        lost = {u for u in bad if u in st.gathered}  # a failed seed of a whole group: the rest are read, incomplete
+        if len(bad) > len(lost):
+            first = next(u for u in bad if u not in lost)
+            return self._settle(StageOutcome(sid, st.kind, "blocked", error=f"needs {first} "
+                                             f"({outcomes[first].status})"), outcomes)
+        if not all(u in records or u in lost for u in st.upstream()):
             return None
+        if lost:
+            st = without(st, lost)
+            if isinstance(st, str):
+                return self._settle(StageOutcome(sid, self.pipeline.stages[sid].kind, "blocked", error=st), outcomes)
         try:
             inputs = resolve_inputs(st, self.registry, records)
         except Blocked as e:

@@ -145,12 +145,17 @@ def _seeds(doc: YamlDoc, spec: PipelineSpec, st: Stage, shapes: dict[str, Shape]
     return seeds
 
 
-def _rewire(doc: YamlDoc, st: Stage, shapes: dict[str, Shape], point: dict[Axis, Any], k: int) -> dict:
+def _rewire(doc: YamlDoc, st: Stage, shapes: dict[str, Shape], point: dict[Axis, Any], k: int
+            ) -> tuple[dict, tuple[str, ...]]:
+    """(inputs, the members read through a `[*]`) of one member."""
+    gathered: list[str] = []
+
     def one(r) -> list:
         if not isinstance(r, StageRef):
             return [r]
         sh = shapes[r.stage]
         if r.group:
+            gathered.extend(sh.members.values())
             return [StageRef(m) for m in sh.members.values()]
         return [StageRef(sh.member(point, k if sh.size > 1 else 0))]
 
@@ -161,7 +166,7 @@ def _rewire(doc: YamlDoc, st: Stage, shapes: dict[str, Shape], point: dict[Axis,
             raise doc.error(("stages", st.id, "inputs", name), f"input {name!r} takes one artifact; {v} is "
                             f"{len(refs)} (put it in a list where the stage kind takes many)")
         out[name] = refs if isinstance(v, list) else refs[0]
-    return out
+    return out, tuple(dict.fromkeys(gathered))
 
 
 def _labels(axes: list[Axis]) -> list[str]:
@@ -219,8 +224,9 @@ def expand_stage(doc: YamlDoc, spec: PipelineSpec, st: Stage, shapes: dict[str, 
                 overrides["seed"] = seed
             mid = sid + suffix + (f"-s{seed}" if seed is not None else "")
             built = _member(doc, spec, st, build, overrides, mid)
+            inputs, gathered = _rewire(doc, st, shapes, point, k)
             member = replace(built, id=mid, artifact_name=st.artifact_name + mid[len(sid):],
-                             inputs=_rewire(doc, st, shapes, point, k), base=sid,
+                             inputs=inputs, gathered=gathered, base=sid,
                              group=(st.artifact_name + suffix) if seed is not None else "", seed=seed,
                              point={p: v for (_, p), v in point.items()}, group_seeds=tuple(seeds or ()))
             members[(tuple(values), k)] = mid
@@ -277,6 +283,17 @@ def fan_in(pipeline) -> dict[str, str]:
         if parts:
             out[sid] = ", ".join(parts)
     return out
+
+
+def without(st: Stage, lost: set[str]) -> Stage | str:
+    """`st` reading its groups without the members in `lost` (failed seeds), or why it cannot: an input left empty."""
+    inputs = {}
+    for name, v in st.inputs.items():
+        keep = [r for r in (v if isinstance(v, list) else [v]) if not (isinstance(r, StageRef) and r.stage in lost)]
+        if not keep:
+            return f"every stage of its input {name!r} failed ({', '.join(sorted(lost))})"
+        inputs[name] = keep if isinstance(v, list) else keep[0]
+    return replace(st, inputs=inputs)
 
 
 def group_metadata(st: Stage) -> dict[str, Any]:

@@ -141,6 +141,7 @@ class Stage:
     seed: int | None = None
     point: dict[str, Any] = field(default_factory=dict)
     group_seeds: tuple[int, ...] = ()
+    gathered: tuple[str, ...] = ()  # upstream stages read as part of a whole group (`${x[*]}`): one may be missing
 
     def input_refs(self) -> list[InputRef]:
         out: list[InputRef] = []

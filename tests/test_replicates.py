@@ -173,12 +173,14 @@ def test_a_failed_seed_leaves_its_group_incomplete(tmp_path, store_home):
         """)
     p = load_pipeline(path)
     report = Engine(p, Registry()).run()
-    assert statuses(report)["a-s1"] == "failed" and statuses(report)["ev"] == "blocked"
+    # the evaluation of the whole groups runs on the seeds that finished
+    assert statuses(report)["a-s1"] == "failed" and statuses(report)["ev"] == "done" and not report.ok
+    assert len(Registry().resolve("ev").parents) == 5
     a, b, terrains = pipeline_groups(p, Registry(), "ab")
-    assert a.expected == (0, 1, 2) and terrains == []
+    assert a.expected == (0, 1, 2) and a.failed == (1,) and terrains == ["walk"]
     s = summarize(a, ["walk"], np.random.default_rng(0))
-    assert s.incomplete == "incomplete: seed 0 (not evaluated), seed 1 (no artifact), seed 2 (not evaluated)"
-    assert not s.mean and s.iqm is None
+    assert s.incomplete == "incomplete: seed 1 (no artifact)" and sorted(s.per_seed) == [0, 2]
+    assert not s.mean and s.iqm is None  # not averaged over the seeds that finished
     result = compare(a, b, ["walk"], np.random.default_rng(0))
     assert not result.settled and "incomplete" in result.verdict and result.difference is None
 
