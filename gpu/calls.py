@@ -66,7 +66,7 @@ def check(repo: Path, seconds: int, minutes: float) -> int:
     print(f"Make call 2 as the very next action after call 1 replies: the machine stays warm {GAP_S} s, and part A "
           f"with it. About {budget / 60:.1f} of the 15 device minutes, the machine's start included. If call 2 says "
           "part A is missing, the machine went cold: make call 1 again at once (the machine that answered is warm), "
-          "then the cold-restart call 2 (docs/design.md §9). Then `make gpu-restore` (a watchdog does it on its own "
+          "then the cold-restart call 2 (docs/design.md §10). Then `make gpu-restore` (a watchdog does it on its own "
           "otherwise), and `make gpu-eval BACK=<call 2's files_at>`.")
     return 0
 
@@ -77,8 +77,9 @@ def report(back: Path) -> int:
     if not path.is_file():
         print(f"gpu-eval: {path} is missing: not a call 2's $OUT folder", file=sys.stderr)
         return 1
-    keys = ("env_steps_per_s", "physics_steps_per_s", "ratio", "iteration_steps_per_s", "collect_steps_per_s",
-            "gpu", "iterations", "max_base_pos_err_m", "files", "error")
+    keys = ("gpu", "cuda", "warp", "env_steps_per_s", "physics_steps_per_s", "ratio", "iteration_steps_per_s",
+            "collect_steps_per_s", "update_s", "peak_rss_mb", "max_base_pos_err_m", "max_joint_pos_err_rad",
+            "depth_mean_abs_err_m", "nan_resets", "iterations", "iteration_s", "files", "error")
     for line in map(json.loads, path.read_text().splitlines()):
         res = {**line.get("result", {}), **line}
         shown = {k: res[k] for k in keys if k in res}

@@ -92,13 +92,13 @@ def device_env(work: Path, out: Path) -> dict:
             "PARKOUR_GPU_PROFILE": "emulate", "PARKOUR_GPU_WORK": str(work / "device"), "MUJOCO_GL": "egl"}
 
 
-def device_call(n: int, tree: Path, pack: Path, work: Path) -> tuple[int, str, Path]:
+def device_call(n: int, tree: Path, pack: Path, work: Path, tag: str = "") -> tuple[int, str, Path]:
     """Call n as the device runs it: its carry put in the tree, its command run by bash in the tree's root."""
     call = calls(540)[n - 1]
     for carry in call["carry"]:
         shutil.rmtree(tree / carry, ignore_errors=True)
         shutil.copytree(pack / Path(carry).name, tree / carry)
-    out = work / f"out{n}"
+    out = work / f"out{n}{tag}"
     shutil.rmtree(out, ignore_errors=True)
     proc = subprocess.run(["bash", "-c", call["command"]], cwd=tree, env=device_env(work, out), capture_output=True,
                           text=True, timeout=call["timeout_s"])
@@ -138,7 +138,7 @@ def emulate(work: Path, episodes: int = 2) -> dict:
         raise RuntimeError(f"call 2 exited {rc}; failed steps {failed or 'none'}: {text.strip()[-300:]}")
     summary["evaluation"] = evaluate_here(out2 / "walk", episodes)
     shutil.rmtree(tree / ".gpu" / "a")  # the machine went cold between the calls
-    rc, text, _ = device_call(2, tree, pack, work)
+    rc, text, _ = device_call(2, tree, pack, work, tag="_cold")
     summary["cold"] = {"rc": rc, "message": text.strip().splitlines()[-1] if text.strip() else ""}
     return summary
 
