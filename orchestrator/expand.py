@@ -226,7 +226,7 @@ def expand_stage(doc: YamlDoc, spec: PipelineSpec, st: Stage, shapes: dict[str, 
             built = _member(doc, spec, st, build, overrides, mid)
             inputs, gathered = _rewire(doc, st, shapes, point, k)
             member = replace(built, id=mid, artifact_name=st.artifact_name + mid[len(sid):],
-                             inputs=inputs, gathered=gathered, base=sid,
+                             inputs=inputs, gathered=gathered, base=sid, raw_config=st.raw_config,
                              group=(st.artifact_name + suffix) if seed is not None else "", seed=seed,
                              point={p: v for (_, p), v in point.items()}, group_seeds=tuple(seeds or ()))
             members[(tuple(values), k)] = mid

@@ -65,7 +65,9 @@ def new_entries(pipeline: Pipeline, terrain: str, fraction: float) -> dict[str, 
         raise PipelineError(f"stage {last.id!r} has no `terrains` field to extend", pipeline.file)
     mixed = mix_terrains(_terrain_weights(terrains), terrain, fraction)
     ft_id = _unique(pipeline, f"{FINETUNE}_{terrain}")
-    ft: dict[str, Any] = {"kind": FINETUNE, "inputs": {"start": "${" + last.id + "}"},
+    base = last.base or last.id  # a replicated or swept fine-tune: the new one pairs with each of its seeds and points
+    grouped = len(pipeline.groups.get(base, [base])) > 1
+    ft: dict[str, Any] = {"kind": FINETUNE, "inputs": {"start": "${" + base + "}"},
                           "config": {**last.raw_config, "terrains": mixed}}
     if last.threads:
         ft["threads"] = last.threads
@@ -77,7 +79,9 @@ def new_entries(pipeline: Pipeline, terrain: str, fraction: float) -> dict[str, 
     else:
         ev_config = {"terrains": sorted(mixed)}
     ev_id = _unique(pipeline, f"{EVALUATE}_{terrain}")
-    ev = {"kind": EVALUATE, "inputs": {"policies": ["${" + last.id + "}", "${" + ft_id + "}"]}, "config": ev_config}
+    whole = "[*]" if grouped else ""
+    ev = {"kind": EVALUATE, "inputs": {"policies": ["${" + base + whole + "}", "${" + ft_id + whole + "}"]},
+          "config": ev_config}
     return {ft_id: ft, ev_id: ev}
 
 

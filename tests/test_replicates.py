@@ -191,3 +191,20 @@ def test_a_grid_too_large_fails_at_load_time():
                        % ((", ".join(str(i / 10) for i in range(11)),) * 3), file="bad.yaml")
     with pytest.raises(PipelineError, match=r"bad.yaml:2: .*replicates: 100000: at most 1000"):
         parse_pipeline("stages:\n  a: {kind: t_seeded, replicates: 100000}\n", file="bad.yaml")
+
+
+def test_add_terrain_extends_a_replicated_sweep_seed_by_seed():
+    import yaml
+
+    from orchestrator.extend import new_entries
+
+    smoke = Path(__file__).parent / "fixtures" / "smoke.yaml"
+    entries = new_entries(load_pipeline(smoke), "stepping_stones", 0.1)
+    assert entries["finetune_stepping_stones"]["inputs"] == {"start": "${finetune}"}
+    assert "learning_rate" not in entries["finetune_stepping_stones"]["config"]  # the member's sweep value is not copied
+    data = yaml.safe_load(smoke.read_text())
+    data["stages"].update(entries)
+    p = parse_pipeline(yaml.safe_dump(data), file="extended.yaml")
+    assert str(p.stages["finetune_stepping_stones-learning_rate_3e-5-s1"].inputs["start"]) == \
+        "${finetune-learning_rate_3e-5-s1}"
+    assert len(p.stages["evaluate_stepping_stones"].inputs["policies"]) == 8
