@@ -125,10 +125,38 @@ def newest_evaluation(registry, refs: set[str]):
     return None
 
 
-def registry_groups(registry, a: str, b: str, evaluation: str | None = None):
-    """(group a, group b, terrains, evaluation ref) for `parkour compare A B`."""
+def registry_groups_of(registry, rec) -> list:
+    """The replicate groups among an evaluation record's policies, as stats.Groups of its cells."""
+    from registry import RegistryError
+
+    names = []
+    for ref in (rec.metadata.get("labels") or {}).values():
+        try:
+            group = registry.resolve(ref).metadata.get("group")
+        except (RegistryError, ValueError):
+            continue
+        if group and group not in names:
+            names.append(group)
+    return [_group_in(registry, name, *registry_group(registry, name), rec) for name in names]
+
+
+def _group_in(registry, name: str, members: list, declared: tuple[int, ...], rec):
+    """The group `name` as its cells in the evaluation `rec`."""
     from stages.evaluate.stats import Group, matrix_counts
 
+    counts = matrix_counts(Path(rec.path), rec.metadata.get("labels") or {})
+    digests = _by_digest(registry, counts)
+    cells = {}
+    for r in members:
+        found = counts.get(r.ref) or digests.get(r.digest)
+        if found is not None:
+            cells[int(r.metadata.get("seed", r.config.get("seed", 0)) or 0)] = found
+    have = {int(r.metadata.get("seed", r.config.get("seed", 0)) or 0) for r in members}
+    return Group(name, cells, declared, tuple(s for s in declared if s not in have))
+
+
+def registry_groups(registry, a: str, b: str, evaluation: str | None = None):
+    """(group a, group b, terrains, evaluation ref) for `parkour compare A B`."""
     arms = [registry_group(registry, a), registry_group(registry, b)]
     if evaluation:
         rec = registry.resolve(evaluation)
@@ -137,15 +165,5 @@ def registry_groups(registry, a: str, b: str, evaluation: str | None = None):
         if rec is None:
             raise LookupError(f"no evaluation holds both {a} and {b}; run one (an evaluate stage with "
                               f"${{stage[*]}} of each) or name it with --evaluation")
-    counts = matrix_counts(Path(rec.path), rec.metadata.get("labels") or {})
-    digests = _by_digest(registry, counts)
-    out = []
-    for name, (members, declared) in zip((a, b), arms):
-        cells = {}
-        for r in members:
-            found = counts.get(r.ref) or digests.get(r.digest)
-            if found is not None:
-                cells[int(r.metadata.get("seed", r.config.get("seed", 0)) or 0)] = found
-        have = {int(r.metadata.get("seed", r.config.get("seed", 0)) or 0) for r in members}
-        out.append(Group(name, cells, declared, tuple(s for s in declared if s not in have)))
-    return out[0], out[1], evaluation_terrains(Path(rec.path)), rec.ref
+    ga, gb = (_group_in(registry, name, members, declared, rec) for name, (members, declared) in zip((a, b), arms))
+    return ga, gb, evaluation_terrains(Path(rec.path)), rec.ref

@@ -64,6 +64,9 @@ def test_until_settled_stops_at_the_first_seed_count_that_settles_it(tmp_path, s
     assert shown.exit_code == 0, shown.output
     assert shown.stdout.strip().splitlines()[-1].startswith("settled: st_a is better")
     assert "4×40 seeds × roll-outs" in shown.stdout
+    evaluation = cli(store_home, "registry", "show", "st_ev")
+    assert "over seeds (success in %, 95 % intervals):" in evaluation.stdout
+    assert "st_b on walk:" in evaluation.stdout and "4×40 seeds × roll-outs" in evaluation.stdout
 
 
 def test_until_settled_gives_up_at_max_seeds_on_noise_and_compare_says_not_settled(tmp_path, store_home):

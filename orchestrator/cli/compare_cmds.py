@@ -24,6 +24,26 @@ def _summary_lines(summary, terrains: list[str]) -> list[str]:
     return out
 
 
+def evaluation_group_lines(registry, rec) -> list[str]:
+    """`registry show` of an evaluation: the groups among its policies, summarized (none: no lines)."""
+    from pathlib import Path
+
+    import numpy as np
+
+    from orchestrator.comparisons import evaluation_terrains, registry_groups_of
+    from stages.evaluate.stats import summarize
+
+    groups = registry_groups_of(registry, rec)
+    if not groups:
+        return []
+    terrains = evaluation_terrains(Path(rec.path))
+    rng = np.random.default_rng(0)
+    out = ["  over seeds (success in %, 95 % intervals):"]
+    for g in groups:
+        out += ["  " + line for line in _summary_lines(summarize(g, terrains, rng), terrains)]
+    return out
+
+
 def compare_cmd(a: str = typer.Argument(..., help="A replicate group (its registered name without the seed, e.g. "
                                         "smoke_expert_walk) or one artifact name."),
                 b: str = typer.Argument(..., help="The group to compare it with."),

@@ -150,6 +150,11 @@ def show_cmd(ref: str = _REF, as_json: bool = _JSON) -> None:
         # at its natural width: a console too narrow for the matrix would drop whole terrain columns
         _print_trimmed(Console(highlight=False, width=10_000, force_terminal=c.is_terminal),
                        Padding(table, (0, 0, 0, 4)))
+    if rec.kind == "evaluation":  # its replicate groups: each seed, the mean over seeds, the IQM (compare_cmds)
+        from orchestrator.cli.compare_cmds import evaluation_group_lines
+
+        for line in evaluation_group_lines(Registry(), rec):
+            c.print(line, markup=False)
     rest = other_metrics(rec.metrics)
     if rest:
         c.print(f"  {'metrics':>11}: " + ", ".join(f"{k}={v:.4g}" for k, v in sorted(rest.items())), markup=False)
