@@ -44,9 +44,9 @@ def evaluation_group_lines(registry, rec) -> list[str]:
     return out
 
 
-def compare_cmd(a: str = typer.Argument(..., help="A replicate group (its registered name without the seed, e.g. "
-                                        "smoke_expert_walk) or one artifact name."),
-                b: str = typer.Argument(..., help="The group to compare it with."),
+def compare_cmd(a: str = typer.Argument(..., metavar="A", help="A replicate group (its registered name without "
+                                        "the seed, e.g. smoke_finetune-learning_rate_1e-4) or one artifact name."),
+                b: str = typer.Argument(..., metavar="B", help="The group to compare it with."),
                 terrain: Optional[list[str]] = typer.Option(None, "--terrain", help="Judge on this terrain (repeat: "
                                                             "the IQM over them); default: every terrain evaluated."),
                 evaluation: Optional[str] = typer.Option(None, "--evaluation", help="The evaluation artifact "
