@@ -12,6 +12,13 @@ stages:
     kind: expert
     config: {terrains: {low_wall: 1.0}}
     inputs: {init_from: "${expert_climb}"}   # another stage's output, or a registry ref name@alias / name@v3
+  finetune:                       # seeds and sweeps (orchestrator/expand.py): one stage per (point, seed)
+    kind: finetune
+    replicates: 3                 # or seeds: [0, 1, 2]; `replicates:` at the top applies to every stage
+    sweep: {learning_rate: [1.0e-4, 3.0e-5]}
+    inputs: {start: "${distill}"}   # seed k from seed k; "${stage[*]}" takes every seed and point as a list
+comparisons:                      # `parkour compare`, `pipeline run --until-settled NAME`
+  lr: {a: finetune-learning_rate_1e-4, b: finetune-learning_rate_3e-5, evaluation: evaluate, terrain: walk}
 report:                           # optional: a comparison of methods in `parkour report` (pipelines/baselines.yaml)
   compare: {methods: {hierarchical: {pre-trained: hier_pre}}, terrain_sets: {expert terrains: [walk, climb]}}
 ```
