@@ -12,7 +12,9 @@
 name: baselines
 name_prefix: bl_
 executor: {kind: local, max_workers: 1}
-include: profiles/laptop.yaml  # the committed experts' robot settings (joint PD, terminations) for every stage
+include:  # the committed experts' robot settings (joint PD, terminations) for every stage; the RL phase's reward
+  - profiles/laptop.yaml
+  - profiles/finetune_reward.yaml
 
 defaults:
   distill:
@@ -24,12 +26,6 @@ defaults:
     env: &rl_env
       <<: *env
       initial_max_row: 2  # as demo.yaml: start on the easier rows, not only row 0
-      rewards:  # the experts' own reward (demo.yaml's fine-tuning reward)
-        only_positive: true
-        unclipped: [termination, dont_wait, stand_at_target]
-        exploration_fade_success: 1.0
-        penalty_start_scale: 0.1
-        weights: {velocity_to_target: 3.0, termination: 0.0}
   hierarchical: &high
     env: *rl_env
     num_envs: 64

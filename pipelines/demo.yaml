@@ -7,7 +7,9 @@
 name: demo
 name_prefix: demo_
 executor: local
-include: profiles/laptop.yaml  # the committed experts' robot settings (joint PD, terminations) for every stage
+include:  # the committed experts' robot (joint PD, terminations) for every stage; the students' fine-tuning reward
+  - profiles/laptop.yaml
+  - profiles/finetune_reward.yaml
 
 defaults:
   distill:
@@ -18,13 +20,6 @@ defaults:
       # climb and jump where their experts trained, the line on the obstacle terrains' range
       difficulty_ranges: {climb: [0.0, 0.3], jump: [0.0, 0.2], parkour_line: [0.0, 0.3]}
       initial_max_row: 2  # start on the easier rows, not only row 0, where the students never succeed
-      rewards:  # the experts' own reward: under Table 2's reward alone (no velocity shaping, full penalties) a
-        # short fine-tuning loses more of the student's walking than under this one
-        only_positive: true
-        unclipped: [termination, dont_wait, stand_at_target]
-        exploration_fade_success: 1.0
-        penalty_start_scale: 0.1
-        weights: {velocity_to_target: 3.0, termination: 0.0}
   evaluate:
     # a third of the way into each expert's trained range: at the top of the ranges every rate reads 0
     terrain_difficulty: {climb: 0.1, jump: 0.1, stepping_stones: 0.0, tables: 0.15, parkour_line: 0.1}

@@ -110,7 +110,21 @@ def test_the_demo_takes_the_committed_experts_robot_from_the_laptop_profile():
     p = load_pipeline(ROOT / "pipelines" / "demo.yaml")
     for sid in ("distill", "finetune", "evaluate"):
         env = p.stages[sid].config.env
-        assert {k: env[k] for k in ("pd_stiffness", "pd_damping", "joint_velocity_termination",
-                                    "termination_tilt_deg")} == yaml.safe_load(LAPTOP)["defaults"][sid]["env"], sid
-    assert p.stages["finetune"].config.env["initial_max_row"] == 2  # the demo's own settings stay on top
-    assert p.stages["finetune"].config.env["num_rows"] == 5
+        assert {k: getattr(env, k) for k in ("pd_stiffness", "pd_damping", "joint_velocity_termination",
+                                             "termination_tilt_deg")} == yaml.safe_load(LAPTOP)["defaults"][sid]["env"], sid
+    assert p.stages["finetune"].config.env.initial_max_row == 2  # the demo's own settings stay on top
+    assert p.stages["finetune"].config.env.num_rows == 5
+
+
+def test_the_students_fine_tuning_reward_is_one_profile():
+    """The recipe is written once (profiles/finetune_reward.yaml); the pipelines that fine-tune with it include it."""
+    recipe = yaml.safe_load((ROOT / "pipelines" / "profiles" / "finetune_reward.yaml").read_text())
+    rewards = recipe["defaults"]["finetune"]["env"]["rewards"]
+    writing_it = [p.relative_to(ROOT).as_posix() for p in sorted((ROOT / "pipelines").rglob("*.yaml"))
+                  if "only_positive: true" in p.read_text()]
+    assert writing_it == ["pipelines/profiles/finetune_reward.yaml"]
+    for name, stage in (("demo.yaml", "finetune"), ("baselines.yaml", "finetune"), ("baselines.yaml", "hier_pre")):
+        got = load_pipeline(ROOT / "pipelines" / name).stages[stage].config.env.rewards
+        assert {k: getattr(got, k) for k in rewards if k != "weights"} == {
+            k: (tuple(v) if isinstance(v, list) else v) for k, v in rewards.items() if k != "weights"}, (name, stage)
+        assert {k: got.weights[k] for k in rewards["weights"]} == rewards["weights"], (name, stage)

@@ -8,7 +8,9 @@
 name: laptop_s9
 name_prefix: lt_
 executor: local
-include: ../../pipelines/profiles/laptop.yaml  # the committed checkpoints' robot: joint PD 150 / 4, terminations
+include:  # the committed checkpoints' robot: joint PD 150 / 4, terminations; the students' fine-tuning reward
+  - ../../pipelines/profiles/laptop.yaml
+  - ../../pipelines/profiles/finetune_reward.yaml
 
 defaults:
   distill:  # session 7's continuation of lt_distill6 (distill6_det): 128 envs, sigma 0.2, half the envs noise-free
@@ -33,12 +35,6 @@ defaults:
       num_rows: 10
       difficulty_ranges: {climb: [0.0, 0.3], jump: [0.0, 0.2], parkour_line: [0.0, 0.3], climb_down_stones: [0.0, 0.3]}
       initial_max_row: 4
-      rewards:
-        only_positive: true
-        unclipped: [termination, dont_wait, stand_at_target]
-        exploration_fade_success: 1.0
-        penalty_start_scale: 0.1
-        weights: {velocity_to_target: 3.0, termination: 0.0}
   evaluate:
     difficulty: 0.3
     terrain_difficulty: {climb: 0.1, jump: 0.1, parkour_line: 0.1, tables: 0.15}
