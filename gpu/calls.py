@@ -58,7 +58,7 @@ def check(repo: Path, seconds: int, minutes: float) -> int:
         print(f"gpu-check: {e}", file=sys.stderr)
         print(light.restore(repo), file=sys.stderr)
         return 1
-    budget = START_S + 20 + GAP_S + calls(seconds)[1]["timeout_s"]
+    budget = START_S + 30 + GAP_S + calls(seconds)[1]["timeout_s"]  # call 1: transfer + check, ~30 s
     for s, c in zip(sizes, calls(seconds)):
         print(f"call {s['call']} ({s['total_mib']} MiB): {json.dumps(c)}")
     retry = max(120, seconds - RETRY_LOSS_S)

@@ -147,9 +147,10 @@ def restore(repo: Path, from_watchdog: bool = False) -> str:
         if todo:
             git(repo, "update-index", "-z", "--index-info", stdin=todo)
         _set_exclude(repo, False)
-        back = git(repo, "ls-files", "-s", "-z", "--", *HEAVY)
-        if set(back.split(b"\0")) < {e for e in entries}:
-            raise LightError(f"restore: {len(entries)} index entries saved, fewer back; {STATE} kept for a retry")
+        back = set(git(repo, "ls-files", "-z", "--", *HEAVY).split(b"\0"))
+        if missing := [e for e in entries if e.split(b"\t", 1)[1] not in back]:
+            raise LightError(f"restore: {len(missing)} of {len(entries)} saved index entries not back; {STATE} kept "
+                             "for a retry")
         (repo / STATE).unlink()
         pid = state.get("watchdog")
         if pid and not from_watchdog and _is_our_watchdog(pid):

@@ -4,6 +4,7 @@ without the venv, the install from the parts) and the real pack's sizes. Slow: m
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
 import tarfile
@@ -67,8 +68,8 @@ def test_the_real_pack_fits_two_calls_and_holds_a_cuda_only_warp(tmp_path):
 def test_the_real_pack_imports_under_python_3_12(tmp_path):
     """Warp without its CPU compiler, MuJoCo Warp and the rest import from the installed parts under 3.12 -S, with
     the image's numpy, absl-py and etils stand-ins (py3.12 wheels) beside them."""
-    py312 = subprocess.run(["bash", "-c", "command -v python3.12"], capture_output=True, text=True).stdout.strip()
-    if not py312:
+    py312 = _python312()
+    if py312 is None:
         pytest.skip("no python3.12 here")
     root = _real_pack(tmp_path)
     parts.install(root, tmp_path / "site")
@@ -84,6 +85,16 @@ def test_the_real_pack_imports_under_python_3_12(tmp_path):
                           env={"PYTHONPATH": f"{tmp_path / 'site'}:{image}", "PATH": "/usr/bin:/bin"})
     assert proc.returncode == 0, proc.stderr[-600:]
     assert proc.stdout.strip().splitlines()[-1] == manifest_version(root, "warp-lang")
+
+
+def _python312() -> str | None:
+    """A python3.12 that runs (a pyenv shim does not when 3.12 is not among pyenv's global versions)."""
+    found = [shutil.which("python3.12"), *map(str, sorted(Path.home().glob(".pyenv/versions/3.12*/bin/python3.12"))),
+             "/usr/bin/python3.12"]
+    for py in filter(None, found):
+        if subprocess.run([py, "-S", "-c", "pass"], capture_output=True).returncode == 0:
+            return py
+    return None
 
 
 def manifest_version(root: Path, name: str) -> str:
