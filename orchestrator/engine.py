@@ -95,7 +95,10 @@ class Engine:
                     m.end_run(stale.info.run_id, "KILLED")
             return m.start_run(self.pipeline.name, st.id, parent_run_id=self._pipeline_run,
                                tags={"parkour.stage_kind": st.kind, "parkour.content_key": key,
-                                     "parkour.num_threads": str(task.num_threads)},
+                                     "parkour.num_threads": str(task.num_threads),
+                                     # the MLflow UI groups runs by a tag: a replicate group's seeds together
+                                     **({"parkour.group": st.group, "parkour.seed": str(st.seed)} if st.group
+                                        else {})},
                                params=flatten_params(st.config.model_dump(mode="json")))
 
     def _mirror_logs(self, run_id: str, wd: Path, status: str) -> None:

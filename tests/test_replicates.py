@@ -56,6 +56,8 @@ def test_three_seeds_are_three_versions_in_one_group_and_a_fourth_trains_one_sta
         [(f"g_expert-s{k}", 1, k, k) for k in range(3)]
     assert len({r.content_key for r in group}) == 3
     assert group[0].metadata["group_seeds"] == [0, 1, 2]
+    runs = reg.mirror.client.search_runs([reg.mirror.experiment_id("p")], "tags.`parkour.group` = 'g_expert'")
+    assert sorted(r.data.tags["parkour.seed"] for r in runs) == ["0", "1", "2"]  # the MLflow UI's group-by
     from typer.testing import CliRunner
 
     from orchestrator.cli import app
