@@ -199,6 +199,39 @@ def build(stage: Path, out: Path, info: dict, preset: int, tree_bytes: int) -> d
     return manifest
 
 
+def up_to_date(out: Path, info: dict, preset: int) -> dict | None:
+    """The manifest of a pack in `out` made from the same checked wheels, trim and preset, whole: nothing to redo."""
+    try:
+        manifest = verify_all(out)
+    except PartError:
+        return None
+    same = all(manifest.get(k) == v for k, v in {**info, "xz_preset": preset}.items())
+    return manifest if same else None
+
+
+def staged(args, packages: dict[str, str], stage: Path) -> tuple[dict, int]:
+    """Fill `stage` from the wheels (checked against the lock) or from this Python's installs: (info, xz preset)."""
+    if args.source == "installed":
+        found, missing = stage_installed(packages, stage)
+        info = {"source": "installed", "python": f"{sys.version_info.major}.{sys.version_info.minor}",
+                "packages": found, "missing_here": missing, "dropped": list(DROP)}
+        return info, 0 if args.preset is None else args.preset
+    wheels_dir = args.wheels or args.out / "wheels"
+    wheels_dir.mkdir(parents=True, exist_ok=True)
+    if not args.offline:
+        download(packages, wheels_dir)
+    lock = None if args.relock else json.loads(args.lock.read_text()) if args.lock.is_file() else {}
+    wheels = checked_wheels(packages, wheels_dir, lock, args.lock.name)
+    if args.relock:
+        write_lock(wheels, args.lock)
+    info = {"source": "wheels", "python": "3.12", "packages": packages, "missing_here": [], "dropped": list(DROP)}
+    preset = 9 if args.preset is None else args.preset  # 9e: a few % smaller, twice the time
+    if args.relock or args.force or up_to_date(args.out, info, preset) is None:
+        for w in wheels:
+            unpack_wheel(w, stage)
+    return info, preset
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="gpu/pack.py", description=__doc__.splitlines()[0])
     ap.add_argument("source", choices=("wheels", "installed"))
@@ -208,6 +241,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--relock", action="store_true", help="pin the downloaded wheels' sha256 in the lock")
     ap.add_argument("--lock", type=Path, default=LOCK)
     ap.add_argument("--offline", action="store_true", help="no download: the wheels folder must hold them all")
+    ap.add_argument("--force", action="store_true", help="rebuild a pack that is up to date")
     ap.add_argument("--preset", type=int, default=None, help="xz preset (default: 9 for wheels, 0 for installed)")
     ap.add_argument("--repo", type=Path, default=Path("."), help="the checkout whose light tree travels with a part")
     args = ap.parse_args(argv)
@@ -217,27 +251,13 @@ def main(argv: list[str] | None = None) -> int:
         packages = read_packages(args.packages)
         args.out.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(prefix="stage-", dir=args.out) as tmp:  # beside the parts: ignored
-            stage = Path(tmp)
-            if args.source == "wheels":
-                wheels_dir = args.wheels or args.out / "wheels"
-                wheels_dir.mkdir(parents=True, exist_ok=True)
-                if not args.offline:
-                    download(packages, wheels_dir)
-                lock = None if args.relock else json.loads(args.lock.read_text()) if args.lock.is_file() else {}
-                wheels = checked_wheels(packages, wheels_dir, lock, args.lock.name)
-                if args.relock:
-                    write_lock(wheels, args.lock)
-                for w in wheels:
-                    unpack_wheel(w, stage)
-                info = {"source": "wheels", "python": "3.12", "packages": packages, "missing_here": []}
-                preset = 9 if args.preset is None else args.preset  # 9e: a few % smaller, twice the time
-            else:
-                found, missing = stage_installed(packages, stage)
-                info = {"source": "installed", "python": f"{sys.version_info.major}.{sys.version_info.minor}",
-                        "packages": found, "missing_here": missing}
-                preset = 0 if args.preset is None else args.preset
-            info["dropped"] = list(DROP)
-            manifest = build(stage, args.out, info, preset, travel_bytes(args.repo, light=True))
+            info, preset = staged(args, packages, Path(tmp))
+            manifest = up_to_date(args.out, info, preset) if not any(Path(tmp).iterdir()) else None
+            if manifest is not None:  # the same wheels, checked: the parts need only fit the tree as it is now
+                check_sizes(manifest, travel_bytes(args.repo, light=True))
+                print(f"gpu-pack: pack {manifest['pack']} in {args.out} is up to date")
+                return 0
+            manifest = build(Path(tmp), args.out, info, preset, travel_bytes(args.repo, light=True))
     except (PackError, PartError) as e:
         print(f"gpu-pack: {e}", file=sys.stderr)
         return 1
