@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from orchestrator.codehash import closure_hash
+from sim.config import EnvConfig
 from stages.base import StageConfig
 
 LIBRARIES = ("mujoco", "torch", "rsl-rl-lib")
@@ -95,7 +96,8 @@ def terrain_fingerprints(config: StageConfig) -> dict[str, str]:
     return {n: terrain_fingerprint(n) for n in terrain_names(config)}
 
 
-SIM_DEFAULTS = {"backend": "batch", "device": "cpu"}  # sim.config.EnvConfig's: mujoco.batch on CPU threads
+# the physics a stage runs on when its env names none: EnvConfig's defaults (mujoco.batch on CPU threads)
+SIM_DEFAULTS = {k: EnvConfig.model_fields[k].default for k in ("backend", "device")}
 
 
 def resolved_sim(env: dict[str, Any]) -> dict[str, Any]:

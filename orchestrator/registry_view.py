@@ -7,6 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from orchestrator.keys import SIM_DEFAULTS
 from stages.evaluate.table import EVALUATED_PREFIX
 
 EVAL_PREFIX = "success/"  # an evaluation's metric per cell: success/<policy label>/<terrain>
@@ -205,10 +206,10 @@ def success_table(kind: str, metrics: dict[str, float], metadata: dict[str, Any]
 
 def physics_line(rec) -> str | None:
     """'backend on device' an artifact was built with: as its stage recorded them (an `auto` device resolved), else
-    its config's `env` (batch on cpu by default); None for a kind that ran no simulation of its own."""
+    its config's `env` (EnvConfig's physics by default); None for a kind that ran no simulation of its own."""
     env = rec.config.get("env") if isinstance(rec.config, dict) else None
     if "backend" in rec.metadata:
         return f"{rec.metadata['backend']} on {rec.metadata.get('device', 'cpu')}"
     if not isinstance(env, dict):
         return None
-    return f"{env.get('backend', 'batch')} on {env.get('device', 'cpu')}"
+    return f"{env.get('backend', SIM_DEFAULTS['backend'])} on {env.get('device', SIM_DEFAULTS['device'])}"

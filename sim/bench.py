@@ -18,15 +18,17 @@ ALL_TERRAINS = ("walk", "climb", "climb_down", "jump", "tables", "rock_pile", "l
 
 
 def _bench_config(obs: str, num_envs: int, num_rows: int, terrains: tuple[str, ...], seed: int,
-                  backend: str = "batch", device: str = "cpu") -> EnvConfig:
-    """The benchmark world: every terrain at equal share, `num_rows` difficulty rows."""
+                  backend: str | None = None, device: str | None = None) -> EnvConfig:
+    """The benchmark world: every terrain at equal share, `num_rows` difficulty rows; the physics EnvConfig's
+    unless `backend` / `device` name another."""
+    sim = {k: v for k, v in (("backend", backend), ("device", device)) if v is not None}
     return EnvConfig(num_envs=num_envs, terrains={t: 1.0 for t in terrains}, num_rows=num_rows,
-                     obs_groups=OBS_SETS[obs], seed=seed, backend=backend, device=device)
+                     obs_groups=OBS_SETS[obs], seed=seed, **sim)
 
 
 def bench_env(num_envs: int = 256, obs: str = "expert", steps: int = 100, num_rows: int = 5,
-              terrains: tuple[str, ...] = ALL_TERRAINS, seed: int = 0, backend: str = "batch",
-              device: str = "cpu") -> dict:
+              terrains: tuple[str, ...] = ALL_TERRAINS, seed: int = 0, backend: str | None = None,
+              device: str | None = None) -> dict:
     from sim.env import ParkourEnv
 
     torch.set_num_threads(1)
@@ -58,8 +60,8 @@ def bench_env(num_envs: int = 256, obs: str = "expert", steps: int = 100, num_ro
 
 
 def bench_pair(num_envs: int = 256, steps: int = 40, rounds: int = 6, num_rows: int = 5,
-               terrains: tuple[str, ...] = ALL_TERRAINS, seed: int = 0, backend: str = "batch",
-               device: str = "cpu") -> dict:
+               terrains: tuple[str, ...] = ALL_TERRAINS, seed: int = 0, backend: str | None = None,
+               device: str | None = None) -> dict:
     """Student env (depth) against expert env (elevation maps) on one world, in alternating rounds of `steps` steps
     from a reset: both see the same machine load, so their ratio (target >= 0.5) is steadier than two separate runs."""
     from sim.env import ParkourEnv

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from sim.layout import CRITIC_OBS, EXPERT_OBS, GROUPS
 from sim.rewards import PAPER_REWARDS
@@ -141,18 +141,41 @@ class DepthNoiseConfig(FrozenModel):
                                         "image_hw", "real_crop_px"})
 
 
+# EnvConfig's checks travel with their fields' types, so a partial EnvConfig made from its fields (a stage's `env:`,
+# stages.settings.EnvOverrides) checks them the same way
+def _known_groups(v: tuple[str, ...]) -> tuple[str, ...]:
+    unknown = set(v) - set(GROUPS)
+    if unknown:
+        raise ValueError(f"unknown observation groups {sorted(unknown)}; known: {sorted(GROUPS)}")
+    return v
+
+
+def _difficulty(v: tuple[float, float]) -> tuple[float, float]:
+    if not 0.0 <= v[0] <= v[1] <= 1.0:
+        raise ValueError(f"difficulty_range must satisfy 0 <= lo <= hi <= 1, got {v}")
+    return v
+
+
+def _ranges(v: dict[str, tuple[float, float]]) -> dict[str, tuple[float, float]]:
+    for name, (lo, hi) in v.items():
+        if not 0.0 <= lo <= hi <= 1.0:
+            raise ValueError(f"difficulty_ranges.{name} must satisfy 0 <= lo <= hi <= 1, got {(lo, hi)}")
+    return v
+
+
 class EnvConfig(FrozenModel):
     num_envs: int = Field(64, ge=1)
     terrains: dict[str, float] = Field(default_factory=lambda: {"walk": 1.0})
     num_rows: int = Field(5, ge=1, description="difficulty levels of the curriculum")
     num_cols: int | None = None
-    difficulty_range: tuple[float, float] = (0.0, 1.0)
-    difficulty_ranges: dict[str, tuple[float, float]] = Field(
+    difficulty_range: Annotated[tuple[float, float], AfterValidator(_difficulty)] = (0.0, 1.0)
+    difficulty_ranges: Annotated[dict[str, tuple[float, float]], AfterValidator(_ranges)] = Field(
         default_factory=dict, description="a terrain's own (first row, last row) difficulty; others: difficulty_range. "
         "Names of terrains not in the world are ignored, so a pipeline's defaults can hold every terrain's")
     initial_max_row: int = Field(0, ge=0, description="robots start on rows [0, initial_max_row]")
     curriculum: bool = True
-    obs_groups: tuple[str, ...] = tuple(dict.fromkeys(EXPERT_OBS + CRITIC_OBS + ("terrain_id",)))
+    obs_groups: Annotated[tuple[str, ...], AfterValidator(_known_groups)] = tuple(
+        dict.fromkeys(EXPERT_OBS + CRITIC_OBS + ("terrain_id",)))
     decimation: int = 4
     # ANYmal-D's joint PD (legged_gym's 80 / 2 by default). Stiffer gains keep an untrained, flailing policy on its
     # feet far more often (150 / 4: 5x fewer falls under random actions), which matters at small sample budgets.
@@ -178,25 +201,3 @@ class EnvConfig(FrozenModel):
     device: Literal["cpu", "cuda", "auto"] = "cpu"
     seed: int = 0
 
-    @field_validator("obs_groups")
-    @classmethod
-    def _groups(cls, v: tuple[str, ...]) -> tuple[str, ...]:
-        unknown = set(v) - set(GROUPS)
-        if unknown:
-            raise ValueError(f"unknown observation groups {sorted(unknown)}; known: {sorted(GROUPS)}")
-        return v
-
-    @field_validator("difficulty_range")
-    @classmethod
-    def _difficulty(cls, v: tuple[float, float]) -> tuple[float, float]:
-        if not 0.0 <= v[0] <= v[1] <= 1.0:
-            raise ValueError(f"difficulty_range must satisfy 0 <= lo <= hi <= 1, got {v}")
-        return v
-
-    @field_validator("difficulty_ranges")
-    @classmethod
-    def _ranges(cls, v: dict[str, tuple[float, float]]) -> dict[str, tuple[float, float]]:
-        for name, (lo, hi) in v.items():
-            if not 0.0 <= lo <= hi <= 1.0:
-                raise ValueError(f"difficulty_ranges.{name} must satisfy 0 <= lo <= hi <= 1, got {(lo, hi)}")
-        return v

@@ -52,9 +52,9 @@ def teacher_ranges(cfg: Any, inputs: list[InputArtifact], experts: list[ExpertCh
     """The config with each terrain the pipeline gives no difficulty range (no `env.difficulty_ranges` entry and no
     `env.difficulty_range`) on the range its expert trained it on (the expert's config.json): the student learns a
     skill on the rows where its teacher has it, and a pipeline need not repeat every expert's range."""
-    if "difficulty_range" in cfg.env:
+    if "difficulty_range" in cfg.env.model_fields_set:
         return cfg
-    ranges = dict(cfg.env.get("difficulty_ranges") or {})
+    ranges = dict(cfg.env.given().get("difficulty_ranges") or {})
     for a, e in zip(inputs, experts):
         trained = trained_on(Path(a.path))
         for t in e.spec["terrains"]:
@@ -62,7 +62,7 @@ def teacher_ranges(cfg: Any, inputs: list[InputArtifact], experts: list[ExpertCh
                 ranges.setdefault(t, list(trained[t]))
     if not ranges:
         return cfg
-    return cfg.model_copy(update={"env": {**cfg.env, "difficulty_ranges": ranges}})
+    return cfg.model_copy(update={"env": cfg.env.with_values(difficulty_ranges=ranges)})
 
 
 def deterministic_envs(cfg: Any, num_envs: int, device: str = "cpu") -> torch.Tensor | None:

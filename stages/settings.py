@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
-from typing import Any, Literal
+import copy
+from typing import Any, ClassVar, Literal
 
-from pydantic import Field, field_validator
+from pydantic import Field, PrivateAttr, ValidationError, create_model, field_validator, model_serializer, \
+    model_validator
+from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from sim.config import EnvConfig, FrozenModel
 
-# Set by the stage, not by the user's `env:` block.
-_STAGE_OWNED = ("terrains", "num_envs", "obs_groups", "seed")
+# EnvConfig fields a stage sets itself, not its `env:` block: name -> why
+STAGE_OWNED = dict.fromkeys(("terrains", "num_envs", "obs_groups", "seed"),
+                            "set by the stage; set it at the stage's top level instead")
 
 
 class PPOSettings(FrozenModel):
@@ -54,10 +58,57 @@ class PPOSettings(FrozenModel):
         return v
 
 
-def env_config(env: dict[str, Any], *, terrains: dict[str, float], num_envs: int, obs_groups: tuple[str, ...],
-               seed: int) -> EnvConfig:
-    """Merge a stage's `env:` overrides with what the stage itself decides."""
-    owned = sorted(set(env) & set(_STAGE_OWNED))
-    if owned:
-        raise ValueError(f"env.{owned[0]} is set by the stage; set it at the stage's top level instead")
-    return EnvConfig(**env, terrains=terrains, num_envs=num_envs, obs_groups=obs_groups, seed=seed)
+class _Overrides(FrozenModel):
+    """A partial EnvConfig: EnvConfig's fields (less the stage's own), each with EnvConfig's type, checks and
+    default, validated when the pipeline loads. It records what the pipeline set, as written: that is what it
+    serializes to, so a stage's config (and its content key) holds the env settings the pipeline gave, not EnvConfig's
+    defaults, and an integer written as 150 stays 150."""
+
+    OWNED: ClassVar[dict[str, str]] = {}
+    _given: dict[str, Any] = PrivateAttr(default_factory=dict)
+
+    @model_validator(mode="wrap")
+    @classmethod
+    def _keep_given(cls, data: Any, handler: Any) -> "_Overrides":
+        if not isinstance(data, dict):
+            return handler(data)
+        owned = [InitErrorDetails(type=PydanticCustomError("stage_owned", reason), loc=(name,), input=data[name])
+                 for name, reason in cls.OWNED.items() if name in data]
+        if owned:  # one error per field, at the field: `pipeline plan` names env.<field> and its line
+            raise ValidationError.from_exception_data(cls.__name__, owned)
+        model = handler(data)
+        model._given = copy.deepcopy(data)
+        return model
+
+    @model_serializer(mode="plain")
+    def _as_given(self) -> dict[str, Any]:
+        return copy.deepcopy(self._given)
+
+    def given(self) -> dict[str, Any]:
+        """The settings the pipeline set, as it wrote them."""
+        return copy.deepcopy(self._given)
+
+    def with_values(self, **values: Any) -> "_Overrides":
+        """These overrides with `values` set too (validated)."""
+        return type(self).model_validate({**self._given, **values})
+
+
+def env_overrides(name: str, owned: dict[str, str], doc: str, module: str = __name__) -> type[_Overrides]:
+    """A partial EnvConfig without the fields in `owned` (name -> why a stage's `env:` may not set it), made from
+    EnvConfig's own fields so no field is listed twice; `module` is where it is bound to `name` (pickling finds it
+    there: configs travel to worker processes)."""
+    fields = {k: (f.annotation, copy.copy(f)) for k, f in EnvConfig.model_fields.items() if k not in owned}
+    model = create_model(name, __base__=_Overrides, __doc__=doc, __module__=module, **fields)
+    model.OWNED = dict(owned)
+    return model
+
+
+EnvOverrides = env_overrides("EnvOverrides", STAGE_OWNED, "The `env:` of a simulating stage: any EnvConfig field but "
+                             "those the stage sets itself (terrains, num_envs, obs_groups, seed), each defaulting to "
+                             "EnvConfig's.")
+
+
+def env_config(env: _Overrides, **stage: Any) -> EnvConfig:
+    """The env a stage runs: the settings its `env:` set, typed, and what the stage itself decides (terrains, num_envs,
+    obs_groups, seed, ...)."""
+    return EnvConfig(**{k: getattr(env, k) for k in env.model_fields_set}, **stage)

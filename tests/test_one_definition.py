@@ -109,3 +109,51 @@ def test_a_reward_term_is_one_entry():
 
 def test_pipeline_defaults_merge_in_one_place():
     assert _defining(r"^def _?merge\b") == ["orchestrator/profiles.py"]  # the loader's defaults and the profiles'
+
+
+def test_a_stage_kinds_tables_are_declared_on_the_kinds():
+    from registry.contract import ARTIFACT_KINDS, POLICY_ARTIFACT_KINDS, STUDENT_KINDS
+    from stages.base import STAGE_KINDS, config_class, declared_inputs
+
+    built_in = [k for k in STAGE_KINDS if STAGE_KINDS[k][1].startswith("stages.")]
+    outputs = {k: config_class(k).OUTPUT for k in built_in if config_class(k).OUTPUT}
+    accepts = {(k, name): spec.accepts for k in built_in for name, spec in declared_inputs(config_class(k)).items()}
+    assert outputs == {"expert": "expert", "distill": "foundation", "finetune": "finetuned", "evaluate": "evaluation",
+                       "hierarchical": "hierarchical", "vae": "vae", **({"record": "dataset"} if "record" in outputs
+                                                                         else {})}
+    assert {key: v for key, v in accepts.items() if key[0] != "record"} == {
+        ("expert", "init_from"): ("expert",), ("distill", "experts"): ("expert",), ("distill", "start"): STUDENT_KINDS,
+        ("finetune", "start"): STUDENT_KINDS, ("evaluate", "policies"): POLICY_ARTIFACT_KINDS,
+        ("hierarchical", "experts"): ("expert",), ("vae", "experts"): ("expert",),
+        **{key: v for key, v in accepts.items() if key[0] == "distill" and key[1] not in ("experts", "start")}}
+    assert _defining(r"^(STAGE_OUTPUTS|INPUT_KINDS)\s*=") == []  # no table beside the declarations
+    assert _defining(r"^STUDENT_KINDS\s*=") == ["registry/contract.py"]
+    # registry/ stores artifact kinds and names no stage kind (the orchestrator passes the kinds' tables down)
+    stage_only = sorted(set(STAGE_KINDS) - set(ARTIFACT_KINDS))
+    named = _defining(r"[\"'](" + "|".join(stage_only) + r")[\"']")
+    assert [f for f in named if f.startswith("registry/")] == []
+
+
+def test_the_env_settings_are_defined_once():
+    from sim.config import EnvConfig
+    from stages.base import STAGE_KINDS, config_class
+    from stages.settings import STAGE_OWNED, EnvOverrides, _Overrides
+
+    # one partial EnvConfig, made from EnvConfig's fields: same names (less the stage's own), types and defaults
+    assert set(EnvOverrides.model_fields) == set(EnvConfig.model_fields) - set(STAGE_OWNED)
+    for name, f in EnvOverrides.model_fields.items():
+        assert f.annotation == EnvConfig.model_fields[name].annotation, name
+        assert f.get_default(call_default_factory=True) == EnvConfig.model_fields[name].get_default(
+            call_default_factory=True), name
+    simulating = [k for k in STAGE_KINDS if STAGE_KINDS[k][1].startswith("stages.")
+                  and "env" in config_class(k).model_fields]
+    assert len(simulating) >= 6
+    for kind in simulating:
+        assert issubclass(config_class(kind).model_fields["env"].annotation, _Overrides), kind
+    assert _defining(r"^\s+env: dict\[") == []  # no untyped `env:` left in a stage config
+    assert _defining(r"^(class EnvOverrides\b|EnvOverrides = )") == ["stages/settings.py"]
+    assert _defining(r"^def _(difficulty|ranges|known_groups)\b") == ["sim/config.py"]  # the env checks, once
+    # the physics backend's default is EnvConfig's, read by whoever needs it
+    assert _defining(r"^\s+backend: .*= [\"']batch[\"']") == ["sim/config.py"]
+    assert _defining(r"[\"']backend[\"'],\s*[\"']batch[\"']|[\"']backend[\"']:\s*[\"']batch[\"']") == []
+    assert EnvOverrides().backend == "batch" and EnvOverrides().device == "cpu"

@@ -174,7 +174,7 @@ def test_a_stage_terrain_mix_replaces_the_defaults_mix_while_env_merges(tmp_path
         """))
     alone, mix = p.stages["alone"].config, p.stages["mix"].config
     assert alone.terrains == {"climb_down_stones": 1.0} and mix.terrains == {"walk": 0.3, "climb": 0.7}
-    assert alone.env == {"num_rows": 4, "difficulty_ranges": {"climb": [0.0, 0.3], "walk": [0.0, 0.5]}}
+    assert alone.env.given() == {"num_rows": 4, "difficulty_ranges": {"climb": [0.0, 0.3], "walk": [0.0, 0.5]}}
 
 
 @pytest.mark.parametrize("case", sorted(BAD))
@@ -264,7 +264,7 @@ def test_gpu_is_full_on_the_gpu(monkeypatch):
     for sid in full.order:
         ours, theirs = gpu.stages[sid], full.stages[sid]
         assert ours.kind == theirs.kind and ours.inputs == theirs.inputs and ours.raw_config == theirs.raw_config
-        assert ours.config.env == {**theirs.config.env, "backend": "warp", "device": "cuda"}
+        assert ours.config.env.given() == {**theirs.config.env.given(), "backend": "warp", "device": "cuda"}
         gpu_only = {"env"} | ({"num_envs", "max_envs"} if ours.kind == "evaluate" else set())
         assert ours.config.model_dump(exclude=gpu_only) == theirs.config.model_dump(exclude=gpu_only), sid
         if ours.kind != "evaluate":

@@ -283,7 +283,7 @@ def test_baselines_pipeline_gives_every_method_both_starts_the_same_experts_and_
     evals = [s for s in p.stages.values() if s.kind == "evaluate"]
     assert sorted(e.config.difficulty for e in evals) == [0.5, 1.0]
     # the committed experts' joint PD reaches every stage that runs them (a stage refuses other gains)
-    assert {p.stages[s].config.env.get("pd_stiffness") for s in p.order if kinds[s] != "import"} == {150.0}
+    assert {p.stages[s].config.env.pd_stiffness for s in p.order if kinds[s] != "import"} == {150.0}
     assert all(set(e.upstream()) >= {*arms, "finetune", "rl_scratch"} for e in evals)
 
 

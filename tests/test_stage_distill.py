@@ -97,7 +97,7 @@ def test_each_terrain_takes_its_experts_range_unless_the_pipeline_sets_one(tmp_p
     inputs = [experts[0], climb]
     mix = {"walk": 1.0, "climb": 1.0}
     own = DistillConfig(env={"difficulty_ranges": {"climb": [0.0, 0.05]}})
-    assert teacher_ranges(own, inputs, read_experts(inputs), mix).env["difficulty_ranges"] == {
+    assert teacher_ranges(own, inputs, read_experts(inputs), mix).env.given()["difficulty_ranges"] == {
         "climb": [0.0, 0.05], "walk": [0.0, 1.0]}
     everywhere = DistillConfig(env={"difficulty_range": [0.0, 0.5]})  # one range for all: the pipeline's
     assert teacher_ranges(everywhere, inputs, read_experts(inputs), mix) is everywhere

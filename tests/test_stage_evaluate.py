@@ -117,7 +117,7 @@ def test_config_refuses_bad_input():
         EvaluateConfig(terrains=["walk"], env={"rewards": {"weights": {"torque": -1.0}}})
     with pytest.raises(ValueError):
         EvaluateConfig(terrains=["walk"], difficulty=1.5)
-    with pytest.raises(ValueError, match="env.num_cols: the evaluate stage sets it from `tiles`"):
+    with pytest.raises(ValueError, match="num_cols\n  the evaluate stage sets it from `tiles`"):
         EvaluateConfig(terrains=["walk"], env={"num_cols": 2})
     cfg = EvaluateConfig(terrains=["walk"], difficulty=0.7).env_config("walk", ("proprio",))
     # 1000 roll-outs: 100 tiles on a 10 x 10 grid, all at the difficulty; fewer roll-outs, as many tiles

@@ -4,6 +4,7 @@ kind (a plugin) gets the same checks as the built-in ones without touching regis
 from __future__ import annotations
 
 import ast
+import pickle
 import re
 import sys
 from pathlib import Path
@@ -132,11 +133,79 @@ def _simulating_kinds() -> set[str]:
     return {k for k in STAGE_KINDS if STAGE_KINDS[k][1].startswith("stages.") and "env" in config_class(k).model_fields}
 
 
-def test_a_profile_that_sets_the_env_sets_it_for_every_simulating_kind():
-    assert _simulating_kinds() == {"expert", "distill", "finetune", "evaluate", "hierarchical", "vae"}
+def test_a_profile_that_sets_the_physics_sets_it_for_every_simulating_kind():
+    """The robot and its physics (gains, terminations, backend, ...) are the same for every kind that simulates: a
+    policy is trained, distilled and evaluated on one. Rewards are a training recipe, set per kind."""
+    assert _simulating_kinds() >= {"expert", "distill", "finetune", "evaluate", "hierarchical", "vae"}
     for path in sorted((ROOT / "pipelines" / "profiles").glob("*.yaml")):
         defaults = yaml.safe_load(path.read_text())["defaults"]
-        envs = {kind: d["env"] for kind, d in defaults.items() if "env" in d}
-        if envs:
-            assert set(envs) == _simulating_kinds(), f"{path.name}: env for {sorted(envs)} only"
-            assert all(env == next(iter(envs.values())) for env in envs.values()), path.name
+        envs = {kind: {k: v for k, v in d["env"].items() if k != "rewards"} for kind, d in defaults.items()
+                if d.get("env")}
+        physics = {k: v for env in envs.values() for k, v in env.items()}
+        for kind in _simulating_kinds() if physics else ():
+            assert envs.get(kind) == physics, f"{path.name}: {kind} runs on other physics"
+
+
+def test_a_stage_schema_shows_the_env_fields():
+    for kind in _simulating_kinds():
+        schema = config_class(kind).model_json_schema()
+        env = schema["$defs"][schema["properties"]["env"]["$ref"].rsplit("/", 1)[1]]["properties"]
+        assert env["backend"] == {"default": "batch", "enum": ["batch", "warp"], "title": "Backend", "type": "string"}
+        assert env["pd_stiffness"]["exclusiveMinimum"] == 0 and "leg_capsules" in env and "depth_noise" in env, kind
+        assert not {"num_envs", "terrains", "obs_groups", "seed"} & set(env), kind
+    evaluate = config_class("evaluate").model_json_schema()
+    assert not {"num_rows", "curriculum", "rewards"} & set(evaluate["$defs"]["EvaluateEnvOverrides"]["properties"])
+
+
+ENV_ERRORS = [
+    ("pd_stiffness: -1", "env.pd_stiffness: Input should be greater than 0"),
+    ("difficulty_range: [0.6, 0.2]", "env.difficulty_range: Value error, difficulty_range must satisfy"),
+    ("pd_stifness: 100", "env.pd_stifness: Extra inputs are not permitted"),
+    ("num_envs: 8", "env.num_envs: set by the stage; set it at the stage's top level instead"),
+    ("backend: mujoco", "env.backend: Input should be 'batch' or 'warp'"),
+    ("depth_noise: {blur_ksize: 4}", "env.depth_noise: Value error, blur_ksize must be odd"),
+]
+
+
+@pytest.mark.parametrize("line,message", ENV_ERRORS, ids=[e[0] for e in ENV_ERRORS])
+def test_a_bad_env_field_is_named_with_its_line(line, message):
+    text = f"stages:\n  walk:\n    kind: expert\n    config:\n      iterations: 3\n      env:\n        num_rows: 2\n" \
+           f"        {line}\n"
+    with pytest.raises(PipelineError) as err:
+        parse_pipeline(text, "bad.yaml")
+    assert str(err.value).startswith("bad.yaml:8: stages.walk.config.") and message in str(err.value), str(err.value)
+
+
+def test_an_evaluation_refuses_the_env_fields_it_fixes():
+    walk = ROOT / "checkpoints" / "lt_expert_walk"
+    text = (f"stages:\n  walk: {{kind: import, config: {{path: {walk}}}}}\n  evaluate:\n    kind: evaluate\n"
+            f"    inputs: {{policies: [\"${{walk}}\"]}}\n    config:\n      terrains: [walk]\n      env:\n"
+            f"        curriculum: true\n")
+    with pytest.raises(PipelineError, match=r"^e.yaml:9: stages.evaluate.config.env.curriculum: fixed by the "):
+        parse_pipeline(text, "e.yaml")
+
+
+def test_the_env_is_typed_and_keeps_what_the_pipeline_wrote():
+    from orchestrator.keys import content_key
+    from stages.expert.config import ExpertConfig
+
+    written = {"pd_stiffness": 150, "rewards": {"weights": {"termination": 0}}, "difficulty_ranges": {"jump": [0, 0.2]}}
+    cfg = ExpertConfig(env=written, iterations=3)
+    assert cfg.env.pd_stiffness == 150.0 and isinstance(cfg.env.pd_stiffness, float)  # typed where read
+    assert cfg.env.backend == "batch" and cfg.env.termination_tilt_deg == 135.0  # EnvConfig's defaults
+    assert cfg.env.rewards.weights["termination"] == 0.0 and cfg.env.rewards.weights["track_position"] == 10.0
+    # the config (its config.json, its content key) holds the env as written: 150 stays an int, the rewards partial
+    dumped = cfg.model_dump(mode="json", exclude_defaults=True)
+    assert dumped == {"iterations": 3, "env": written}
+    assert ExpertConfig(iterations=3).model_dump(mode="json", exclude_defaults=True) == {"iterations": 3}
+    assert ExpertConfig.model_validate(cfg.model_dump(mode="json")) == cfg
+    assert content_key("expert", cfg, {}) != content_key("expert", ExpertConfig(env={**written, "pd_stiffness": 151},
+                                                                                iterations=3), {})
+    env = cfg.env_config()
+    assert (env.pd_stiffness, env.num_envs, env.difficulty_ranges) == (150.0, 256, {"jump": (0.0, 0.2)})
+    more = cfg.env.with_values(nthread=1)
+    assert more.given() == {**written, "nthread": 1} and cfg.env.given() == written
+    for config in (cfg, config_class("evaluate")(terrains=["walk"], env={"nthread": 1})):  # to worker processes
+        back = pickle.loads(pickle.dumps(config))
+        assert back == config and back.env.given() == config.env.given()
+

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
-
-from pydantic import Field, model_validator
+from pydantic import Field
 
 from sim.config import EnvConfig
 from sim.layout import EXPERT_OBS
@@ -12,7 +10,7 @@ from registry.contract import STUDENT_KINDS
 from stages.base import Input, StageConfig
 from stages.limits import ITERATIONS_BOUND, MAX_ITERATIONS, MAX_NUM_ENVS, NUM_ENVS_BOUND
 from stages.rl_config import TERRAIN_GROUP, DistillSettings, StudentSettings, student_env_obs
-from stages.settings import env_config
+from stages.settings import EnvOverrides, env_config
 
 
 class DistillConfig(StageConfig):
@@ -34,13 +32,8 @@ class DistillConfig(StageConfig):
     checkpoint_every: int = Field(10, ge=1)
     distill: DistillSettings = Field(default_factory=DistillSettings)
     student: StudentSettings = Field(default_factory=StudentSettings)
-    env: dict[str, Any] = Field(default_factory=dict, description="EnvConfig overrides (rows, rewards, ...)")
+    env: EnvOverrides = Field(default_factory=EnvOverrides, description="EnvConfig overrides (rows, rewards, ...)")
     success_window: int = Field(10, ge=1, description="final success per terrain: mean over the last N iterations")
-
-    @model_validator(mode="after")
-    def _valid_env(self) -> "DistillConfig":
-        self.env_config(self.terrains or {"walk": 1.0})  # surfaces bad env fields when the pipeline loads
-        return self
 
     def settings(self) -> DistillSettings:
         """The rsl_rl settings with the top-level noise sigma (the field pipelines set)."""

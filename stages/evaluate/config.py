@@ -2,16 +2,24 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+from typing import Annotated, Literal
 
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, field_validator
 
 from sim.config import PAPER_REWARDS, EnvConfig
 from registry.contract import POLICY_ARTIFACT_KINDS
 from stages.base import Input, StageConfig
 from stages.limits import EPISODES_BOUND, MAX_EPISODES, MAX_NUM_ENVS, NUM_ENVS_BOUND
 from stages.evaluate.courses import default_tiles, grid_shape
-from stages.settings import env_config
+from stages.settings import STAGE_OWNED, env_config, env_overrides
+
+_FIXED = "fixed by the evaluate stage (tiles at `difficulty`, no curriculum, no rewards)"
+EvaluateEnvOverrides = env_overrides(
+    "EvaluateEnvOverrides", {**STAGE_OWNED, "num_cols": "the evaluate stage sets it from `tiles`",
+                             **dict.fromkeys(("num_rows", "difficulty_range", "difficulty_ranges", "curriculum",
+                                              "initial_max_row", "rewards"), _FIXED)},
+    "The `env:` of an evaluation: EnvConfig's fields but the tiles, difficulty, curriculum and rewards it fixes.",
+    __name__)
 
 
 class EvaluateConfig(StageConfig):
@@ -38,7 +46,8 @@ class EvaluateConfig(StageConfig):
                           "num_envs: one policy per turn, cells independent of the other policies "
                           "(stages.evaluate.runner); " + NUM_ENVS_BOUND)
     workers: int = Field(2, ge=1, description="simulations stepped at once (threads sharing the stage's cores)")
-    env: dict[str, Any] = Field(default_factory=dict, description="EnvConfig overrides (noise, terminations, ...)")
+    env: EvaluateEnvOverrides = Field(default_factory=EvaluateEnvOverrides,
+                                      description="EnvConfig overrides (noise, terminations, ...)")
     # the paper's success rates are of the deterministic policy; "sampled" draws from its Gaussian instead (seeded),
     # the check for a policy that relies on its exploration noise (a jump expert measured 94 % sampled against 0 % with its mean)
     actions: Literal["mean", "sampled"] = "mean"
@@ -52,18 +61,6 @@ class EvaluateConfig(StageConfig):
 
     def difficulty_of(self, terrain: str) -> float:
         return self.terrain_difficulty.get(terrain, self.difficulty)
-
-    @model_validator(mode="after")
-    def _valid_env(self) -> "EvaluateConfig":
-        if "num_cols" in self.env:
-            raise ValueError("env.num_cols: the evaluate stage sets it from `tiles`")
-        owned = sorted({"num_rows", "difficulty_range", "difficulty_ranges", "curriculum", "initial_max_row",
-                        "rewards"} & set(self.env))
-        if owned:
-            raise ValueError(f"env.{owned[0]} is fixed by the evaluate stage (tiles at `difficulty`, no curriculum, "
-                             "no rewards)")
-        self.env_config(self.terrains[0], ())
-        return self
 
     @property
     def num_tiles(self) -> int:
@@ -85,9 +82,9 @@ class EvaluateConfig(StageConfig):
         d = self.difficulty_of(terrain)
         # S_L is all an evaluation reads: no reward term is computed (zero weights are skipped)
         rows, cols = grid_shape(self.num_tiles)
-        overrides = {**self.env, "num_rows": rows, "num_cols": cols, "difficulty_range": (d, d), "curriculum": False,
-                     "initial_max_row": 0, "rewards": {"weights": dict.fromkeys(PAPER_REWARDS, 0.0)}}
-        if nthread is not None and "nthread" not in self.env:
-            overrides["nthread"] = nthread
-        return env_config(overrides, terrains={terrain: 1.0}, num_envs=num_envs or self.envs_per_policy,
-                          obs_groups=obs_groups or EnvConfig().obs_groups, seed=self.seed)
+        fixed = {"num_rows": rows, "num_cols": cols, "difficulty_range": (d, d), "curriculum": False,
+                 "initial_max_row": 0, "rewards": {"weights": dict.fromkeys(PAPER_REWARDS, 0.0)}}
+        if nthread is not None and "nthread" not in self.env.model_fields_set:
+            fixed["nthread"] = nthread
+        return env_config(self.env, **fixed, terrains={terrain: 1.0}, num_envs=num_envs or self.envs_per_policy,
+                          obs_groups=obs_groups or EnvConfig.model_fields["obs_groups"].default, seed=self.seed)

@@ -99,8 +99,8 @@ def bench_train(cfg: ExpertConfig, ctx, iterations: int = 5) -> dict:
     from stages.training import policy_device, run_iterations
 
     threads = max(1, int(ctx.num_threads))
-    if "nthread" not in cfg.env:
-        cfg = cfg.model_copy(update={"env": {**cfg.env, "nthread": threads}})
+    if "nthread" not in cfg.env.model_fields_set:
+        cfg = cfg.model_copy(update={"env": cfg.env.with_values(nthread=threads)})
     torch.manual_seed(cfg.seed)
     t0 = time.perf_counter()
     env = ParkourEnv(cfg.env_config())

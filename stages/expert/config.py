@@ -2,15 +2,13 @@
 
 from __future__ import annotations
 
-from typing import Any
-
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, field_validator
 
 from sim.config import EnvConfig
 from sim.layout import CRITIC_OBS, EXPERT_OBS
 from stages.base import Input, StageConfig
 from stages.limits import EPISODES_BOUND, ITERATIONS_BOUND, MAX_EPISODES, MAX_ITERATIONS, MAX_NUM_ENVS, NUM_ENVS_BOUND
-from stages.settings import PPOSettings, env_config
+from stages.settings import EnvOverrides, PPOSettings, env_config
 
 EXPERT_ENV_OBS = tuple(dict.fromkeys(EXPERT_OBS + CRITIC_OBS + ("terrain_id",)))
 
@@ -28,7 +26,7 @@ class ExpertConfig(StageConfig):
     iterations: int = Field(300, ge=1, le=MAX_ITERATIONS, description=ITERATIONS_BOUND)
     checkpoint_every: int = Field(10, ge=1)
     ppo: PPOSettings = Field(default_factory=PPOSettings)
-    env: dict[str, Any] = Field(default_factory=dict, description="EnvConfig overrides (rows, rewards, ...)")
+    env: EnvOverrides = Field(default_factory=EnvOverrides, description="EnvConfig overrides (rows, rewards, ...)")
     eval_episodes: int = Field(64, ge=0, le=MAX_EPISODES, description="final success per difficulty row, "
                                "episodes per row; " + EPISODES_BOUND)
     # A policy trained with a large std can come to rely on its noise (the laptop walk expert: 94 % success with
@@ -49,11 +47,6 @@ class ExpertConfig(StageConfig):
         if len(set(v)) != len(v) or not {"proprio", "command"} <= set(v):
             raise ValueError(f"actor_obs: needs proprio and command, each group once; got {list(v)}")
         return v
-
-    @model_validator(mode="after")
-    def _valid_env(self) -> "ExpertConfig":
-        self.env_config()  # surfaces bad env fields when the pipeline loads, not mid-run
-        return self
 
     def env_config(self, num_envs: int | None = None) -> EnvConfig:
         return env_config(self.env, terrains=self.terrains, num_envs=num_envs or self.num_envs,

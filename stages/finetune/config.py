@@ -12,7 +12,7 @@ from registry.contract import STUDENT_KINDS
 from stages.base import Input, StageConfig
 from stages.limits import ITERATIONS_BOUND, MAX_ITERATIONS, MAX_NUM_ENVS, NUM_ENVS_BOUND
 from stages.rl_config import TERRAIN_GROUP, FinetuneSettings
-from stages.settings import PPOSettings, env_config
+from stages.settings import EnvOverrides, PPOSettings, env_config
 
 _DEFAULT = FinetuneSettings()
 STUDENT_PARTS = ("encoder", "memory", "mlp", "obs_normalizer")  # stages.models.StudentModel's top-level modules
@@ -47,7 +47,7 @@ class FinetuneConfig(StageConfig):
     checkpoint_every: int = Field(10, ge=1)
     ppo: PPOSettings = Field(default_factory=lambda: _DEFAULT.ppo,
                              description="other PPO settings (learning_rate / init_std are the top-level fields)")
-    env: dict[str, Any] = Field(default_factory=dict, description="EnvConfig overrides (rows, rewards, ...)")
+    env: EnvOverrides = Field(default_factory=EnvOverrides, description="EnvConfig overrides (rows, rewards, ...)")
     success_window: int = Field(10, ge=1, description="final success per terrain: mean over the last N iterations")
 
     @field_validator("ppo", mode="before")
@@ -65,7 +65,6 @@ class FinetuneConfig(StageConfig):
 
     @model_validator(mode="after")
     def _valid(self) -> "FinetuneConfig":
-        self.env_config()  # surfaces bad env fields when the pipeline loads
         self.settings()  # refuses symmetry with the recurrent student
         return self
 

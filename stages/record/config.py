@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Literal
 
 from pydantic import Field, field_validator, model_validator
 
@@ -10,7 +10,7 @@ from sim.config import EnvConfig
 from sim.layout import EXPERT_OBS, GROUPS, STUDENT_OBS
 from stages.base import Input, StageConfig
 from stages.rl_config import TERRAIN_GROUP
-from stages.settings import env_config
+from stages.settings import EnvOverrides, env_config
 
 
 class RecordConfig(StageConfig):
@@ -41,8 +41,8 @@ class RecordConfig(StageConfig):
         "uint8", description="depth storage: uint8 at env.depth_noise.max_depth / 255 m per count (needs the noise "
         "model's clip), or float16")
     shard_sequences: int = Field(256, ge=1, description="sequences per shard file")
-    env: dict[str, Any] = Field(default_factory=dict, description="EnvConfig overrides, as the distill stage's: "
-                                "a dataset is used by a student reading the same observation settings")
+    env: EnvOverrides = Field(default_factory=EnvOverrides, description="EnvConfig overrides, as the distill "
+                              "stage's: a dataset is used by a student reading the same observation settings")
 
     @field_validator("obs_groups")
     @classmethod
@@ -56,8 +56,7 @@ class RecordConfig(StageConfig):
 
     @model_validator(mode="after")
     def _valid_env(self) -> "RecordConfig":
-        env = self.env_config(self.terrains or {"walk": 1.0})  # surfaces bad env fields when the pipeline loads
-        if "depth" in self.obs_groups and self.depth_dtype == "uint8" and not env.depth_noise.clip:
+        if "depth" in self.obs_groups and self.depth_dtype == "uint8" and not self.env.depth_noise.clip:
             raise ValueError("depth_dtype uint8 stores depth up to env.depth_noise.max_depth: it needs "
                              "env.depth_noise.clip true (or depth_dtype float16)")
         return self

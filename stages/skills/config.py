@@ -9,14 +9,14 @@ from __future__ import annotations
 
 from typing import Any
 
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, field_validator
 
 from sim.config import EnvConfig
 from sim.layout import CRITIC_OBS, EXPERT_OBS
 from stages.base import Input, StageConfig
 from stages.limits import ITERATIONS_BOUND, MAX_ITERATIONS, MAX_NUM_ENVS, NUM_ENVS_BOUND
 from stages.rl_config import TERRAIN_GROUP, DistillSettings, StudentSettings, student_env_obs
-from stages.settings import PPOSettings, env_config
+from stages.settings import EnvOverrides, PPOSettings, env_config
 
 # rsl_rl refuses symmetry augmentation with a recurrent actor; the high level is the recurrent student
 _PPO = PPOSettings(symmetry=False, init_std=0.2)
@@ -43,7 +43,7 @@ class HighLevelConfig(StageConfig):
     ppo: PPOSettings = Field(default_factory=lambda: _PPO)
     student: StudentSettings = Field(default_factory=StudentSettings, description="the high level's network")
     checkpoint_every: int = Field(10, ge=1)
-    env: dict[str, Any] = Field(default_factory=dict, description="EnvConfig overrides (rows, rewards, ...)")
+    env: EnvOverrides = Field(default_factory=EnvOverrides, description="EnvConfig overrides (rows, rewards, ...)")
     success_window: int = Field(10, ge=1, description="final success per terrain: mean over the last N iterations")
 
     @field_validator("ppo", mode="before")
@@ -57,11 +57,6 @@ class HighLevelConfig(StageConfig):
         if v.symmetry:
             raise ValueError("ppo.symmetry: rsl_rl's symmetry augmentation does not support the recurrent high level")
         return v
-
-    @model_validator(mode="after")
-    def _valid_env(self) -> "HighLevelConfig":
-        self.env_config(self.terrains)  # surfaces bad env fields when the pipeline loads
-        return self
 
     def env_config(self, terrains: dict[str, float], expert_obs: tuple[str, ...] = (),
                    num_envs: int | None = None, high_level: bool = True) -> EnvConfig:
