@@ -130,7 +130,7 @@ def curves_figure(name: str, members: list, png: Path) -> bool:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(4.2, 2.8))
-    for terrain in per_seed[0]:
+    for terrain in dict.fromkeys(t for c in per_seed for t in c):  # a seed's curves hold the terrains it met
         runs = [c[terrain] for c in per_seed if c.get(terrain)]
         mean, lo, hi = mean_band(runs)
         x = np.arange(len(mean))
