@@ -111,7 +111,8 @@ def run_task(task: StageTask) -> TaskResult:
             raise TypeError(f"{task.stage_path}.run() returned {type(output).__name__}, not StageOutput")
         declared = task.config.output_kind()  # what the loader checked the pipeline's inputs against
         if declared and output.kind != declared:
-            raise TypeError(f"{task.stage_path}.run() returned a {output.kind} artifact; its config declares {declared}")
+            raise TypeError(f"{task.stage_path}.run() returned a {output.kind} artifact; its config declares "
+                            f"{declared}")
         if not Path(output.path).is_dir():
             raise FileNotFoundError(f"stage output directory {output.path} does not exist")
         # torch's reductions split by thread: a rerun reproduces these files bit for bit only at this count
