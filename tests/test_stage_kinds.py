@@ -209,3 +209,31 @@ def test_the_env_is_typed_and_keeps_what_the_pipeline_wrote():
         back = pickle.loads(pickle.dumps(config))
         assert back == config and back.env.given() == config.env.given()
 
+
+
+class DeclaredExpertConfig(StageConfig):
+    OUTPUT = "expert"
+
+
+class WrongKindStage:
+    """Declares an expert, registers a foundation."""
+
+    kind = "t_wrong"
+    Config = DeclaredExpertConfig
+
+    def __init__(self, config):
+        self.config = config
+
+    def run(self, ctx):
+        from stages.base import StageOutput
+
+        return StageOutput(kind="foundation", path=ctx.output_dir)
+
+
+def test_a_run_whose_output_is_not_the_declared_kind_fails(tmp_path):
+    from orchestrator.worker import StageTask, run_task
+
+    task = StageTask(stage_id="wrong", kind="t_wrong", stage_path=f"{__name__}:WrongKindStage",
+                     config=DeclaredExpertConfig(), inputs={}, workdir=str(tmp_path / "wd"))
+    result = run_task(task)
+    assert not result.ok and "returned a foundation artifact; its config declares expert" in result.error
