@@ -23,8 +23,9 @@ import zipfile
 from pathlib import Path
 from typing import Any
 
-ARTIFACT_KINDS = ("expert", "foundation", "finetuned", "evaluation", "hierarchical", "vae")
-POLICY_ARTIFACT_KINDS = tuple(k for k in ARTIFACT_KINDS if k != "evaluation")  # the ones holding a policy.pt
+ARTIFACT_KINDS = ("expert", "foundation", "finetuned", "evaluation", "hierarchical", "vae", "dataset")
+# the ones holding a policy.pt (a dataset holds recorded roll-outs: dataset.json and .npz shards, stages/dataset.py)
+POLICY_ARTIFACT_KINDS = tuple(k for k in ARTIFACT_KINDS if k not in ("evaluation", "dataset"))
 STUDENT_KINDS = ("foundation", "finetuned")  # artifact kinds that hold a student
 # Which artifact kind each stage kind registers and each of its inputs accepts is declared on the kind
 # (stages.base.StageConfig.INPUTS / OUTPUT): the registry stores artifacts and knows no stage kind.

@@ -151,6 +151,7 @@ STAGE_KINDS: dict[str, tuple[str, str]] = {
     "import": ("stages.imported:ImportStage", "stages.imported:ImportConfig"),
     "hierarchical": ("stages.hierarchical.stage:HierarchicalStage", "stages.hierarchical.config:HierarchicalConfig"),
     "vae": ("stages.vae.stage:VAEStage", "stages.vae.config:VAEConfig"),
+    "record": ("stages.record.stage:RecordStage", "stages.record.config:RecordConfig"),
 }
 
 

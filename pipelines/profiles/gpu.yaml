@@ -16,3 +16,5 @@ defaults:
     env: *gpu
   vae:
     env: *gpu
+  record:
+    env: *gpu

@@ -15,3 +15,5 @@ defaults:
     env: *robot
   vae:
     env: *robot
+  record:
+    env: *robot

@@ -16,8 +16,10 @@ from stages.settings import EnvOverrides, env_config
 class DistillConfig(StageConfig):
     """Multi-expert DAgger: the depth student acts (with Gaussian action noise), each env's terrain expert labels."""
 
-    # `start`: continue distilling a student (a foundation or fine-tuned artifact) instead of a fresh one
-    INPUTS = {"experts": Input("many", ("expert",)), "start": Input("optional", STUDENT_KINDS)}
+    # `start`: continue distilling a student (a foundation or fine-tuned artifact) instead of a fresh one;
+    # `dataset`: recorded expert roll-outs (the record stage) it first learns from by behaviour cloning
+    INPUTS = {"experts": Input("many", ("expert",)), "start": Input("optional", STUDENT_KINDS),
+              "dataset": Input("optional", ("dataset",))}
     OUTPUT = "foundation"
     REPLACED = ("terrains",)
 
@@ -34,6 +36,10 @@ class DistillConfig(StageConfig):
     student: StudentSettings = Field(default_factory=StudentSettings)
     env: EnvOverrides = Field(default_factory=EnvOverrides, description="EnvConfig overrides (rows, rewards, ...)")
     success_window: int = Field(10, ge=1, description="final success per terrain: mean over the last N iterations")
+    bc_epochs: int = Field(10, ge=0, le=100_000, description="with inputs.dataset: passes of behaviour cloning over "
+                           "the recorded sequences before the DAgger iterations (stages/distill/bc.py)")
+    bc_batch_sequences: int = Field(64, ge=1, le=65_536, description="recorded sequences per behaviour-cloning "
+                                    "update (rsl_rl's distillation update over a (sequence_length, batch) storage)")
 
     def settings(self) -> DistillSettings:
         """The rsl_rl settings with the top-level noise sigma (the field pipelines set)."""
