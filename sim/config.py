@@ -163,11 +163,18 @@ def _ranges(v: dict[str, tuple[float, float]]) -> dict[str, tuple[float, float]]
     return v
 
 
+# Tiles of one world, rows x columns: a tile holds ~2 MB of height field, triangle mesh and MuJoCo height field, and
+# more in Embree's BVH, so 100 x 100 tiles take tens of GB; the pipelines use 10 rows.
+MAX_GRID = 100
+GRID_BOUND = "at most 100 (memory: a tile holds a few MB of height field, mesh and ray-cast BVH)"
+
+
 class EnvConfig(FrozenModel):
     num_envs: int = Field(64, ge=1)
     terrains: dict[str, float] = Field(default_factory=lambda: {"walk": 1.0})
-    num_rows: int = Field(5, ge=1, description="difficulty levels of the curriculum")
-    num_cols: int | None = None
+    num_rows: int = Field(5, ge=1, le=MAX_GRID, description="difficulty levels of the curriculum; " + GRID_BOUND)
+    num_cols: int | None = Field(None, ge=1, le=MAX_GRID, description="columns of tiles (default: one per terrain); "
+                                 + GRID_BOUND)
     difficulty_range: Annotated[tuple[float, float], AfterValidator(_difficulty)] = (0.0, 1.0)
     difficulty_ranges: Annotated[dict[str, tuple[float, float]], AfterValidator(_ranges)] = Field(
         default_factory=dict, description="a terrain's own (first row, last row) difficulty; others: difficulty_range. "
@@ -200,4 +207,3 @@ class EnvConfig(FrozenModel):
     backend: Literal["batch", "warp"] = "batch"
     device: Literal["cpu", "cuda", "auto"] = "cpu"
     seed: int = 0
-

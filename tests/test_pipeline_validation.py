@@ -163,6 +163,15 @@ def test_sizes_past_their_bound_are_refused_and_the_bound_says_why(tmp_path, par
     assert "at most" in config_class(kind).model_fields[name].description  # the reason sits in the field's description
 
 
+@pytest.mark.parametrize("name,value", [("num_rows", 100_000), ("num_cols", 5000)])
+def test_a_world_grid_past_its_bound_is_refused(tmp_path, parkour_home, name, value):
+    path = tmp_path / "grid.yaml"
+    path.write_text(f"stages:\n  big:\n    kind: expert\n    config:\n      env:\n        {name}: {value}\n")
+    with pytest.raises(PipelineError) as err:
+        load_pipeline(path)
+    assert str(err.value).startswith(f"{path}:6: stages.big.config.env.{name}: Input should be less than or equal to")
+
+
 def test_an_included_profile_that_is_no_yaml_names_the_profile(tmp_path, parkour_home):
     profile = tmp_path / "profiles" / "bad.yaml"
     profile.parent.mkdir()
