@@ -203,6 +203,12 @@ def test_a_pipelines_dataset_has_its_experts_as_lineage_and_the_registry_refuses
     assert tree["kind"] == "dataset" and [p["name"] for p in tree["parents"]] == ["expert_walk"]
     rec = reg.resolve("record")
     assert reg.damage(rec) == "" and load_dataset(Path(rec.path), "test").num_sequences == 4
+    from typer.testing import CliRunner
+
+    from orchestrator.cli import app
+
+    shown = CliRunner().invoke(app, ["registry", "show", "record"], env={"PARKOUR_HOME": str(store_home)})
+    assert shown.exit_code == 0 and "record@v1  dataset" in shown.output and "expert_walk@v1" in shown.output
     shard = Path(rec.path) / "shard_00000.npz"
     data = bytearray(shard.read_bytes())
     data[-50] ^= 0xFF
