@@ -35,7 +35,7 @@ def two_nodes():
     cluster.shutdown()
 
 
-@pytest.mark.slow  # ~2 min on the 2-core machine (starting two raylets is most of it): `make test-slow`
+# in `make test`: 41-56 s on the 2-core machine (two raylets starting are most of it), ~2 min when it is overloaded
 def test_replicates_land_on_both_nodes_and_register_once(two_nodes, tmp_path, store_home, monkeypatch):
     monkeypatch.setenv("PARKOUR_CODE_VERSION", "seed-tests")
     assert len([n for n in ray.nodes() if n["Alive"]]) == 2
