@@ -113,7 +113,7 @@ def test_list_kind_filters_and_an_unknown_kind_is_an_error(stores):
     bad = cli(homes["a"], "registry", "list", "--kind", "experts")
     assert bad.exit_code == 2 and bad.stdout == ""
     assert bad.stderr.strip().splitlines() == ["error: --kind: unknown kind 'experts'; known kinds: expert, "
-                                               "foundation, finetuned, evaluation, hierarchical, vae"]
+                                               "foundation, finetuned, evaluation, hierarchical, vae, dataset"]
     none = cli(homes["a"], "registry", "list", "--kind", "finetuned")
     assert none.exit_code == 0 and none.stdout.startswith("no finetuned artifacts in the registry at ")
 
