@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import shutil
-import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -180,33 +179,47 @@ def test_config_refuses_bad_input():
     assert RecordConfig(env={"depth_noise": {"clip": False}}, depth_dtype="float16").depth_dtype == "float16"
 
 
-def test_a_pipelines_dataset_has_its_experts_as_lineage_and_the_registry_refuses_it_damaged(tmp_path, store_home):
-    from orchestrator.engine import Engine
-    from orchestrator.loader import load_pipeline
-    from registry import Registry
+PIPELINE = """\
+stages:
+  expert_walk:
+    kind: expert
+    config: {terrains: {walk: 1.0}, num_envs: 4, iterations: 1, eval_episodes: 0, env: {num_rows: 1},
+             ppo: {num_steps_per_env: 4, actor_hidden_dims: [16], critic_hidden_dims: [16]}}
+  record:
+    kind: record
+    config: {num_envs: 4, sequence_length: 4, sequences_per_env: 1, env: {num_rows: 1}}
+    inputs: {experts: ["${expert_walk}"]}
+  distill:
+    kind: distill
+    config: {num_envs: 4, iterations: 1, bc_epochs: 1, env: {num_rows: 1}, distill: {num_steps_per_env: 4,
+             gradient_length: 4}, student: {cnn_channels: [4, 8, 8], cnn_fc_dims: [32, 16], memory_hidden_dim: 16,
+             hidden_dims: [16]}}
+    inputs: {experts: ["${expert_walk}"], dataset: "${record}"}
+"""
 
-    path = tmp_path / "p.yaml"
-    path.write_text(textwrap.dedent("""\
-        stages:
-          expert_walk:
-            kind: expert
-            config: {terrains: {walk: 1.0}, num_envs: 4, iterations: 1, eval_episodes: 0, env: {num_rows: 1},
-                     ppo: {num_steps_per_env: 4, actor_hidden_dims: [16], critic_hidden_dims: [16]}}
-          record:
-            kind: record
-            config: {num_envs: 4, sequence_length: 4, sequences_per_env: 1, env: {num_rows: 1}}
-            inputs: {experts: ["${expert_walk}"]}
-        """))
-    assert Engine(load_pipeline(path), Registry()).run().ok
-    reg = Registry()
-    tree = reg.lineage("record")
-    assert tree["kind"] == "dataset" and [p["name"] for p in tree["parents"]] == ["expert_walk"]
-    rec = reg.resolve("record")
-    assert reg.damage(rec) == "" and load_dataset(Path(rec.path), "test").num_sequences == 4
+
+def test_a_pipelines_dataset_has_its_experts_as_lineage_and_the_registry_refuses_it_damaged(tmp_path, store_home):
     from typer.testing import CliRunner
 
     from orchestrator.cli import app
+    from orchestrator.engine import Engine
+    from orchestrator.errors import PipelineError
+    from orchestrator.loader import load_pipeline, parse_pipeline
+    from registry import Registry
 
+    with pytest.raises(PipelineError, match=r"input 'dataset' of a distill stage takes dataset artifacts"):
+        parse_pipeline(PIPELINE.replace('dataset: "${record}"', 'dataset: "${expert_walk}"'), "p.yaml")
+    path = tmp_path / "p.yaml"
+    path.write_text(PIPELINE)
+    assert Engine(load_pipeline(path), Registry()).run().ok
+    reg = Registry()
+    tree = reg.lineage("distill")  # distill <- expert_walk, record <- expert_walk
+    assert [p["name"] for p in tree["parents"]] == ["expert_walk", "record"]
+    assert tree["parents"][1]["kind"] == "dataset" and [p["name"] for p in tree["parents"][1]["parents"]] == [
+        "expert_walk"]
+    assert [r for r in reg.resolve("distill").metrics if r.startswith("bc_")] == ["bc_imitation_loss"]
+    rec = reg.resolve("record")
+    assert reg.damage(rec) == "" and load_dataset(Path(rec.path), "test").num_sequences == 4
     shown = CliRunner().invoke(app, ["registry", "show", "record"], env={"PARKOUR_HOME": str(store_home)})
     assert shown.exit_code == 0 and "record@v1  dataset" in shown.output and "expert_walk@v1" in shown.output
     shard = Path(rec.path) / "shard_00000.npz"
