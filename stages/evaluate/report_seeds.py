@@ -91,6 +91,13 @@ def rates_figure(summaries: list[GroupSummary], terrains: list[str], png: Path) 
             ax.scatter(np.full(len(seeds), x[j]) + width * 0.25, seeds, s=8, alpha=0.5, color=line[0].get_color())
     ax.set_xticks(range(len(terrains)), terrains, rotation=30, ha="right", fontsize=8)
     ax.set_ylabel("success (%), mean over seeds", fontsize=8)
+    return _save(fig, ax, png)
+
+
+def _save(fig, ax, png: Path) -> bool:
+    """Both figures' percent axis, grid and legend, written to `png`."""
+    import matplotlib.pyplot as plt
+
     ax.set_ylim(-3, 103)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="best")
@@ -139,13 +146,7 @@ def curves_figure(name: str, members: list, png: Path) -> bool:
     ax.set_title(name, fontsize=9)
     ax.set_xlabel("iteration", fontsize=8)
     ax.set_ylabel(f"training success (%), {CURVE_SMOOTH}-iteration mean", fontsize=8)
-    ax.set_ylim(-3, 103)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="best")
-    fig.tight_layout()
-    fig.savefig(png, dpi=90)
-    plt.close(fig)
-    return True
+    return _save(fig, ax, png)
 
 
 def seeds_section(art, by_ref: dict[str, Any], out: Path, md: list[str], body: list[str]) -> None:
