@@ -1,9 +1,11 @@
 # `make demo`: the paper's distill -> fine-tune -> evaluate, starting from trained experts instead of training them.
 # The experts and the students are committed in checkpoints/, each with its lineage.json; experiments/README.md says
 # which experiment made which. The `import` stages register them in this store. The demo's own stages are short (a
-# few minutes on 2 cores): the distillation takes a committed walk-only student on to all nine experts (multi-expert
-# DAgger, each env labelled by its own terrain's expert), and a short fine-tuning follows. Beside them, the
-# committed foundation and fine-tuned students show what the same stages reach in hours.
+# few minutes on 2 cores): the distillation teaches a committed walk-only student the tables skill (multi-expert DAgger,
+# each env labelled by its own terrain's expert: walk by the expert the student was distilled from, tables by the
+# tables expert), and a short fine-tuning on walk, tables and the parkour line follows. With nine teachers instead,
+# 40 iterations lost the student's walking (experiments/demo_gain, docs/results.md "The demo's distillation").
+# Beside them, the committed foundation and fine-tuned students show what the same stages reach in hours.
 name: demo
 name_prefix: demo_
 executor: local
@@ -17,8 +19,8 @@ defaults:
   finetune:
     env:
       num_rows: 5
-      # climb and jump where their experts trained, the line on the obstacle terrains' range
-      difficulty_ranges: {climb: [0.0, 0.3], jump: [0.0, 0.2], parkour_line: [0.0, 0.3]}
+      # tables where its expert trained, the line on the obstacle terrains' range
+      difficulty_ranges: {tables: [0.0, 0.5], parkour_line: [0.0, 0.3]}
       initial_max_row: 2  # start on the easier rows, not only row 0, where the students never succeed
   evaluate:
     # a third of the way into each expert's trained range: at the top of the ranges every rate reads 0
@@ -26,6 +28,8 @@ defaults:
 
 stages:
   expert_walk: {kind: import, config: {path: ../checkpoints/lt_expert_walk_window_fixed}}
+  # the expert the walk student was distilled from: its teacher for walk here too
+  expert_walk_tuned: {kind: import, config: {path: ../checkpoints/lt_expert_walk_tuned}}
   expert_climb: {kind: import, config: {path: ../checkpoints/lt_expert_climb}}
   expert_jump: {kind: import, config: {path: ../checkpoints/lt_expert_jump6}}
   expert_stones: {kind: import, config: {path: ../checkpoints/lt_expert_stones7}}
@@ -43,15 +47,12 @@ stages:
 
   distill:
     kind: distill
-    # the walk student goes on learning from the nine experts (from scratch, 40 iterations teach a student next to
-    # nothing); the committed students had three teachers (walk, climb, jump)
+    # the walk student goes on learning from two experts: walk by its own teacher, tables by the tables expert
     inputs:
-      experts: ["${expert_walk}", "${expert_climb}", "${expert_climb_down}", "${expert_jump}", "${expert_tables}",
-                "${expert_rock_pile}", "${expert_low_wall}", "${expert_beams}", "${expert_stones}"]
+      experts: ["${expert_walk_tuned}", "${expert_tables}"]
       start: "${laptop_walk_student}"
     config:
-      terrains: {walk: 1.0, climb: 1.0, climb_down: 1.0, jump: 1.0, tables: 1.0, rock_pile: 1.0, low_wall: 1.0,
-                 beams: 1.0, stepping_stones: 1.0}
+      terrains: {walk: 1.0, tables: 1.0}
       num_envs: 64
       iterations: 40
       action_noise_std: 0.2
@@ -61,7 +62,7 @@ stages:
     kind: finetune
     inputs: {start: "${distill}"}
     config:
-      terrains: {walk: 0.3, climb: 0.25, jump: 0.25, parkour_line: 0.2}
+      terrains: {walk: 0.35, tables: 0.35, parkour_line: 0.3}
       num_envs: 64
       critic_warmup_iterations: 5
       iterations: 15
@@ -73,11 +74,11 @@ stages:
   evaluate:
     kind: evaluate
     inputs:
-      policies: ["${expert_walk}", "${expert_climb}", "${expert_jump}", "${expert_stones}",
+      policies: ["${expert_walk_tuned}", "${expert_tables}", "${expert_climb}", "${expert_stones}",
                  "${laptop_walk_student}", "${distill}", "${finetune}", "${laptop_student}",
                  "${laptop_student_finetuned}"]
     config:
-      terrains: [walk, climb, jump, stepping_stones, tables, parkour_line]
+      terrains: [walk, tables, stepping_stones, climb, parkour_line]
       difficulty: 0.3
       episodes: 20
       num_envs: 20
