@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import re
 
-from stages.evaluate.report_html import STYLE, matrix_html, page
+from orchestrator.report.html import STYLE, matrix_html, page
 from stages.evaluate.table import Cell, SuccessMatrix
 
 

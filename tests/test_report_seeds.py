@@ -1,4 +1,4 @@
-"""The report over seeds (stages/evaluate/report_seeds.py): a group matrix with seeds × roll-outs and intervals, the
+"""The report over seeds (orchestrator/report/seeds.py): a group matrix with seeds × roll-outs and intervals, the
 per-terrain figure, the curves as a mean with a band, and an incomplete group shown as such."""
 
 from __future__ import annotations
@@ -8,8 +8,8 @@ import json
 import numpy as np
 import pytest
 
-from stages.evaluate.report import ReportArtifact, write_report
-from stages.evaluate.report_seeds import mean_band
+from orchestrator.report.build import ReportArtifact, write_report
+from orchestrator.report.seeds import mean_band
 
 
 def policy(tmp_path, name: str, group: str, seed: int, seeds, level: float) -> ReportArtifact:

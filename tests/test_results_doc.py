@@ -10,7 +10,7 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from stages.evaluate.results import END, START, load_spec, write_between_markers
+from orchestrator.report.results import END, START, load_spec, write_between_markers
 
 CHECKPOINTS = Path(__file__).resolve().parents[1] / "checkpoints"
 

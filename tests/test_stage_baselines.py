@@ -304,8 +304,8 @@ def test_the_smoke_pipeline_runs(store_home):
 
 def test_the_report_compares_the_methods_per_terrain_set_and_start(tmp_path):
     from orchestrator.loader import load_pipeline
-    from stages.evaluate.report import ReportArtifact, write_report
-    from stages.evaluate.report_compare import Comparison, rl_curves
+    from orchestrator.report.build import ReportArtifact, write_report
+    from orchestrator.report.compare import Comparison, rl_curves
 
     p = load_pipeline(ROOT / "pipelines" / "baselines.yaml")
     spec = p.spec.report.compare

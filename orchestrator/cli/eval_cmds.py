@@ -117,7 +117,7 @@ def report_cmd(pipeline: str = typer.Argument(..., help="Pipeline YAML, pipeline
                                           "(video or contact sheet, a student's depth view).")) -> None:
     """The pipeline's success matrices (heat-map with intervals), lineage, training curves and one episode of each
     policy: report.md and one self-contained report.html."""
-    from stages.evaluate.report import artifacts_in_dir, write_report
+    from orchestrator.report.build import artifacts_in_dir, write_report
 
     src = Path(pipeline)
     compare = None
@@ -131,7 +131,7 @@ def report_cmd(pipeline: str = typer.Argument(..., help="Pipeline YAML, pipeline
     written = write_report(artifacts, out, title, media=media, say=lambda t: typer.echo(f"report: {t}", err=True),
                            compare=compare)
     from orchestrator.cli.matrix_view import print_matrix
-    from stages.evaluate.report import artifacts_by_ref, load_matrix
+    from orchestrator.report.build import artifacts_by_ref, load_matrix
 
     by_ref = artifacts_by_ref(artifacts)
     for art in artifacts:  # the success table on the terminal too (what `make demo` shows)
@@ -146,10 +146,10 @@ def report_cmd(pipeline: str = typer.Argument(..., help="Pipeline YAML, pipeline
 
 def _pipeline_artifacts(pipeline: str) -> tuple[list, str, object]:
     """The newest version of each artifact the pipeline registered (`report.ReportArtifact`s), its name, and its
-    `report.compare` with the arms' artifacts (`report_compare.Comparison`; None without one, or for a name)."""
+    `report.compare` with the arms' artifacts (`orchestrator.report.compare.Comparison`; None without one, or for a name)."""
     from registry import Registry, RegistryError
-    from stages.evaluate.report import from_record
-    from stages.evaluate.report_compare import Comparison
+    from orchestrator.report.build import from_record
+    from orchestrator.report.compare import Comparison
 
     name = pipeline
     if Path(pipeline).is_file():  # each stage's artifact by content key; a stage without one is named, not dropped
@@ -253,7 +253,7 @@ def results_cmd(spec: Path = typer.Option(Path("checkpoints/matrix.yaml"), "--sp
     """The current success matrices of the committed checkpoints in Table 3's layout, one per protocol of the spec,
     every cell with its interval, written into the results page with the command, date and machine. Finished cells
     are kept under $PARKOUR_HOME/results, so an interrupted run resumes."""
-    from stages.evaluate.results import evaluate_config, load_spec
+    from orchestrator.report.results import evaluate_config, load_spec
 
     try:
         s = load_spec(spec, episodes)
@@ -275,7 +275,7 @@ def _one_matrix(s, protocol, cfg, into: Path, threads: int, episodes: Optional[i
 
     from registry.home import parkour_home
     from stages.base import InputArtifact
-    from stages.evaluate.results import section, workdir_key, write_between_markers
+    from orchestrator.report.results import section, workdir_key, write_between_markers
     from stages.evaluate.stage import EvaluateStage
     from stages.evaluate.table import SuccessMatrix
 

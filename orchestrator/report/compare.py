@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from stages.evaluate.report_media import smooth
+from orchestrator.report.media import smooth
 
 RL_PHASES = ("critic_warmup", "ppo")
 
@@ -131,7 +131,7 @@ def tables_markdown(cmp: Comparison, evaluations: list[tuple[str, Path]]) -> lis
 
 
 def tables_html(cmp: Comparison, evaluations: list[tuple[str, Path]]) -> list[str]:
-    from stages.evaluate.report_html import esc
+    from orchestrator.report.html import esc
 
     out = []
     for name, path in evaluations:

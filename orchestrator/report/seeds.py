@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from stages.evaluate.report_html import data_uri, esc, heat
+from orchestrator.report.html import data_uri, esc, heat
 from stages.evaluate.stats import Group, GroupSummary, matrix_counts, summarize
 from stages.evaluate.trained import read_curves, terrain_success
 
@@ -112,7 +112,7 @@ def mean_band(runs: list[list[float]], window: int = CURVE_SMOOTH) -> tuple[np.n
     single seed: no band)."""
     from scipy import stats
 
-    from stages.evaluate.report_media import smooth
+    from orchestrator.report.media import smooth
 
     n = min(len(r) for r in runs)
     m = np.array([smooth(r[:n], window) for r in runs])

@@ -15,10 +15,10 @@ from pathlib import Path
 from typing import Callable
 
 from stages.artifacts import trained_on
-from stages.evaluate.report_compare import Comparison
-from stages.evaluate.report_html import data_uri, esc, lineage_html, matrix_html, page
-from stages.evaluate.report_media import Episode, plot_curves, watch
-from stages.evaluate.report_seeds import seeds_section
+from orchestrator.report.compare import Comparison
+from orchestrator.report.html import data_uri, esc, lineage_html, matrix_html, page
+from orchestrator.report.media import Episode, plot_curves, watch
+from orchestrator.report.seeds import seeds_section
 from stages.evaluate.table import SuccessMatrix
 from stages.evaluate.trained import read_curves, zero_notes
 
@@ -126,7 +126,7 @@ def _eval_difficulty(evals: list[ReportArtifact]) -> Callable[[str], float]:
 
 
 def _compare_section(cmp: Comparison, evals: list[ReportArtifact], out: Path, md: list, body: list) -> None:
-    from stages.evaluate.report_compare import draw_figure, tables_html, tables_markdown
+    from orchestrator.report.compare import draw_figure, tables_html, tables_markdown
 
     png = out / "comparison.png"
     caption = ("Per start and terrain set, each method's mean training success over its RL iterations (the "
@@ -145,12 +145,12 @@ def _compare_section(cmp: Comparison, evals: list[ReportArtifact], out: Path, md
 def write_report(artifacts: list[ReportArtifact], out: Path, title: str, *, media: bool = True,
                  say: Callable[[str], None] | None = None, compare: Comparison | None = None) -> Path:
     """Write report.md, report.html and its pictures into `out`; return the Markdown file. `compare`: the
-    pipeline's comparison of methods (`report_compare`), drawn after the matrices."""
+    pipeline's comparison of methods (`compare`), drawn after the matrices."""
     say = say or (lambda text: None)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     made = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-    from stages.evaluate.results import cpu_model
+    from orchestrator.report.results import cpu_model
 
     subtitle = f"Generated {made} on {platform.node() or 'this machine'} ({cpu_model()})."
     md, body = [f"# Report: {title}", "", subtitle, ""], []
@@ -160,7 +160,7 @@ def write_report(artifacts: list[ReportArtifact], out: Path, title: str, *, medi
     for art in evals:
         say(f"matrix of {art.name}")
         _matrix_section(art, by_ref, md, body)
-        seeds_section(art, by_ref, out, md, body)  # its replicate groups, if any (report_seeds.py)
+        seeds_section(art, by_ref, out, md, body)  # its replicate groups, if any (seeds.py)
     if compare is not None:
         say("comparison of methods")
         _compare_section(compare, evals, out, md, body)
