@@ -47,6 +47,8 @@ stages:
 
   distill:
     kind: distill
+    # one thread: a rerun then draws the same floats (docs/design.md §7, "Threads"), and this is the run the A/B measured
+    threads: 1
     # the walk student goes on learning from two experts: walk by its own teacher, tables by the tables expert
     inputs:
       experts: ["${expert_walk_tuned}", "${expert_tables}"]
