@@ -21,6 +21,7 @@ from orchestrator.schema import STAGE_ID_PATTERN, InputRef, Pipeline, PipelineSp
 from orchestrator.yamlsrc import YamlDoc, load_yaml, parse_yaml
 from registry.refs import parse_ref
 from stages.base import STAGE_KINDS, Input, config_class, declared_inputs, input_kind_error
+from stages.settings import takes_env
 
 _STAGE_REF = re.compile(r"^\$\{(?P<id>[^}]*)\}$")
 
@@ -118,6 +119,8 @@ def _stage(doc: YamlDoc, spec: PipelineSpec, sid: str) -> Stage:
     except (ImportError, AttributeError) as e:
         raise doc.error(("stages", sid, "kind"), f"stage kind {s.kind!r} cannot be loaded: {e}") from None
     defaults = spec.defaults.get(s.kind, {})
+    if spec.robot and takes_env(cls):  # the pipeline's robot, under what the kind's defaults and the stage set
+        defaults = _merge({"env": {"robot": spec.robot}}, defaults)
     try:
         # relative paths in a config (an imported checkpoint) are read from the pipeline file's directory
         base_dir = Path(doc.file).parent if Path(doc.file).is_file() else Path.cwd()

@@ -4,11 +4,12 @@
     defaults:
       distill: {env: {num_rows: 5}}      # merged over the profile's distill defaults, key by key
 
-A profile is a YAML file with `defaults:` (per stage kind, as in a pipeline) and optionally its own `include:`.
-Later includes override earlier ones and the pipeline overrides them all; nested mappings merge key by key, except
-the fields a kind replaces whole (`StageConfig.REPLACED`, e.g. a terrain mix). The merge happens before validation,
-on the parsed document, and every merged value keeps the file and line it came from: an error in a value a profile
-set names the profile's file and line.
+A profile is a YAML file with `defaults:` (per stage kind, as in a pipeline), a `robot:` (the robot variant of every
+simulating stage, as in a pipeline) and optionally its own `include:`. Later includes override earlier ones and the
+pipeline overrides them all; nested mappings merge key by key, except the fields a kind replaces whole
+(`StageConfig.REPLACED`, e.g. a terrain mix). The merge happens before validation, on the parsed document, and every
+merged value keeps the file and line it came from: an error in a value a profile set names the profile's file and
+line.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from orchestrator.yamlsrc import YamlDoc, load_yaml
 from stages.base import STAGE_KINDS, config_class
 
 INCLUDE = "include"
+SETTINGS = ("robot",)  # pipeline-wide settings a profile may give, besides `defaults`
 
 
 def merge(base: dict, over: dict, replaced: tuple[str, ...] = ()) -> dict:
@@ -76,17 +78,30 @@ def _include_list(doc: YamlDoc) -> list[tuple[tuple, str]]:
 
 
 def _profile_defaults(doc: YamlDoc, stack: tuple[str, ...], replaced) -> tuple[dict, dict[tuple, tuple[str, int]]]:
-    """The defaults a profile (with its own includes) contributes, and where each of their paths was written."""
-    if not isinstance(doc.data, dict) or set(doc.data) - {INCLUDE, "defaults"}:
-        extra = sorted(set(doc.data) - {INCLUDE, "defaults"}) if isinstance(doc.data, dict) else []
+    """The defaults (and SETTINGS) a profile with its own includes contributes, and where each of their paths was
+    written."""
+    allowed = {INCLUDE, "defaults", *SETTINGS}
+    if not isinstance(doc.data, dict) or set(doc.data) - allowed:
+        extra = sorted(set(doc.data) - allowed) if isinstance(doc.data, dict) else []
         where = (extra[0],) if extra else ()
-        raise doc.error(where, "a profile holds `defaults:` (and `include:`) only", dotted(where) or "")
+        raise doc.error(where, "a profile holds `defaults:`, `robot:` (and `include:`) only", dotted(where) or "")
     defaults = doc.data.get("defaults") or {}
     if not isinstance(defaults, dict) or not all(isinstance(v, dict) for v in defaults.values()):
         raise doc.error(("defaults",), "defaults: a mapping of stage kind -> settings")
     merged, where = _included(doc, stack, replaced)
-    own = {p: (doc.file, line) for p, line in doc.lines.items() if p[:1] == ("defaults",)}
-    return _merge_kinds(merged, defaults, replaced), {**where, **own}
+    own = {p: (doc.file, line) for p, line in doc.lines.items() if p[:1] in (("defaults",), *((k,) for k in SETTINGS))}
+    return {**_merge_kinds(_kinds(merged), defaults, replaced), **_settings(merged), **_settings(doc.data)}, \
+        {**where, **own}
+
+
+def _kinds(merged: dict) -> dict:
+    """The per-kind defaults of merged profile settings."""
+    return {k: v for k, v in merged.items() if k not in SETTINGS}
+
+
+def _settings(data: dict) -> dict:
+    """The SETTINGS `data` gives."""
+    return {k: data[k] for k in SETTINGS if k in data}
 
 
 def _included(doc: YamlDoc, stack: tuple[str, ...], replaced) -> tuple[dict, dict[tuple, tuple[str, int]]]:
@@ -103,7 +118,8 @@ def _included(doc: YamlDoc, stack: tuple[str, ...], replaced) -> tuple[dict, dic
         if not target.is_file():
             raise doc.error(path, f"include: no profile file {rel!r} (looked for {target})")
         defaults, spots = _profile_defaults(load_yaml(target), (*stack, str(target)), replaced)
-        merged = _merge_kinds(merged, defaults, replaced)
+        merged = {**_merge_kinds(_kinds(merged), _kinds(defaults), replaced), **_settings(merged),
+                  **_settings(defaults)}
         where.update(spots)
     return merged, where
 
@@ -113,10 +129,10 @@ def apply_includes(doc: YamlDoc, replaced: Callable[[str], tuple[str, ...]] = re
     if not isinstance(doc.data, dict) or INCLUDE not in doc.data:
         return doc
     profile, where = _included(doc, (str(Path(doc.file).resolve()),), replaced)
-    data = {k: v for k, v in doc.data.items() if k != INCLUDE}
+    data = {**_settings(profile), **{k: v for k, v in doc.data.items() if k != INCLUDE}}
     own = data.get("defaults") or {}
     if isinstance(own, dict) and all(isinstance(v, dict) for v in own.values()):  # else the schema says what is wrong
-        data["defaults"] = _merge_kinds(profile, own, replaced)
+        data["defaults"] = _merge_kinds(_kinds(profile), own, replaced)
     lines = {p: line for p, (_, line) in where.items()}
     lines.update({p: line for p, line in doc.lines.items() if p[:1] != (INCLUDE,)})
     origins = {p: file for p, (file, _) in where.items() if p not in doc.lines}

@@ -4,6 +4,7 @@
 name: full                        # optional, default: the file's stem (also the MLflow experiment)
 name_prefix: ""                   # registered model names are name_prefix + stage id unless a stage sets `name`
 executor: local                   # or {kind: ray, address: ...} / {kind: local, max_workers: 2, threads: 2}
+robot: anymal_d_laptop            # the robot variant (sim/robots.yaml) of every stage that simulates
 defaults:                         # per stage kind, merged under each stage's config (its `terrains` replace)
   expert: {num_envs: 4096}
 stages:
@@ -110,6 +111,15 @@ class PipelineSpec(BaseModel):
     replicates: int | None = Field(None, ge=1, description="seeds 0..N-1 for every stage that sets none")
     seeds: list[int] | None = Field(None, min_length=1, description="these seeds for every stage that sets none")
     comparisons: dict[str, ComparisonSpec] = Field(default_factory=dict, description="named comparisons of groups")
+    robot: str | None = Field(None, description="the robot variant (sim/robots.yaml) every stage that simulates "
+                              "runs: its `env.robot` unless the stage or its kind's defaults name another")
+
+    @field_validator("robot")
+    @classmethod
+    def _known_robot(cls, v: str | None) -> str | None:
+        from sim.variants import known_variant
+
+        return v if v is None else known_variant(v).name
 
     @field_validator("executor", mode="before")
     @classmethod

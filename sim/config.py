@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from sim.layout import CRITIC_OBS, EXPERT_OBS, GROUPS
 from sim.rewards import PAPER_REWARDS
+from sim.robot import ANYMAL_D
+from sim.variants import ROBOT_FIELD, variant_of, with_variant
 
 
 class FrozenModel(BaseModel):
@@ -15,37 +17,48 @@ class FrozenModel(BaseModel):
 
 
 class RewardConfig(FrozenModel):
-    # Table 2's weights, as each term's definition records them (sim/rewards.py, `@term`); overriding one keeps the rest
-    weights: dict[str, float] = Field(default_factory=lambda: dict(PAPER_REWARDS))
-    scale_by_dt: bool = True  # legged_gym convention: a weight is per second of simulated time
-    tracking_window_s: float = 1.0  # the 1{t* < 1} of Table 2
-    # the 0.5 of Table 2's `track_position`, 1 - 0.5 |r - r*|: steeper, standing 0.3 m from the target earns less
-    track_position_slope: float = Field(0.5, gt=0)
-    feet_force_threshold: float = 700.0
-    dont_wait_speed: float = 0.2
-    # Table 2 charges standing still everywhere, at the target too, where `stand_at_target` asks the robot to stand.
-    # False exempts S_L = 1 (Rudin et al. 2022's stall penalty applies only away from the target). Measured worse: a
-    # climb-down expert continued so stopped 0.9 m short (experiments/nine_experts/stand.yaml)
-    dont_wait_at_target: bool = True
-    target_speed: float = Field(0.8, gt=0)  # m/s of `velocity_to_target`: the course speed that sizes t*
-    velocity_sigma: float = Field(0.5, gt=0)  # m/s, its kernel width (legged_gym's sqrt(0.25))
-    # within this distance of the target the reference speed of `velocity_to_target` falls linearly towards 0; None:
-    # full speed up to the success radius, where it drops to 0 (the experts then braked early and stood 0.3 m short)
-    brake_distance: float | None = Field(None, gt=0)
-    # Rudin et al. 2022 drop the exploration terms once the task is half solved: their weight fades linearly to 0
-    # as the running success rate rises to this value, and never comes back (a falling rate on harder rows must not
-    # re-bias the policy). None keeps them constant.
-    exploration_fade_success: float | None = Field(0.5, gt=0, le=1)
-    # The regularizers (rewards.REGULARIZERS: motion-quality penalties) start at this fraction of their weight and
-    # reach it along the same fade: an untrained policy's flailing otherwise costs more than any progress earns.
-    penalty_start_scale: float = Field(1.0, ge=0, le=1)
-    # legged_gym's `only_positive_rewards`: clip each step's total at 0 before adding the termination term, so an
-    # untrained policy that flails (and flips) is not taught that ending the episode early is the best it can do.
-    only_positive: bool = False
-    # terms added after that clip (legged_gym adds the termination penalty there). A task penalty inside the clip
-    # vanishes whenever the clipped total is 0: `dont_wait` then costs a robot that stands short of the target
-    # nothing until the final second (a walk expert learnt to stop 0.8 m short).
-    unclipped: tuple[str, ...] = ("termination",)
+    """Table 2's reward terms (sim/rewards.py) and the shaping for small sample budgets, all off by default."""
+
+    weights: dict[str, float] = Field(default_factory=lambda: dict(PAPER_REWARDS), description="term -> weight; "
+                                      "Table 2's as each term's definition records them (sim/rewards.py, `@term`). "
+                                      "Overriding one keeps the rest; 0 switches a term off")
+    scale_by_dt: bool = Field(True, description="a weight is per second of simulated time (legged_gym's convention)")
+    tracking_window_s: float = Field(1.0, description="the last seconds of an episode that pay the position and "
+                                     "heading terms: Table 2's 1{t* < 1}")
+    track_position_slope: float = Field(0.5, gt=0, description="the 0.5 of Table 2's `track_position`, "
+                                        "1 - 0.5 |r - r*|: steeper, standing 0.3 m from the target earns less")
+    feet_force_threshold: float = Field(700.0, description="N: contact force above which `feet_force` charges a "
+                                        "foot (squared excess)")
+    dont_wait_speed: float = Field(0.2, description="m/s: below this base speed `dont_wait` counts the robot as "
+                                   "standing still")
+    dont_wait_at_target: bool = Field(True, description="Table 2 charges standing still everywhere, at the target "
+                                      "too, where `stand_at_target` asks the robot to stand; false exempts S_L = 1 "
+                                      "(Rudin et al. 2022's stall penalty applies only away from the target). A "
+                                      "climb-down expert continued with false stopped 0.9 m short")
+    target_speed: float = Field(0.8, gt=0, description="m/s of `velocity_to_target`: the course speed that sizes "
+                                "the goal time t*")
+    velocity_sigma: float = Field(0.5, gt=0, description="m/s, the kernel width of `velocity_to_target` "
+                                  "(legged_gym's sqrt(0.25))")
+    brake_distance: float | None = Field(None, gt=0, description="m: within it the reference speed of "
+                                         "`velocity_to_target` falls linearly towards 0; null: full speed up to the "
+                                         "success radius, where the experts braked early and stood 0.3 m short")
+    exploration_fade_success: float | None = Field(0.5, gt=0, le=1, description="the exploration terms' weight "
+                                                   "fades linearly to 0 as the running success rate rises to this, "
+                                                   "and never comes back (Rudin et al. 2022 drop them once the task "
+                                                   "is half solved; a falling rate on harder rows must not re-bias "
+                                                   "the policy); null keeps them constant")
+    penalty_start_scale: float = Field(1.0, ge=0, le=1, description="the regularizers (rewards.REGULARIZERS: "
+                                       "motion-quality penalties) start at this fraction of their weight and reach it "
+                                       "along the same fade: an untrained policy's flailing otherwise costs more "
+                                       "than any progress earns")
+    only_positive: bool = Field(False, description="legged_gym's `only_positive_rewards`: clip each step's total at "
+                                "0 before adding the `unclipped` terms, so an untrained policy that flails (and "
+                                "flips) is not taught that ending the episode early is the best it can do")
+    unclipped: tuple[str, ...] = Field(("termination",), description="terms added after the `only_positive` clip "
+                                       "(legged_gym adds the termination penalty there). A task penalty inside the "
+                                       "clip vanishes whenever the clipped total is 0: `dont_wait` then costs a robot "
+                                       "standing short of the target nothing until the final second (a walk expert "
+                                       "learnt to stop 0.8 m short)")
 
     @field_validator("unclipped")
     @classmethod
@@ -64,58 +77,64 @@ class RewardConfig(FrozenModel):
 
 
 class DomainRandomization(FrozenModel):
-    friction_range: tuple[float, float] = (0.5, 1.25)
-    added_mass_range: tuple[float, float] = (-3.0, 5.0)  # kg on the base
-    motor_strength_range: tuple[float, float] = (0.9, 1.1)  # scales PD gains, i.e. the torque
-    push_interval_s: float = 8.0
-    push_velocity: float = 0.5  # m/s, max xy velocity kick
-    joint_pos_reset_noise: float = 0.1  # rad, uniform around the default pose
-    camera_delay_range_s: tuple[float, float] = (0.0, 0.04)
-    enabled: bool = True
+    """Per-env physics drawn at reset (legged_gym's ranges), so a policy does not learn one simulator's exact robot."""
+
+    friction_range: tuple[float, float] = Field((0.5, 1.25), description="ground friction coefficient")
+    added_mass_range: tuple[float, float] = Field((-3.0, 5.0), description="kg added to the base (a payload)")
+    motor_strength_range: tuple[float, float] = Field((0.9, 1.1), description="factor on the PD gains, i.e. on the "
+                                                      "torque")
+    push_interval_s: float = Field(8.0, description="s between pushes")
+    push_velocity: float = Field(0.5, description="m/s: the largest xy velocity kick of a push")
+    joint_pos_reset_noise: float = Field(0.1, description="rad, uniform around the default pose at reset")
+    camera_delay_range_s: tuple[float, float] = Field((0.0, 0.04), description="s of depth-image latency, drawn per "
+                                                      "env (a real camera's frames arrive late)")
+    enabled: bool = Field(True, description="false: every env gets the nominal robot and no pushes")
 
 
 class ObsNoise(FrozenModel):
     """Uniform noise half-widths per proprio segment (legged_gym's scales), and elevation-map noise."""
 
-    base_lin_vel: float = 0.1
-    base_ang_vel: float = 0.2
-    projected_gravity: float = 0.05
-    joint_pos: float = 0.01
-    joint_vel: float = 1.5
-    elevation: float = 0.05
-    enabled: bool = True
+    base_lin_vel: float = Field(0.1, description="m/s")
+    base_ang_vel: float = Field(0.2, description="rad/s")
+    projected_gravity: float = Field(0.05, description="on the unit gravity vector in the base frame")
+    joint_pos: float = Field(0.01, description="rad")
+    joint_vel: float = Field(1.5, description="rad/s")
+    elevation: float = Field(0.05, description="m on each elevation-map height")
+    enabled: bool = Field(True, description="false: noise-free observations")
 
 
 class DepthNoiseConfig(FrozenModel):
     """The depth noise model (`sim.sensors.noise`): the five sim steps and the real-image path (exported with a
     student policy)."""
 
-    # 1) clip: depth beyond max_depth, below min_depth (too close for stereo) or missing reads max_depth
-    clip: bool = True
-    min_depth: float = Field(0.15, ge=0.0)
-    max_depth: float = Field(2.0, gt=0.0)
-    # 2) edge noise around depth discontinuities
-    edge_noise: bool = True
-    edge_threshold: float = Field(0.15, gt=0.0)  # m per pixel of Sobel gradient magnitude (Sobel / 8)
-    edge_width_px: int = Field(1, ge=0)  # edge mask dilated by this many pixels
-    edge_empty_prob: float = Field(0.35, ge=0.0, le=1.0)  # edge pixel -> empty
-    edge_shuffle_prob: float = Field(0.35, ge=0.0, le=1.0)  # edge pixel -> copy of a random neighbour
-    edge_shuffle_radius_px: int = Field(1, ge=1)
-    # 3) holes where slowly evolving Perlin noise exceeds a threshold (in sigmas, drawn per env/camera at reset)
-    holes: bool = True
-    hole_cell_px: float = Field(8.0, gt=0.0)  # Perlin lattice spacing: size of a hole blob
-    hole_speed: float = Field(0.03, ge=0.0)  # lattice time units per frame (15 Hz -> a new pattern every ~2 s)
-    hole_threshold_range: tuple[float, float] = (1.3, 3.0)  # 1.3 sigma ~ 10 % of pixels, 3 sigma ~ none
-    # 4) stereo blind spot: leftmost k columns empty, k drawn per env/camera at reset
-    blind_spot: bool = True
-    blind_spot_cols_range: tuple[int, int] = (1, 5)
-    # 5) Gaussian blur, the same kernel for sim and real images
-    blur: bool = True
-    blur_ksize: int = Field(3, ge=1)
-    blur_sigma: float = Field(1.0, gt=0.0)
-    # real-image path: downsample to image_hw plus the crop, then crop (top, bottom, left, right) pixels away
-    image_hw: tuple[int, int] = (32, 48)
-    real_crop_px: tuple[int, int, int, int] = (0, 0, 0, 0)
+    clip: bool = Field(True, description="step 1: depth beyond max_depth, below min_depth or missing reads "
+                       "max_depth")
+    min_depth: float = Field(0.15, ge=0.0, description="m: nearer is too close for stereo")
+    max_depth: float = Field(2.0, gt=0.0, description="m: the depth range the student sees")
+    edge_noise: bool = Field(True, description="step 2: noise around depth discontinuities, where stereo fails")
+    edge_threshold: float = Field(0.15, gt=0.0, description="m per pixel of Sobel gradient magnitude (Sobel / 8) "
+                                  "that makes an edge")
+    edge_width_px: int = Field(1, ge=0, description="the edge mask dilated by this many pixels")
+    edge_empty_prob: float = Field(0.35, ge=0.0, le=1.0, description="an edge pixel becomes empty")
+    edge_shuffle_prob: float = Field(0.35, ge=0.0, le=1.0, description="an edge pixel becomes a copy of a random "
+                                     "neighbour")
+    edge_shuffle_radius_px: int = Field(1, ge=1, description="how far that neighbour may be")
+    holes: bool = Field(True, description="step 3: holes where slowly evolving Perlin noise exceeds a threshold "
+                        "(in sigmas, drawn per env and camera at reset)")
+    hole_cell_px: float = Field(8.0, gt=0.0, description="Perlin lattice spacing: the size of a hole blob")
+    hole_speed: float = Field(0.03, ge=0.0, description="lattice time units per frame (at 15 Hz a new pattern "
+                              "every ~2 s)")
+    hole_threshold_range: tuple[float, float] = Field((1.3, 3.0), description="sigmas: 1.3 leaves ~10 % of pixels "
+                                                      "empty, 3 about none")
+    blind_spot: bool = Field(True, description="step 4: the stereo blind spot, the leftmost k columns empty")
+    blind_spot_cols_range: tuple[int, int] = Field((1, 5), description="k, drawn per env and camera at reset")
+    blur: bool = Field(True, description="step 5: Gaussian blur, the same kernel for sim and real images")
+    blur_ksize: int = Field(3, ge=1, description="kernel size in pixels (odd)")
+    blur_sigma: float = Field(1.0, gt=0.0, description="kernel sigma in pixels")
+    image_hw: tuple[int, int] = Field((32, 48), description="real-image path: the image is downsampled to this "
+                                      "(height, width) plus the crop")
+    real_crop_px: tuple[int, int, int, int] = Field((0, 0, 0, 0), description="real-image path: (top, bottom, left, "
+                                                    "right) pixels cropped away after downsampling")
 
     @model_validator(mode="after")
     def _check(self) -> "DepthNoiseConfig":
@@ -170,40 +189,67 @@ GRID_BOUND = "at most 100 (memory: a tile holds a few MB of height field, mesh a
 
 
 class EnvConfig(FrozenModel):
-    num_envs: int = Field(64, ge=1)
-    terrains: dict[str, float] = Field(default_factory=lambda: {"walk": 1.0})
+    """Everything the vectorised env (sim/env.py) simulates: world, robot, task, rewards, noise, physics backend."""
+
+    num_envs: int = Field(64, ge=1, description="robots simulated in parallel")
+    terrains: dict[str, float] = Field(default_factory=lambda: {"walk": 1.0}, description="terrain -> share of the "
+                                       "world's columns (terrains/catalogue.py names them)")
     num_rows: int = Field(5, ge=1, le=MAX_GRID, description="difficulty levels of the curriculum; " + GRID_BOUND)
     num_cols: int | None = Field(None, ge=1, le=MAX_GRID, description="columns of tiles (default: one per terrain); "
                                  + GRID_BOUND)
-    difficulty_range: Annotated[tuple[float, float], AfterValidator(_difficulty)] = (0.0, 1.0)
+    difficulty_range: Annotated[tuple[float, float], AfterValidator(_difficulty)] = Field(
+        (0.0, 1.0), description="the difficulty of the first and the last row")
     difficulty_ranges: Annotated[dict[str, tuple[float, float]], AfterValidator(_ranges)] = Field(
         default_factory=dict, description="a terrain's own (first row, last row) difficulty; others: difficulty_range. "
         "Names of terrains not in the world are ignored, so a pipeline's defaults can hold every terrain's")
     initial_max_row: int = Field(0, ge=0, description="robots start on rows [0, initial_max_row]")
-    curriculum: bool = True
-    obs_groups: Annotated[tuple[str, ...], AfterValidator(_known_groups)] = tuple(
-        dict.fromkeys(EXPERT_OBS + CRITIC_OBS + ("terrain_id",)))
-    decimation: int = 4
-    # ANYmal-D's joint PD (legged_gym's 80 / 2 by default). Stiffer gains keep an untrained, flailing policy on its
-    # feet far more often (150 / 4: 5x fewer falls under random actions), which matters at small sample budgets.
-    pd_stiffness: float = Field(80.0, gt=0)
-    pd_damping: float = Field(2.0, ge=0)
+    curriculum: bool = Field(True, description="promote a robot a row on success, demote it on failure; false: "
+                             "robots stay on rows drawn at reset")
+    obs_groups: Annotated[tuple[str, ...], AfterValidator(_known_groups)] = Field(
+        tuple(dict.fromkeys(EXPERT_OBS + CRITIC_OBS + ("terrain_id",))), description="observation groups computed "
+        "(sim/layout.py); a group nobody reads costs time, depth most")
+    decimation: int = Field(4, description="physics steps of 5 ms per policy step (4: 50 Hz control)")
+    robot: str = Field(ANYMAL_D, description="the named robot variant (sim/robots.yaml): ANYmal D with the env "
+                       "fields the variant fixes. Naming one sets those fields; unnamed, it is the variant the "
+                       "fields' values are. Every policy records it, and a stage refuses a policy of another")
+    pd_stiffness: float = Field(80.0, gt=0, description="joint PD stiffness, N m/rad (legged_gym's ANYmal D: 80). "
+                                "Stiffer gains keep an untrained, flailing policy on its feet far more often, which "
+                                "matters at small sample budgets (robot anymal_d_laptop)")
+    pd_damping: float = Field(2.0, ge=0, description="joint PD damping, N m s/rad (legged_gym's: 2)")
     leg_capsules: bool = Field(True, description="the thigh and shank capsules collide with the terrain; false: only "
-                               "the sphere feet and knees (and the base) do: ~1.14x faster physics, but the committed "
-                               "experts, trained with the capsules, succeed far less under it (docs/results.md)")
-    episode_margin_s: float = 1.0  # episode = goal time t* + margin, so the final-second reward can be earned
-    termination_tilt_deg: float = 135.0
-    joint_velocity_termination: bool = True
-    rewards: RewardConfig = Field(default_factory=RewardConfig)
-    randomization: DomainRandomization = Field(default_factory=DomainRandomization)
-    noise: ObsNoise = Field(default_factory=ObsNoise)
-    depth_noise: DepthNoiseConfig = Field(default_factory=DepthNoiseConfig)
-    depth_rate_hz: float = 15.0
-    # pitch (deg, positive looks down) of named depth cameras instead of the robot's mounts, e.g. {front_lower: 75}
-    camera_pitch_deg: dict[str, float] = Field(default_factory=dict)
+                               "the sphere feet and knees (and the base) do: ~1.14x faster physics, but experts "
+                               "trained with the capsules succeed far less without them (docs/design.md §5)")
+    episode_margin_s: float = Field(1.0, description="s: episode = goal time t* + margin, so the final-second reward "
+                                    "can be earned")
+    termination_tilt_deg: float = Field(135.0, description="deg of base tilt that ends an episode as a fall")
+    joint_velocity_termination: bool = Field(True, description="Table 2: exceeding a joint's velocity limit ends the "
+                                             "episode; false keeps it a penalty only")
+    rewards: RewardConfig = Field(default_factory=RewardConfig, description="reward terms and shaping")
+    randomization: DomainRandomization = Field(default_factory=DomainRandomization, description="per-env physics "
+                                               "drawn at reset")
+    noise: ObsNoise = Field(default_factory=ObsNoise, description="proprio and elevation-map noise")
+    depth_noise: DepthNoiseConfig = Field(default_factory=DepthNoiseConfig, description="the depth images' noise "
+                                          "model")
+    depth_rate_hz: float = Field(15.0, description="depth frames per second (a D435 streams at 15-90 Hz; the policy "
+                                 "holds the last frame between them)")
+    camera_pitch_deg: dict[str, float] = Field(default_factory=dict, description="deg (positive looks down) of "
+                                               "named depth cameras instead of the robot's mounts, e.g. "
+                                               "{front_lower: 75}: for a policy trained with another aim")
     nthread: int = Field(0, ge=0, description="MuJoCo batch threads; 0 = all cores")
-    # physics: batch (mujoco.batch on CPU threads) or warp (MuJoCo Warp, the `gpu` extra); device auto takes warp on
-    # a CUDA GPU when there is one (sim.backend.resolve_backend). Their floats differ, so both are in the content key.
-    backend: Literal["batch", "warp"] = "batch"
-    device: Literal["cpu", "cuda", "auto"] = "cpu"
-    seed: int = 0
+    backend: Literal["batch", "warp"] = Field("batch", description="physics: batch (mujoco.batch on CPU threads) or "
+                                              "warp (MuJoCo Warp, the `gpu` extra). Their floats differ, so both are "
+                                              "in the content key")
+    device: Literal["cpu", "cuda", "auto"] = Field("cpu", description="auto takes warp on a CUDA GPU when there is "
+                                                   "one (sim.backend.resolve_backend), else the backend on the CPU")
+    seed: int = Field(0, description="seeds the world, the curriculum, the noise and the randomization")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _variant(cls, data: Any) -> Any:
+        """A named variant's fixed fields filled in; the name always the variant the values are."""
+        if not isinstance(data, dict):
+            return data
+        data = dict(data)
+        if (name := data.pop(ROBOT_FIELD, None)) is not None:
+            data = with_variant(data, name)
+        return {**data, ROBOT_FIELD: variant_of(data)}

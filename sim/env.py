@@ -40,8 +40,10 @@ class ParkourEnv(VecEnv):
                                     nthread=cfg.nthread)
         self.dt = cfg.decimation * model.opt.timestep
         self.default_pose = self.robot.default_pose()
-        # what an action means physically: a policy trained on other gains or scale is refused (models_io)
-        self.actuation = {"pd_stiffness": self.robot.stiffness, "pd_damping": self.robot.damping,
+        # what an action means physically: a policy trained on another robot variant, gains or scale is refused
+        # (models_io); a given spec is its own robot
+        self.actuation = {"robot": cfg.robot if robot is None else self.robot.name,
+                          "pd_stiffness": self.robot.stiffness, "pd_damping": self.robot.damping,
                           "action_scale": self.robot.action_scale}
         self._randomize()
 

@@ -16,6 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from sim.layout import JOINT_NAMES
 
 LEGS = ("LF", "RF", "LH", "RH")
+ANYMAL_D = "anymal_d"  # the built-in robot's name: the base of the named variants (sim/variants.py)
 
 
 class CameraMount(BaseModel):
@@ -158,7 +159,7 @@ def anymal_d(stiffness: float = 80.0, damping: float = 2.0, effort_limit: float 
     Go1 example; ~1.1x faster physics on the walk world (experiments/throughput/physics_probe.py), not what the
     committed policies had."""
     return RobotSpec(
-        name="anymal_d",
+        name=ANYMAL_D,
         mjcf=_anymal_mjcf(leg_capsules),
         base_body="base",
         joint_names=JOINT_NAMES,

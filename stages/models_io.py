@@ -40,7 +40,7 @@ def describe_layout(layout: dict[str, list[int]]) -> dict[str, dict[str, Any]]:
 
 def policy_infos(kind: str, model_cfg: dict, obs_groups: list[str] | tuple[str, ...], obs: TensorDict,
                  terrains: list[str] | tuple[str, ...] = (), name: str = "",
-                 actuation: dict[str, float] | None = None) -> dict[str, Any]:
+                 actuation: dict[str, Any] | None = None) -> dict[str, Any]:
     """`infos` for `runner.save(path, infos=...)`: what a later stage needs to rebuild and check the policy."""
     if kind not in POLICY_KINDS:
         raise ValueError(f"policy kind must be one of {POLICY_KINDS}, got {kind!r}")
@@ -53,7 +53,7 @@ def policy_infos(kind: str, model_cfg: dict, obs_groups: list[str] | tuple[str, 
         "obs_layout": describe_layout(layout),
         "layout_hash": layout_hash(layout),
         "terrains": list(terrains),
-        "actuation": dict(actuation or {}),  # PD gains and action scale of the env it was trained in
+        "actuation": dict(actuation or {}),  # robot variant, PD gains and action scale of the env it trained in
     }}
 
 
@@ -67,13 +67,18 @@ def read_policy_infos(checkpoint: dict, source: str | Path, kind: str) -> dict[s
     return info
 
 
-def check_layout(info: dict[str, Any], obs: TensorDict, what: str, actuation: dict[str, float] | None = None
+def check_layout(info: dict[str, Any], obs: TensorDict, what: str, actuation: dict[str, Any] | None = None
                  ) -> None:
-    """Refuse a policy whose observation layout, or (given `actuation`) whose PD gains / action scale, differ from
-    the env's, naming both."""
-    theirs_act = info.get("actuation") or {}
-    if actuation and theirs_act and any(theirs_act.get(k) != v for k, v in actuation.items()):
-        raise ValueError(f"{what}: trained with actuation {theirs_act}, but the env has {dict(actuation)}; set the "
+    """Refuse a policy whose observation layout, or (given `actuation`) whose robot variant, PD gains or action
+    scale differ from the env's, naming both. A policy saved before policies recorded their variant is checked on its
+    gains and scale alone."""
+    theirs_act, ours = dict(info.get("actuation") or {}), dict(actuation or {})
+    theirs_robot, our_robot = theirs_act.pop("robot", None), ours.pop("robot", None)
+    if theirs_robot and our_robot and theirs_robot != our_robot:
+        raise ValueError(f"{what}: trained on robot {theirs_robot}, but this stage's env is robot {our_robot}; name "
+                         f"robot: {theirs_robot} in the pipeline (or env.robot in this stage)")
+    if ours and theirs_act and any(theirs_act.get(k) != v for k, v in ours.items()):
+        raise ValueError(f"{what}: trained with actuation {theirs_act}, but the env has {ours}; set the "
                          "same env.pd_stiffness / env.pd_damping in this stage")
     env = obs_layout(obs, info["obs_groups"])
     if layout_hash(env) != info["layout_hash"]:

@@ -10,6 +10,7 @@ from pydantic import Field, PrivateAttr, ValidationError, create_model, field_va
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from sim.config import EnvConfig, FrozenModel
+from sim.variants import ROBOT_FIELD, VariantError, with_variant
 
 # EnvConfig fields a stage sets itself, not its `env:` block: name -> why
 STAGE_OWNED = dict.fromkeys(("terrains", "num_envs", "obs_groups", "seed"),
@@ -62,7 +63,8 @@ class _Overrides(FrozenModel):
     """A partial EnvConfig: EnvConfig's fields (less the stage's own), each with EnvConfig's type, checks and
     default, validated when the pipeline loads. It records what the pipeline set, as written: that is what it
     serializes to, so a stage's config (and its content key) holds the env settings the pipeline gave, not EnvConfig's
-    defaults, and an integer written as 150 stays 150."""
+    defaults, and an integer written as 150 stays 150. A named robot variant (`robot:`) records the fields it fixes,
+    not its name (sim/variants.py)."""
 
     OWNED: ClassVar[dict[str, str]] = {}
     _given: dict[str, Any] = PrivateAttr(default_factory=dict)
@@ -72,12 +74,21 @@ class _Overrides(FrozenModel):
     def _keep_given(cls, data: Any, handler: Any) -> "_Overrides":
         if not isinstance(data, dict):
             return handler(data)
-        owned = [InitErrorDetails(type=PydanticCustomError("stage_owned", reason), loc=(name,), input=data[name])
-                 for name, reason in cls.OWNED.items() if name in data]
+        given = {k: v for k, v in data.items() if k != ROBOT_FIELD}
+        if ROBOT_FIELD in data:  # the variant's fields, as if written out: its name leaves content keys as they were
+            try:
+                given = with_variant(given, data[ROBOT_FIELD])
+            except VariantError as e:
+                raise ValidationError.from_exception_data(cls.__name__, [InitErrorDetails(
+                    type=PydanticCustomError("robot_variant", str(e)), loc=(e.field,),
+                    input=data.get(e.field, data[ROBOT_FIELD]))]) from None
+        # a field the variant fixes counts too: a robot variant sets the robot, not what a stage decides
+        owned = [InitErrorDetails(type=PydanticCustomError("stage_owned", reason), loc=(name,), input=given[name])
+                 for name, reason in cls.OWNED.items() if name in given]
         if owned:  # one error per field, at the field: `pipeline plan` names env.<field> and its line
             raise ValidationError.from_exception_data(cls.__name__, owned)
-        model = handler(data)
-        model._given = copy.deepcopy(data)
+        model = handler({**given, **({ROBOT_FIELD: data[ROBOT_FIELD]} if ROBOT_FIELD in data else {})})
+        model._given = copy.deepcopy(given)
         return model
 
     @model_serializer(mode="plain")
@@ -106,6 +117,13 @@ def env_overrides(name: str, owned: dict[str, str], doc: str, module: str = __na
 EnvOverrides = env_overrides("EnvOverrides", STAGE_OWNED, "The `env:` of a simulating stage: any EnvConfig field but "
                              "those the stage sets itself (terrains, num_envs, obs_groups, seed), each defaulting to "
                              "EnvConfig's.")
+
+
+def takes_env(config_cls: type) -> bool:
+    """Whether a stage config has an `env:` of EnvConfig fields: a simulating stage's, which a pipeline's `robot:`
+    reaches."""
+    field = getattr(config_cls, "model_fields", {}).get("env")
+    return field is not None and isinstance(field.annotation, type) and issubclass(field.annotation, _Overrides)
 
 
 def env_config(env: _Overrides, **stage: Any) -> EnvConfig:

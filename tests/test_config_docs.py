@@ -72,3 +72,11 @@ def test_a_kind_a_test_or_plugin_registers_is_not_in_the_reference(monkeypatch):
     before = render()
     monkeypatch.setitem(STAGE_KINDS, "t_docs", ("test_config_docs:Nothing", "stages.base:StageConfig"))
     assert "t_docs" not in product_kinds() and render() == before
+
+
+def test_every_env_field_says_what_it_is_for():
+    """EnvConfig and the settings it holds describe each field (docs/config.md's env tables have no empty cell)."""
+    from sim.config import EnvConfig
+
+    for model in [EnvConfig, *_nested([EnvConfig])]:
+        assert not [n for n, f in model.model_fields.items() if not f.description], model.__name__

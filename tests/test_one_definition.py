@@ -154,6 +154,6 @@ def test_the_env_settings_are_defined_once():
     assert _defining(r"^(class EnvOverrides\b|EnvOverrides = )") == ["stages/settings.py"]
     assert _defining(r"^def _(difficulty|ranges|known_groups)\b") == ["sim/config.py"]  # the env checks, once
     # the physics backend's default is EnvConfig's, read by whoever needs it
-    assert _defining(r"^\s+backend: .*= [\"']batch[\"']") == ["sim/config.py"]
+    assert _defining(r"^\s+backend: .*= (Field\()?[\"']batch[\"']") == ["sim/config.py"]
     assert _defining(r"[\"']backend[\"'],\s*[\"']batch[\"']|[\"']backend[\"']:\s*[\"']batch[\"']") == []
     assert EnvOverrides().backend == "batch" and EnvOverrides().device == "cpu"

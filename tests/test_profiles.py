@@ -86,7 +86,7 @@ def test_a_bad_value_in_a_profile_names_the_profiles_file_and_line(tmp_path):
 @pytest.mark.parametrize("case, message", [
     ("missing", "include: no profile file 'profiles/nope.yaml'"),
     ("cycle", "include cycle"),
-    ("stages", "a profile holds `defaults:` (and `include:`) only"),
+    ("stages", "a profile holds `defaults:`, `robot:` (and `include:`) only"),
     ("type", "include: a profile file or a list of them"),
 ])
 def test_bad_includes_are_one_line_errors(tmp_path, case, message):
@@ -107,11 +107,19 @@ def test_bad_includes_are_one_line_errors(tmp_path, case, message):
 
 
 def test_the_demo_takes_the_committed_experts_robot_from_the_laptop_profile():
+    """The profile names the robot variant once; every stage of the demo that simulates gets the fields it fixes."""
+    from sim.variants import robot_variants
+    from stages.settings import env_config, takes_env
+
+    assert yaml.safe_load(LAPTOP) == {"robot": "anymal_d_laptop"}
+    fixes = robot_variants()["anymal_d_laptop"].fixes
     p = load_pipeline(ROOT / "pipelines" / "demo.yaml")
-    for sid in ("distill", "finetune", "evaluate"):
+    simulating = [s for s in p.order if takes_env(type(p.stages[s].config))]
+    assert {"distill", "finetune", "evaluate"} <= set(simulating)
+    for sid in simulating:
         env = p.stages[sid].config.env
-        assert {k: getattr(env, k) for k in ("pd_stiffness", "pd_damping", "joint_velocity_termination",
-                                             "termination_tilt_deg")} == yaml.safe_load(LAPTOP)["defaults"][sid]["env"], sid
+        assert {k: env.given()[k] for k in fixes} == fixes, sid
+        assert env_config(env).robot == "anymal_d_laptop", sid
     assert p.stages["finetune"].config.env.initial_max_row == 2  # the demo's own settings stay on top
     assert p.stages["finetune"].config.env.num_rows == 5
 

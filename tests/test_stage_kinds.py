@@ -130,15 +130,18 @@ def test_a_kind_without_declared_artifact_kinds_takes_any(kinds):
 
 
 def _simulating_kinds() -> set[str]:
-    return {k for k in STAGE_KINDS if STAGE_KINDS[k][1].startswith("stages.") and "env" in config_class(k).model_fields}
+    from stages.settings import takes_env
+
+    return {k for k in STAGE_KINDS if STAGE_KINDS[k][1].startswith("stages.") and takes_env(config_class(k))}
 
 
 def test_a_profile_that_sets_the_physics_sets_it_for_every_simulating_kind():
     """The robot and its physics (gains, terminations, backend, ...) are the same for every kind that simulates: a
-    policy is trained, distilled and evaluated on one. Rewards are a training recipe, set per kind."""
+    policy is trained, distilled and evaluated on one (a profile's `robot:` reaches all of them). Rewards are a
+    training recipe, set per kind."""
     assert _simulating_kinds() >= {"expert", "distill", "finetune", "evaluate", "hierarchical", "vae"}
     for path in sorted((ROOT / "pipelines" / "profiles").glob("*.yaml")):
-        defaults = yaml.safe_load(path.read_text())["defaults"]
+        defaults = yaml.safe_load(path.read_text()).get("defaults") or {}
         envs = {kind: {k: v for k, v in d["env"].items() if k != "rewards"} for kind, d in defaults.items()
                 if d.get("env")}
         physics = {k: v for env in envs.values() for k, v in env.items()}
@@ -150,7 +153,9 @@ def test_a_stage_schema_shows_the_env_fields():
     for kind in _simulating_kinds():
         schema = config_class(kind).model_json_schema()
         env = schema["$defs"][schema["properties"]["env"]["$ref"].rsplit("/", 1)[1]]["properties"]
-        assert env["backend"] == {"default": "batch", "enum": ["batch", "warp"], "title": "Backend", "type": "string"}
+        assert {k: v for k, v in env["backend"].items() if k != "description"} == {
+            "default": "batch", "enum": ["batch", "warp"], "title": "Backend", "type": "string"}
+        assert all(field.get("description") for field in env.values()), kind  # each env field says what it is for
         assert env["pd_stiffness"]["exclusiveMinimum"] == 0 and "leg_capsules" in env and "depth_noise" in env, kind
         assert not {"num_envs", "terrains", "obs_groups", "seed"} & set(env), kind
     evaluate = config_class("evaluate").model_json_schema()
