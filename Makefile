@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-slow install bench clean results gpu-pack gpu-check gpu-restore gpu-emulate gpu-eval
+.PHONY: demo test test-slow install bench clean results keys-check gpu-pack gpu-check gpu-restore gpu-emulate gpu-eval
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PY) -m venv $(VENV) || python3 -m venv $(VENV)
@@ -24,6 +24,12 @@ demo: $(STAMP)
 # protocol) into docs/results.md (~15-30 min each on 2 cores)
 results: $(STAMP)
 	$(BIN)/parkour results --spec checkpoints/matrix.yaml --into docs/results.md
+
+# every stage's content key here against BASE's (scripts/stage_keys.py): a refactor that keeps caches and lineage
+# prints IDENTICAL
+keys-check: $(STAMP)
+	@test -n "$(BASE)" || { echo "usage: make keys-check BASE=<commit>" >&2; exit 2; }
+	$(BIN)/python scripts/stage_keys.py --base $(BASE)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
