@@ -153,6 +153,8 @@ STAGE_KINDS: dict[str, tuple[str, str]] = {
     "vae": ("stages.vae.stage:VAEStage", "stages.vae.config:VAEConfig"),
     "record": ("stages.record.stage:RecordStage", "stages.record.config:RecordConfig"),
 }
+# the kinds this package ships; register_stage_kind adds plugins' and tests' beside them
+BUILT_IN_KINDS = frozenset(STAGE_KINDS)
 
 
 def _path(obj: type) -> str:

@@ -113,9 +113,9 @@ def test_pipeline_defaults_merge_in_one_place():
 
 def test_a_stage_kinds_tables_are_declared_on_the_kinds():
     from registry.contract import ARTIFACT_KINDS, POLICY_ARTIFACT_KINDS, STUDENT_KINDS
-    from stages.base import STAGE_KINDS, config_class, declared_inputs
+    from stages.base import BUILT_IN_KINDS, config_class, declared_inputs
 
-    built_in = [k for k in STAGE_KINDS if STAGE_KINDS[k][1].startswith("stages.")]
+    built_in = sorted(BUILT_IN_KINDS)
     outputs = {k: config_class(k).OUTPUT for k in built_in if config_class(k).OUTPUT}
     accepts = {(k, name): spec.accepts for k in built_in for name, spec in declared_inputs(config_class(k)).items()}
     assert outputs == {"expert": "expert", "distill": "foundation", "finetune": "finetuned", "evaluate": "evaluation",
@@ -129,14 +129,14 @@ def test_a_stage_kinds_tables_are_declared_on_the_kinds():
     assert _defining(r"^(STAGE_OUTPUTS|INPUT_KINDS)\s*=") == []  # no table beside the declarations
     assert _defining(r"^STUDENT_KINDS\s*=") == ["registry/contract.py"]
     # registry/ stores artifact kinds and names no stage kind (the orchestrator passes the kinds' tables down)
-    stage_only = sorted(set(STAGE_KINDS) - set(ARTIFACT_KINDS))
+    stage_only = sorted(set(BUILT_IN_KINDS) - set(ARTIFACT_KINDS))
     named = _defining(r"[\"'](" + "|".join(stage_only) + r")[\"']")
     assert [f for f in named if f.startswith("registry/")] == []
 
 
 def test_the_env_settings_are_defined_once():
     from sim.config import EnvConfig
-    from stages.base import STAGE_KINDS, config_class
+    from stages.base import BUILT_IN_KINDS, config_class
     from stages.settings import STAGE_OWNED, EnvOverrides, _Overrides
 
     # one partial EnvConfig, made from EnvConfig's fields: same names (less the stage's own), types and defaults
@@ -145,8 +145,7 @@ def test_the_env_settings_are_defined_once():
         assert f.annotation == EnvConfig.model_fields[name].annotation, name
         assert f.get_default(call_default_factory=True) == EnvConfig.model_fields[name].get_default(
             call_default_factory=True), name
-    simulating = [k for k in STAGE_KINDS if STAGE_KINDS[k][1].startswith("stages.")
-                  and "env" in config_class(k).model_fields]
+    simulating = [k for k in sorted(BUILT_IN_KINDS) if "env" in config_class(k).model_fields]
     assert len(simulating) >= 6
     for kind in simulating:
         assert issubclass(config_class(kind).model_fields["env"].annotation, _Overrides), kind

@@ -14,7 +14,7 @@ import yaml
 
 from orchestrator.errors import PipelineError
 from orchestrator.loader import parse_pipeline
-from stages.base import (STAGE_KINDS, StageConfig, config_class, declared_inputs, input_kind_error,
+from stages.base import (BUILT_IN_KINDS, STAGE_KINDS, StageConfig, config_class, declared_inputs, input_kind_error,
                          register_stage_kind)
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -39,7 +39,7 @@ def _imports(path: Path) -> list[tuple[int, str]]:
 
 
 def test_no_kind_imports_another_kind_and_nothing_else_in_stages_imports_a_kind():
-    kinds = {_kind_package(k) for k in STAGE_KINDS if STAGE_KINDS[k][1].startswith("stages.")}
+    kinds = {_kind_package(k) for k in BUILT_IN_KINDS}
     assert {"stages.expert", "stages.distill", "stages.evaluate", "stages.vae", "stages.imported"} <= kinds
     found = []
     for path in sorted((ROOT / "stages").rglob("*.py")):
@@ -61,7 +61,7 @@ def test_the_checker_sees_a_kind_importing_a_kind(tmp_path):
 
 def test_every_built_in_kind_declares_its_output_and_what_each_input_accepts():
     for kind in STAGE_KINDS:
-        if not STAGE_KINDS[kind][1].startswith("stages."):
+        if kind not in BUILT_IN_KINDS:
             continue  # a test's or a plugin's kind
         cls = config_class(kind)
         inputs = declared_inputs(cls)
@@ -132,7 +132,7 @@ def test_a_kind_without_declared_artifact_kinds_takes_any(kinds):
 def _simulating_kinds() -> set[str]:
     from stages.settings import takes_env
 
-    return {k for k in STAGE_KINDS if STAGE_KINDS[k][1].startswith("stages.") and takes_env(config_class(k))}
+    return {k for k in BUILT_IN_KINDS if takes_env(config_class(k))}
 
 
 def test_a_profile_that_sets_the_physics_sets_it_for_every_simulating_kind():
