@@ -25,8 +25,8 @@ rows = []
 with torch.inference_mode():
     while not ended.all():
         # the last state before the step that ends an episode (the env resets ended envs inside step)
-        prev, target, heading_star = env._state, env.target_pos.copy(), env.target_heading.copy()
-        steps = env.episode_length_buf.numpy() + 1
+        prev, target, heading_star = env._state.numpy(), env.target_pos.cpu().numpy(), env.target_heading.cpu().numpy()
+        steps = env.episode_length_buf.cpu().numpy() + 1
         obs, _, dones, extras = env.step(policy(obs))
         end = extras["episode_end"]
         for i, won in zip(end["ids"], end["success"]):

@@ -2,17 +2,20 @@
 `mujoco.batch.Batch` on CPU threads; `sim.backend_warp.WarpBackend` with MuJoCo Warp (CPU or CUDA).
 
 The env only calls `set_targets`, `step`, `reset`, `apply_push`, `randomize` and reads `state()` and `nan_resets`;
-`make_backend` picks one from the env config. Nothing else of MuJoCo leaks into the env.
+`make_backend` picks one from the env config. Nothing else of MuJoCo leaks into the env. `state()` and `nan_resets`
+are torch tensors on the backend's device: the batch backend's arrays come to torch without a copy (`from_numpy`).
 """
 
 from __future__ import annotations
 
 import os
 import sys
+import warnings
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+import torch
 from mujoco.batch import Batch, SimulationError
 
 from sim.math import quat_to_mat, to_body
@@ -22,22 +25,27 @@ from sim.robot import RobotSpec
 
 @dataclass
 class State:
-    """One policy-step snapshot; world-frame unless the name says `_b` (base frame)."""
+    """One policy-step snapshot (tensors on the backend's device); world-frame unless the name says `_b` (base
+    frame)."""
 
-    base_pos: np.ndarray
-    base_quat: np.ndarray
-    rot: np.ndarray
-    lin_vel_b: np.ndarray
-    ang_vel_b: np.ndarray
-    lin_vel_w: np.ndarray
-    gravity_b: np.ndarray
-    joint_pos: np.ndarray
-    joint_vel: np.ndarray
-    torque: np.ndarray  # applied (clipped at the effort limit)
-    torque_desired: np.ndarray  # PD output before clipping, for the torque-limit term
-    foot_force: np.ndarray  # (N, feet) contact force norm
-    foot_vel: np.ndarray  # (N, feet, 3)
-    collision: np.ndarray  # (N,) any knee/shank contact
+    base_pos: torch.Tensor
+    base_quat: torch.Tensor
+    rot: torch.Tensor
+    lin_vel_b: torch.Tensor
+    ang_vel_b: torch.Tensor
+    lin_vel_w: torch.Tensor
+    gravity_b: torch.Tensor
+    joint_pos: torch.Tensor
+    joint_vel: torch.Tensor
+    torque: torch.Tensor  # applied (clipped at the effort limit)
+    torque_desired: torch.Tensor  # PD output before clipping, for the torque-limit term
+    foot_force: torch.Tensor  # (N, feet) contact force norm
+    foot_vel: torch.Tensor  # (N, feet, 3)
+    collision: torch.Tensor  # (N,) any knee/shank contact
+
+    def numpy(self) -> State:
+        """The same snapshot as host numpy arrays (for tools that compare or draw it)."""
+        return State(**{k: v.detach().cpu().numpy() for k, v in vars(self).items()})
 
 
 class BackendError(RuntimeError):
@@ -77,31 +85,42 @@ def make_backend(backend: str, device: str, model: mujoco.MjModel, index: ModelI
     return BatchBackend(model, index, robot, num_envs, nthread=nthread)
 
 
-def batched_state(q: np.ndarray, v: np.ndarray, ctrl: np.ndarray, sd: np.ndarray, actuator_force: np.ndarray,
-                  idx: ModelIndex, kp: np.ndarray, kd: np.ndarray) -> State:
-    """A State (fresh arrays) from (N, ...) qpos, qvel, ctrl, sensordata and actuator forces of any backend."""
-    quat = q[:, 3:7].copy()
+def batched_state(q: torch.Tensor, v: torch.Tensor, ctrl: torch.Tensor, sd: torch.Tensor,
+                  actuator_force: torch.Tensor, idx: ModelIndex, kp: torch.Tensor, kd: torch.Tensor) -> State:
+    """A State (fresh tensors, on q's device) from (N, ...) qpos, qvel, ctrl, sensordata and actuator forces of any
+    backend."""
+    quat = q[:, 3:7].clone()
     rot = quat_to_mat(quat)
-    lin_w = v[:, 0:3].copy()
+    lin_w = v[:, 0:3].clone()
     jp, jv = q[:, idx.joint_qpos], v[:, idx.joint_qvel]
     tau_des = kp * (ctrl - jp) - kd * jv
     forces = sd[:, idx.foot_force[:, 1:]]  # (N, feet, 3)
     return State(
-        base_pos=q[:, 0:3].copy(),
+        base_pos=q[:, 0:3].clone(),
         base_quat=quat,
         rot=rot,
         lin_vel_b=to_body(rot, lin_w),
-        ang_vel_b=v[:, 3:6].copy(),  # a free joint's angular velocity is already in the body frame
+        ang_vel_b=v[:, 3:6].clone(),  # a free joint's angular velocity is already in the body frame
         lin_vel_w=lin_w,
-        gravity_b=to_body(rot, np.broadcast_to(np.array([0.0, 0.0, -1.0]), lin_w.shape)),
+        gravity_b=-rot[:, 2, :],  # R^T (0, 0, -1)
         joint_pos=jp,
         joint_vel=jv,
-        torque=actuator_force.copy(),
+        torque=actuator_force.clone(),
         torque_desired=tau_des,
-        foot_force=np.linalg.norm(forces, axis=-1),
+        foot_force=torch.linalg.vector_norm(forces, dim=-1),
         foot_vel=sd[:, idx.foot_vel],
         collision=(sd[:, idx.collision_touch] > 0).any(1),
     )
+
+
+def _view(a: np.ndarray) -> torch.Tensor:
+    """A tensor over a bound array's memory. Output fields are read-only: the tensor is only read (torch warns that it
+    could write)."""
+    if a.flags.writeable:
+        return torch.from_numpy(a)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        return torch.from_numpy(a)
 
 
 class BatchBackend:
@@ -111,6 +130,7 @@ class BatchBackend:
                  nthread: int = 0):
         self.model, self.index, self.robot = model, index, robot
         self.num_envs = num_envs
+        self._tindex = index.on("cpu")
         self.batch = Batch(model, nsim=num_envs, nthread=nthread or os.cpu_count() or 1)
         # Bind every field before the first step: output fields are only copied back once registered.
         b = self.batch
@@ -121,7 +141,7 @@ class BatchBackend:
         self._kp = np.full((num_envs, 1), robot.stiffness)
         self._kd = np.full((num_envs, 1), robot.damping)
         self._expected_time = np.zeros(num_envs)
-        self.nan_resets = np.zeros(num_envs, dtype=bool)
+        self.nan_resets = torch.zeros(num_envs, dtype=torch.bool)
 
     # --- randomisation (per env, drawn once by the env) ---
     def randomize(self, friction: np.ndarray, added_mass: np.ndarray, motor_strength: np.ndarray) -> None:
@@ -139,8 +159,8 @@ class BatchBackend:
         self.batch.set_const()
 
     # --- control ---
-    def set_targets(self, joint_targets: np.ndarray) -> None:
-        self._ctrl[:] = joint_targets
+    def set_targets(self, joint_targets: np.ndarray | torch.Tensor) -> None:
+        self._ctrl[:] = np.asarray(joint_targets)  # a CPU tensor's memory, read in place
 
     def step(self, nstep: int) -> None:
         bad = ~(np.isfinite(self._qpos).all(1) & np.isfinite(self._qvel).all(1))
@@ -152,7 +172,7 @@ class BatchBackend:
         # MuJoCo resets a diverged simulation to qpos0 by itself (mj_checkAcc); its clock going back reveals it.
         bad |= self._time < self._expected_time - 0.5 * self.model.opt.timestep
         bad |= ~(np.isfinite(self._qpos).all(1) & np.isfinite(self._qvel).all(1))
-        self.nan_resets = bad
+        self.nan_resets = torch.from_numpy(bad)
 
     def bare_step(self, nstep: int) -> None:
         """Physics only, as `bench env` times it."""
@@ -180,5 +200,6 @@ class BatchBackend:
         return self._qpos[i].copy()
 
     def state(self) -> State:
-        return batched_state(self._qpos, self._qvel, self._ctrl, self._sensordata, self._actuator_force, self.index,
-                             self._kp, self._kd)
+        t = _view  # views of the bound arrays: batched_state copies what it keeps
+        return batched_state(t(self._qpos), t(self._qvel), t(self._ctrl), t(self._sensordata),
+                             t(self._actuator_force), self._tindex, t(self._kp), t(self._kd))

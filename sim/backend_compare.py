@@ -79,7 +79,7 @@ def _step_both(backends: dict, targets: list[np.ndarray], decimation: int):
         for name, b in backends.items():
             b.set_targets(tgt)
             b.step(decimation)
-            states[name] = b.state()
+            states[name] = b.state().numpy()
         a, w = states["batch"], states["warp"]
         base_err.append(float(np.abs(a.base_pos - w.base_pos).max()))
         joint_err.append(float(np.abs(a.joint_pos - w.joint_pos).max()))

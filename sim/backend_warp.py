@@ -2,14 +2,15 @@
 CPU device or a CUDA GPU.
 
 Live state is read through zero-copy views of the Warp arrays: numpy on the CPU device, torch tensors
-(`wp.to_torch`) on CUDA. `state()` hands the env numpy arrays as `BatchBackend` does (on CUDA that is one host copy
-per policy step, until the env's terms run in torch). Per-env randomisation writes per-world model fields
+(`wp.to_torch`) on CUDA. `state()` hands the env torch tensors on the backend's device as `BatchBackend` does (float64
+on the CPU, as MuJoCo's; Warp's float32 on CUDA), so a CUDA step leaves its state on the GPU. Per-env randomisation writes per-world model fields
 (`put_model(batch_sizes=…)`) and `set_const` refreshes what depends on them, as `Batch.set_const` does.
 """
 
 from __future__ import annotations
 
 import numpy as np
+import torch
 
 from sim.backend import BackendError, State, batched_state
 from sim.model import ModelIndex
@@ -78,7 +79,10 @@ class WarpBackend:
         self.default_pose = robot.default_pose()
         self._kp = np.full((num_envs, 1), robot.stiffness)
         self._kd = np.full((num_envs, 1), robot.damping)
-        self.nan_resets = np.zeros(num_envs, dtype=bool)
+        self.dtype = torch.float64 if device == "cpu" else torch.float32
+        self._tindex = index.on(device)
+        self._gains = self._on_device(self._kp, self._kd)
+        self.nan_resets = torch.zeros(num_envs, dtype=torch.bool, device=device)
         self._graphs: dict[int, object] = {}
 
     # --- device arrays ---
@@ -87,16 +91,23 @@ class WarpBackend:
         return arr.numpy() if self.device == "cpu" else self._wp.to_torch(arr)
 
     def _put(self, x, like):
-        """Host values as something that can be written into the view `like`."""
+        """Host values or tensors as something that can be written into the view `like`."""
         if self.device == "cpu":
             return np.asarray(x)
-        import torch
-
+        if isinstance(x, torch.Tensor):
+            return x.to(like.device, like.dtype if x.is_floating_point() else None)
         x = np.ascontiguousarray(x)  # broadcast (zero-stride) arrays become real ones before the copy to the GPU
         return torch.as_tensor(x, device=like.device, dtype=like.dtype if x.dtype.kind == "f" else None)
 
     def _host(self, x) -> np.ndarray:
         return x if self.device == "cpu" else x.cpu().numpy()
+
+    def _on_device(self, *arrays: np.ndarray) -> tuple[torch.Tensor, ...]:
+        return tuple(torch.as_tensor(a, dtype=self.dtype, device=self.device) for a in arrays)
+
+    def _tensor(self, x) -> torch.Tensor:
+        """A view as a tensor on the device, in the state's dtype (a copy only where the dtype differs)."""
+        return (torch.from_numpy(x) if self.device == "cpu" else x).to(self.dtype)
 
     # --- randomisation (per env, drawn once by the env) ---
     def randomize(self, friction: np.ndarray, added_mass: np.ndarray, motor_strength: np.ndarray) -> None:
@@ -107,6 +118,7 @@ class WarpBackend:
         base = self.index.base_body
         self._kp = (self.robot.stiffness * motor_strength)[:, None]
         self._kd = (self.robot.damping * motor_strength)[:, None]
+        self._gains = self._on_device(self._kp, self._kd)
         fr[:, self._put(robot_geoms, fr), 0] = self._put(np.repeat(friction[:, None], len(robot_geoms), 1), fr)
         mass[:, base] = self._put(model.body_mass[base] + added_mass, mass)
         gain[:, :, 0] = self._put(np.broadcast_to(self._kp, (self.num_envs, model.nu)), gain)
@@ -151,17 +163,18 @@ class WarpBackend:
     def step(self, nstep: int) -> None:
         self._advance(nstep)
         self._check_overflow()
-        q, v = self._host(self._qpos), self._host(self._qvel)
+        q, v = self._tensor(self._qpos), self._tensor(self._qvel)
         # a diverged world keeps its NaNs until the env resets it; the other worlds are unaffected
-        self.nan_resets = ~(np.isfinite(q).all(1) & np.isfinite(v).all(1))
+        self.nan_resets = ~(torch.isfinite(q).all(1) & torch.isfinite(v).all(1))
 
     def bare_step(self, nstep: int) -> None:
         """Physics only, as `bench env` times it."""
         self._advance(nstep)
 
     def _check_overflow(self) -> None:
-        flags = self._host(self._overflow) & self._buffer_flags
-        if flags.any():
+        flags = self._overflow & self._buffer_flags
+        if bool(flags.any()):  # one flag crosses to the host per step, the per-world array only on overflow
+            flags = self._host(flags)
             worlds = np.flatnonzero(flags)
             names = [f.name for f in self._mjw.OverflowType if f.value and f.value & int(np.bitwise_or.reduce(flags))
                      and f.name != "ALL"]
@@ -198,6 +211,6 @@ class WarpBackend:
         return np.array(self._host(self._qpos)[i], dtype=np.float64)
 
     def state(self) -> State:
-        f64 = lambda x: np.asarray(self._host(x), dtype=np.float64)  # noqa: E731
-        return batched_state(f64(self._qpos), f64(self._qvel), f64(self._ctrl), f64(self._sensordata),
-                             f64(self._actuator_force), self.index, self._kp, self._kd)
+        t = self._tensor
+        return batched_state(t(self._qpos), t(self._qvel), t(self._ctrl), t(self._sensordata),
+                             t(self._actuator_force), self._tindex, *self._gains)

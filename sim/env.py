@@ -2,6 +2,11 @@
 
 One step: actions -> joint targets (scale * a + default) -> PD actuators for `decimation` substeps of 5 ms ->
 terminations, Table-2 rewards, success S_L at episode end, curriculum, resets -> observation groups.
+
+Everything per step runs in torch on the physics' device (float64 on the CPU, as MuJoCo's; float32 on CUDA): the
+backend's state arrives as tensors there, and only what moves the curriculum and the logs (the ended episodes' ids
+and outcomes, the term means in one read) comes to the host. A reset draws its tasks and poses on the host, from the
+env's one numpy generator, so a seed gives the same episodes on every device.
 """
 
 from __future__ import annotations
@@ -21,11 +26,16 @@ from sim.robot import RobotSpec, anymal_d
 from sim.task import Curriculum, allocate_columns, success
 
 
+# The env updates its buffers in place; made under a caller's inference_mode they would be inference tensors, which
+# refuse in-place updates outside it (an evaluation steps in inference mode and resets outside).
+_normal_tensors = torch.inference_mode(False)
+
+
 class ParkourEnv(VecEnv):
-    def __init__(self, cfg: EnvConfig, robot: RobotSpec | None = None, device: str = "cpu"):
+    def __init__(self, cfg: EnvConfig, robot: RobotSpec | None = None):
         from sim.world import World, WorldConfig
 
-        self.cfg, self.device = cfg, device
+        self.cfg = cfg
         if robot is not None and not cfg.leg_capsules:
             raise ValueError("env.leg_capsules: false selects anymal_d's collision model; a given robot brings its own")
         self.robot = robot or anymal_d(cfg.pd_stiffness, cfg.pd_damping, leg_capsules=cfg.leg_capsules)
@@ -36,6 +46,7 @@ class ParkourEnv(VecEnv):
         model, index = build_model(self.robot, self.world.add_to)
         self.num_envs, self.num_actions = cfg.num_envs, len(self.robot.joint_names)
         self.backend_name, self.sim_device = resolve_backend(cfg.backend, cfg.device)
+        self.device = self.sim_device  # rsl_rl's VecEnv.device: where the env takes actions and returns its tensors
         self.backend = make_backend(self.backend_name, self.sim_device, model, index, self.robot, cfg.num_envs,
                                     nthread=cfg.nthread)
         self.dt = cfg.decimation * model.opt.timestep
@@ -53,20 +64,14 @@ class ParkourEnv(VecEnv):
         self.course_plan = None  # ids -> (rows, cols, lanes) of their next episodes; None: curriculum + random pair
 
         self._make_sensors()
-        n = self.num_envs
-        self.targets = np.tile(self.default_pose, (n, 1))
-        self.prev_targets = self.targets.copy()
-        self.last_action = np.zeros((n, self.num_actions), dtype=np.float32)
-        self.target_pos, self.target_heading = np.zeros((n, 3)), np.zeros(n)
-        self.time_limit = np.ones(n, dtype=np.int64)
-        self.episode_length_buf = torch.zeros(n, dtype=torch.long)
+        self._make_buffers()
         self.push_steps = max(1, int(round(cfg.randomization.push_interval_s / self.dt)))
         self.common_step = 0
         self.nan_reset_count = 0
         self.nan_action_count = 0  # actions that were NaN or infinite, counted in nan_resets too
         self.success_mean = 0.0  # running S_L over recent episodes (horizon: a few hundred episodes)
         self.shaping_progress = 0.0  # 0 -> 1 as the task gets solved: see RewardConfig.exploration_fade_success
-        self._reset_envs(np.arange(n))
+        self._reset_envs(np.arange(self.num_envs))
         self._state = self.backend.state()
         self.max_episode_length = int(self.time_limit.max())
         self._obs = self._observe(self._state)
@@ -75,43 +80,69 @@ class ParkourEnv(VecEnv):
     def get_observations(self) -> TensorDict:
         return self._obs
 
+    @_normal_tensors
     def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
         a, bad_action = self._apply_actions(actions)
         prev = self._state
         self.backend.step(self.cfg.decimation)
         state = self.backend.state()
         self.episode_length_buf += 1
-        steps = self.episode_length_buf.numpy()
+        steps = self.episode_length_buf
 
         nan = self.backend.nan_resets | bad_action
         heading = mat_yaw(state.rot)
         at_target = success(state.base_pos[:, :2], heading, self.target_pos[:, :2], self.target_heading)
         terminated, timeouts = self._episode_ends(state, steps, nan)
         reward, terms = self._reward(state, prev, heading, steps, at_target, terminated)
-        reward[nan] = 0.0
-        self.last_action = a.astype(np.float32)
+        reward = reward.masked_fill(nan, 0.0)
+        self.last_action = a.float()
 
         done = terminated | timeouts | nan
-        ended = np.flatnonzero(done)
-        log = self._step_log(terms, ended, timeouts & at_target, terminated, nan, bad_action)
+        ended_t = done.nonzero().squeeze(1)
+        ended = ended_t.cpu().numpy()  # read on the host: the curriculum and the resets move there
+        won = (timeouts & at_target)[ended_t].cpu().numpy()
+        log = self._step_log(terms, ended, won, terminated, nan, bad_action)
         if ended.size:
             self._reset_envs(ended)
             state = self.backend.state()
         self._state = state
         self._obs = self._observe(state)
-        extras = {"time_outs": torch.from_numpy(timeouts), "log": log,
-                  "episode_end": {"ids": ended, "success": timeouts[ended] & at_target[ended],
-                                  "terrain": self.terrain_of_env[ended], "row": self.curriculum.rows[ended]}}
-        return self._obs, torch.from_numpy(reward.astype(np.float32)), torch.from_numpy(done), extras
+        extras = {"time_outs": timeouts, "log": log,
+                  "episode_end": {"ids": ended, "success": won, "terrain": self.terrain_of_env[ended],
+                                  "row": self.curriculum.rows[ended]}}
+        return self._obs, reward.float(), done, extras
 
-    def _apply_actions(self, actions: torch.Tensor) -> tuple[np.ndarray, np.ndarray]:
+    @_normal_tensors
+    def _make_buffers(self) -> None:
+        """Per-env targets, actions, goals and clocks as tensors on the physics' device."""
+        n, dev = self.num_envs, self.sim_device
+        self.dtype = torch.float64 if dev == "cpu" else torch.float32
+        self.device_pose = torch.as_tensor(self.default_pose, dtype=self.dtype, device=dev)  # default_pose there
+        self.targets = self.device_pose.repeat(n, 1)
+        self.prev_targets = self.targets.clone()
+        self.last_action = torch.zeros((n, self.num_actions), dtype=torch.float32, device=dev)
+        self.target_pos = torch.zeros((n, 3), dtype=self.dtype, device=dev)
+        self.target_heading = torch.zeros(n, dtype=self.dtype, device=dev)
+        self.time_limit = torch.ones(n, dtype=torch.long, device=dev)
+        self.episode_length_buf = torch.zeros(n, dtype=torch.long, device=dev)
+        self.terrain_id = torch.as_tensor(self.terrain_of_env, dtype=torch.float32, device=dev).reshape(n, 1)
+
+    def _tensor(self, x: np.ndarray, dtype: torch.dtype | None = None) -> torch.Tensor:
+        """Host values (a reset's draws) on the env's device."""
+        return torch.as_tensor(x, dtype=dtype or self.dtype, device=self.sim_device)
+
+    def _time_left(self, steps: torch.Tensor) -> torch.Tensor:
+        """t*: seconds to the goal time, the margin left out."""
+        return (self.time_limit - steps).to(self.dtype) * self.dt - self.cfg.episode_margin_s
+
+    def _apply_actions(self, actions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(clipped actions, envs whose action was not finite): PD targets set, and the periodic push applied."""
-        a = np.clip(actions.detach().cpu().numpy().astype(np.float64), -100.0, 100.0)
+        a = actions.detach().to(self.sim_device, self.dtype).clamp(-100.0, 100.0)
         # A non-finite action would poison the physics and the reward: the env holds the pose and resets it.
-        bad_action = ~np.isfinite(a).all(1)
-        a[bad_action] = 0.0
+        bad_action = ~torch.isfinite(a).all(1)
+        a = a.masked_fill(bad_action[:, None], 0.0)
         self.prev_targets = self.targets
-        self.targets = self.default_pose + self.robot.action_scale * a
+        self.targets = self.device_pose + self.robot.action_scale * a
         self.backend.set_targets(self.targets)
         self.common_step += 1
         if self.cfg.randomization.enabled and self.common_step % self.push_steps == 0:
@@ -119,35 +150,37 @@ class ParkourEnv(VecEnv):
             self.backend.apply_push(np.arange(self.num_envs), kick)
         return a, bad_action
 
-    def _episode_ends(self, state, steps: np.ndarray, nan: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _episode_ends(self, state, steps: torch.Tensor, nan: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(terminated: tilted past the limit, joints too fast, fallen off the world; timed out); a NaN reset is
         neither."""
         cfg = self.cfg
-        tilt = np.degrees(np.arccos(np.clip(-state.gravity_b[:, 2], -1.0, 1.0)))
+        tilt = torch.rad2deg(torch.arccos((-state.gravity_b[:, 2]).clamp(-1.0, 1.0)))
         terminated = tilt > cfg.termination_tilt_deg
         if cfg.joint_velocity_termination:
-            terminated |= (np.abs(state.joint_vel) > self.robot.velocity_limit).any(1)
+            terminated |= (state.joint_vel.abs() > self.robot.velocity_limit).any(1)
         terminated |= state.base_pos[:, 2] < -5.0  # fell off the world
         terminated &= ~nan
         return terminated, (steps >= self.time_limit) & ~terminated & ~nan
 
-    def _reward(self, state, prev, heading, steps, at_target, terminated) -> tuple[np.ndarray, dict]:
+    def _reward(self, state, prev, heading, steps, at_target, terminated) -> tuple[torch.Tensor, dict]:
         """Table 2's reward of this step (sim/rewards.py) and its terms."""
-        time_left = (self.time_limit - steps) * self.dt - self.cfg.episode_margin_s
         return reward_terms.compute(reward_terms.RewardInputs(
             state=state, prev=prev, targets=self.targets, prev_targets=self.prev_targets, target_pos=self.target_pos,
-            target_heading=self.target_heading, heading=heading, time_left=time_left, at_target=at_target,
-            terminated=terminated, dt=self.dt, default_pose=self.default_pose,
+            target_heading=self.target_heading, heading=heading, time_left=self._time_left(steps),
+            at_target=at_target, terminated=terminated, dt=self.dt, default_pose=self.device_pose,
             velocity_limit=self.robot.velocity_limit, effort_limit=self.robot.effort_limit, cfg=self.cfg.rewards,
             shaping_progress=self.shaping_progress))
 
-    def _step_log(self, terms: dict, ended: np.ndarray, won_all: np.ndarray, terminated: np.ndarray,
-                  nan: np.ndarray, bad_action: np.ndarray) -> dict:
+    def _step_log(self, terms: dict, ended: np.ndarray, won: np.ndarray, terminated: torch.Tensor,
+                  nan: torch.Tensor, bad_action: torch.Tensor) -> dict:
         """The step's log (reward terms, success per terrain, curriculum, NaN counts); the ended episodes move the
-        curriculum and the success average first. `won_all`: timed out at the target (S_L at the episode's end)."""
-        log = {f"/reward/{k}": float(v.mean()) for k, v in terms.items()}
+        curriculum and the success average first. `won`: the ended ones that timed out at the target (S_L at the
+        episode's end)."""
+        real = lambda x: x.to(self.dtype)  # noqa: E731
+        counts = [real(terminated).mean(), real(nan).sum(), real(bad_action).sum()]
+        *means, termination_rate, nans, bad = torch.stack([real(v).mean() for v in terms.values()] + counts).tolist()
+        log = {f"/reward/{k}": m for k, m in zip(terms, means)}
         if ended.size:
-            won = won_all[ended]
             for t, name in enumerate(self.world.terrain_names):
                 mine = self.terrain_of_env[ended] == t
                 if mine.any():
@@ -155,11 +188,11 @@ class ParkourEnv(VecEnv):
             self.curriculum.update(ended, won)
             self._track_success(won)
             log["/curriculum/mean_row"] = float(self.curriculum.rows.mean())
-        self.nan_reset_count += int(nan.sum())
-        self.nan_action_count += int(bad_action.sum())
+        self.nan_reset_count += int(nans)
+        self.nan_action_count += int(bad)
         log["/sim/nan_resets"] = float(self.nan_reset_count)
         log["/sim/nan_actions"] = float(self.nan_action_count)
-        log["/episode/termination_rate"] = float(terminated.mean())
+        log["/episode/termination_rate"] = termination_rate
         log["/episode/success_mean"] = self.success_mean
         log["/curriculum/shaping_progress"] = self.shaping_progress
         return log
@@ -216,6 +249,7 @@ class ParkourEnv(VecEnv):
         self.observations = ObservationBuilder(groups, self.world.heights, scan=scan, depth=depth,
                                                noise=self.cfg.noise, rng=self.rng)
 
+    @_normal_tensors
     def _reset_envs(self, ids: np.ndarray) -> None:
         lanes = None
         if self.course_plan is not None:  # the evaluation's: which tile and spawn/goal pair each new episode gets
@@ -229,26 +263,26 @@ class ParkourEnv(VecEnv):
         joints = self.default_pose + self.rng.uniform(-noise, noise, size=(ids.size, self.num_actions))
         quat = yaw_quat(task.spawn_yaw)
         self.backend.reset(ids, base, quat, joints)
-        self.target_pos[ids] = task.goal_pos
-        self.target_heading[ids] = task.goal_heading
-        self.time_limit[ids] = np.ceil((task.goal_time + self.cfg.episode_margin_s) / self.dt).astype(np.int64)
-        self.episode_length_buf[torch.from_numpy(ids)] = 0
-        self.targets[ids] = joints
-        self.prev_targets[ids] = joints
-        self.last_action[ids] = 0.0
+        at, joints = self._tensor(ids, torch.long), self._tensor(joints)
+        self.target_pos[at] = self._tensor(task.goal_pos)
+        self.target_heading[at] = self._tensor(task.goal_heading)
+        limit = np.ceil((task.goal_time + self.cfg.episode_margin_s) / self.dt).astype(np.int64)
+        self.time_limit[at] = self._tensor(limit, torch.long)
+        self.episode_length_buf[at] = 0
+        self.targets[at] = joints
+        self.prev_targets[at] = joints
+        self.last_action[at] = 0.0
         if self.depth is not None:  # the reset poses are known: no need for a full state read of every env
             self.depth.reset(ids, base, quat)
 
     def _observe(self, state: State) -> TensorDict:
         task = TaskView(target_pos=self.target_pos, target_heading=self.target_heading, heading=mat_yaw(state.rot),
-                        time_left=(self.time_limit - self.episode_length_buf.numpy()) * self.dt
-                        - self.cfg.episode_margin_s,
-                        terrain_id=self.terrain_of_env)
+                        time_left=self._time_left(self.episode_length_buf), terrain_id=self.terrain_id)
         images = None
-        if self.depth is not None:
-            images, changed = self.depth.step(state.base_pos, state.base_quat)
+        if self.depth is not None:  # rendered on the host (Embree)
+            images, changed = self.depth.step(state.base_pos.cpu().numpy(), state.base_quat.cpu().numpy())
             self.observations.depth_changed = changed
-        return self.observations.build(state, task, self.default_pose, self.last_action, images)
+        return self.observations.build(state, task, self.device_pose, self.last_action, images)
 
     # --- helpers for stages and tests ---
     def set_rows(self, rows: np.ndarray | int) -> None:
@@ -256,12 +290,13 @@ class ParkourEnv(VecEnv):
         self.curriculum.set_rows(np.broadcast_to(rows, (self.num_envs,)))
         self.reset()
 
+    @_normal_tensors
     def desynchronize(self) -> None:
         """Start every env at a random point of its first episode (rsl_rl's `init_at_random_ep_len`): otherwise all
         episodes run in lockstep and each PPO batch holds one phase of the episode only (all starts, then all
         final-second rewards), which the critic and the policy fit in turn instead of learning the task."""
-        start = (self.rng.random(self.num_envs) * self.time_limit).astype(np.int64)
-        self.episode_length_buf[:] = torch.from_numpy(start)
+        start = (self.rng.random(self.num_envs) * self.time_limit.cpu().numpy()).astype(np.int64)
+        self.episode_length_buf[:] = self._tensor(start, torch.long)
         self._obs = self._observe(self._state)
 
     def training_state(self) -> dict:
@@ -278,6 +313,7 @@ class ParkourEnv(VecEnv):
         self.reset()
         self.desynchronize()
 
+    @_normal_tensors
     def reset(self) -> TensorDict:
         self._reset_envs(np.arange(self.num_envs))
         self._state = self.backend.state()

@@ -8,7 +8,7 @@ contype = conaffinity = 0 stays out of collisions (e.g. `anymal_d(leg_capsules=F
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 from typing import Callable, Literal
 
 import mujoco
@@ -69,6 +69,13 @@ class ModelIndex:
     collision_touch: np.ndarray  # (geoms,)
     foot_vel: np.ndarray  # (feet, 3)
     foot_pos: np.ndarray  # (feet, 3)
+
+    def on(self, device) -> ModelIndex:
+        """The same addresses as index tensors on `device`: indexing the state there costs no host copy."""
+        import torch
+
+        return replace(self, **{f.name: torch.as_tensor(getattr(self, f.name), device=device) for f in fields(self)
+                                if f.name != "base_body"})
 
 
 def _sensor_slice(model: mujoco.MjModel, name: str) -> np.ndarray:

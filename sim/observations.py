@@ -1,4 +1,9 @@
-"""Observation groups of Table 1, computed only for the groups a config asks for (experts never pay for depth)."""
+"""Observation groups of Table 1, computed only for the groups a config asks for (experts never pay for depth).
+
+Proprio, command and elevation maps are computed in torch on the state's device; the scan and depth cameras cast
+their rays on the host (Embree) and come back as tensors. Noise is drawn from the env's numpy generator, so a seed
+gives the same observations on every device.
+"""
 
 from __future__ import annotations
 
@@ -16,42 +21,45 @@ from sim.math import rotate_yaw, wrap_angle
 
 @dataclass
 class TaskView:
-    target_pos: np.ndarray
-    target_heading: np.ndarray
-    heading: np.ndarray
-    time_left: np.ndarray
-    terrain_id: np.ndarray
+    target_pos: torch.Tensor
+    target_heading: torch.Tensor
+    heading: torch.Tensor
+    time_left: torch.Tensor
+    terrain_id: torch.Tensor  # (N, 1) float32
 
 
-def proprio(state: State, default_pose: np.ndarray, last_action: np.ndarray) -> np.ndarray:
-    out = np.empty((state.base_pos.shape[0], PROPRIO.size), dtype=np.float32)
-    out[:, PROPRIO.slice("base_lin_vel")] = state.lin_vel_b
-    out[:, PROPRIO.slice("base_ang_vel")] = state.ang_vel_b
-    out[:, PROPRIO.slice("projected_gravity")] = state.gravity_b
-    out[:, PROPRIO.slice("joint_pos")] = state.joint_pos - default_pose
-    out[:, PROPRIO.slice("joint_vel")] = state.joint_vel
-    out[:, PROPRIO.slice("last_action")] = last_action
-    return out
+def proprio(state: State, default_pose: torch.Tensor, last_action: torch.Tensor) -> torch.Tensor:
+    """Table 1's proprioception, float32 in PROPRIO's order."""
+    parts = (state.lin_vel_b, state.ang_vel_b, state.gravity_b, state.joint_pos - default_pose, state.joint_vel)
+    return torch.cat([p.float() for p in parts] + [last_action.float()], dim=1)
 
 
-def command(state: State, task: TaskView) -> np.ndarray:
-    out = np.empty((state.base_pos.shape[0], COMMAND.size), dtype=np.float32)
+def command(state: State, task: TaskView) -> torch.Tensor:
+    """Target position in the yaw frame, heading error as (sin, cos) and time left, float32 in COMMAND's order."""
     delta = task.target_pos - state.base_pos
-    out[:, COMMAND.slice("target_pos")][:, :2] = rotate_yaw(task.heading, delta[:, :2])
-    out[:, COMMAND.slice("target_pos")][:, 2] = delta[:, 2]
     err = wrap_angle(task.target_heading - task.heading)
-    out[:, COMMAND.slice("heading_error")] = np.stack([np.sin(err), np.cos(err)], axis=1)
-    out[:, COMMAND.slice("time_left")][:, 0] = np.maximum(task.time_left, 0.0)
-    return out
+    out = torch.cat([rotate_yaw(task.heading, delta[:, :2]), delta[:, 2:3], err.sin()[:, None], err.cos()[:, None],
+                     task.time_left.clamp(min=0.0)[:, None]], dim=1)
+    return out.float()
 
 
-def add_proprio_noise(obs: np.ndarray, noise: ObsNoise, rng: np.random.Generator) -> np.ndarray:
-    if not noise.enabled:
-        return obs
+def _noise_widths(noise: ObsNoise) -> np.ndarray:
     width = np.zeros(PROPRIO.size, dtype=np.float32)
     for name in ("base_lin_vel", "base_ang_vel", "projected_gravity", "joint_pos", "joint_vel"):
         width[PROPRIO.slice(name)] = getattr(noise, name)
-    return obs + (rng.uniform(-1.0, 1.0, size=obs.shape) * width).astype(np.float32)
+    return width
+
+
+def add_proprio_noise(obs: torch.Tensor, noise: ObsNoise, rng: np.random.Generator) -> torch.Tensor:
+    if not noise.enabled:
+        return obs
+    draw = torch.from_numpy(rng.uniform(-1.0, 1.0, size=tuple(obs.shape))).to(obs.device)
+    width = torch.from_numpy(_noise_widths(noise)).to(obs.device)
+    return obs + (draw * width).float()
+
+
+def _on(x: np.ndarray, device) -> torch.Tensor:
+    return torch.from_numpy(np.ascontiguousarray(x, dtype=np.float32)).to(device)
 
 
 class ObservationBuilder:
@@ -63,17 +71,18 @@ class ObservationBuilder:
         self.noise, self.rng = noise or ObsNoise(enabled=False), rng or np.random.default_rng(0)
         self.depth_changed: np.ndarray | None = None
 
-    def _elevation(self, state: State, task: TaskView, spec) -> np.ndarray:
+    def _elevation(self, state: State, task: TaskView, spec) -> torch.Tensor:
         from sim.sensors.elevation import sample_elevation
 
         h = sample_elevation(self.heights_fn, state.base_pos, task.heading, spec).reshape(state.base_pos.shape[0], -1)
         if self.noise.enabled and self.noise.elevation > 0:
-            h = h + self.rng.uniform(-self.noise.elevation, self.noise.elevation, size=h.shape)
-        return h.astype(np.float32)
+            draw = self.rng.uniform(-self.noise.elevation, self.noise.elevation, size=tuple(h.shape))
+            h = h + torch.from_numpy(draw).to(h.device)
+        return h.float()
 
-    def build(self, state: State, task: TaskView, default_pose: np.ndarray, last_action: np.ndarray,
+    def build(self, state: State, task: TaskView, default_pose: torch.Tensor, last_action: torch.Tensor,
               depth_images: np.ndarray | None = None) -> TensorDict:
-        n = state.base_pos.shape[0]
+        n, device = state.base_pos.shape[0], state.base_pos.device
         out: dict[str, torch.Tensor] = {}
         for g in self.groups:
             if g == "proprio":
@@ -85,12 +94,12 @@ class ObservationBuilder:
             elif g == "elevation_coarse":
                 x = self._elevation(state, task, ELEVATION_COARSE)
             elif g == "scan":
-                x = self.scan.sample(state.base_pos, task.heading).astype(np.float32)
+                x = _on(self.scan.sample(state.base_pos.cpu().numpy(), task.heading.cpu().numpy()), device)
             elif g == "depth":
-                x = depth_images
+                x = _on(depth_images, device)
             elif g == "terrain_id":
-                x = task.terrain_id.astype(np.float32).reshape(n, 1)
+                x = task.terrain_id
             else:
                 raise KeyError(g)
-            out[g] = torch.from_numpy(np.ascontiguousarray(x, dtype=np.float32))
+            out[g] = x.contiguous()
         return TensorDict(out, batch_size=[n])

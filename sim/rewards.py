@@ -2,8 +2,9 @@
 
 Each term is one entry: the `@term` decorator records its name (the function's), its Table-2 weight and its group;
 `TERMS`, `PAPER_REWARDS` (the default `rewards.weights`) and the groups are read from those entries. The env
-multiplies each term by its weight (and dt, legged_gym's convention) and logs every term separately. Torch- and
-MuJoCo-free, so `sim.config` can take the weights from here.
+multiplies each term by its weight (and dt, legged_gym's convention) and logs every term separately. The terms run on
+the env's tensors (its device and dtype) through tensor methods only: nothing here imports torch or MuJoCo, so
+`sim.config` can take the weights from here.
 """
 
 from __future__ import annotations
@@ -11,11 +12,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Callable, Literal
 
-import numpy as np
-
 from sim.math import wrap_angle
 
 if TYPE_CHECKING:
+    from torch import Tensor
+
     from sim.backend import State
     from sim.config import RewardConfig
 
@@ -28,16 +29,16 @@ Group = Literal["task", "regularizer", "exploration"]
 class RewardInputs:
     state: State
     prev: State
-    targets: np.ndarray  # q*_t, joint position targets
-    prev_targets: np.ndarray
-    target_pos: np.ndarray  # r*, world (N, 3)
-    target_heading: np.ndarray  # psi*
-    heading: np.ndarray  # psi
-    time_left: np.ndarray  # t*
-    at_target: np.ndarray  # S_L
-    terminated: np.ndarray
+    targets: Tensor  # q*_t, joint position targets
+    prev_targets: Tensor
+    target_pos: Tensor  # r*, world (N, 3)
+    target_heading: Tensor  # psi*
+    heading: Tensor  # psi
+    time_left: Tensor  # t*
+    at_target: Tensor  # S_L
+    terminated: Tensor
     dt: float
-    default_pose: np.ndarray
+    default_pose: Tensor
     velocity_limit: float
     effort_limit: float
     cfg: RewardConfig
@@ -47,7 +48,7 @@ class RewardInputs:
 @dataclass(frozen=True)
 class Term:
     name: str
-    func: Callable[[RewardInputs], np.ndarray]
+    func: Callable[[RewardInputs], Tensor]
     paper_weight: float  # Table 2's; 0 for a term that is not in it (off unless a config sets a weight)
     group: Group
 
@@ -60,7 +61,7 @@ def term(weight: float, group: Group = "task") -> Callable[[Callable], Callable]
     if group not in ("task", "regularizer", "exploration"):
         raise ValueError(f"reward term group {group!r}: task, regularizer or exploration")
 
-    def register(func: Callable[[RewardInputs], np.ndarray]) -> Callable[[RewardInputs], np.ndarray]:
+    def register(func: Callable[[RewardInputs], Tensor]) -> Callable[[RewardInputs], Tensor]:
         if func.__name__ in REGISTRY:
             raise ValueError(f"reward term {func.__name__!r} is defined twice")
         REGISTRY[func.__name__] = Term(func.__name__, func, float(weight), group)
@@ -68,117 +69,122 @@ def term(weight: float, group: Group = "task") -> Callable[[Callable], Callable]
     return register
 
 
-def _distance(x: RewardInputs) -> np.ndarray:
-    return np.linalg.norm(x.state.base_pos[:, :2] - x.target_pos[:, :2], axis=1)
+def _distance(x: RewardInputs) -> Tensor:
+    return (x.state.base_pos[:, :2] - x.target_pos[:, :2]).norm(dim=1)
 
 
-def _in_window(x: RewardInputs) -> np.ndarray:
-    return (x.time_left < x.cfg.tracking_window_s).astype(np.float64)
+def _real(x: RewardInputs, mask: Tensor) -> Tensor:
+    """A mask as numbers in the state's dtype."""
+    return mask.to(x.state.base_pos.dtype)
+
+
+def _in_window(x: RewardInputs) -> Tensor:
+    return _real(x, x.time_left < x.cfg.tracking_window_s)
 
 
 @term(10.0)
-def track_position(x: RewardInputs) -> np.ndarray:
+def track_position(x: RewardInputs) -> Tensor:
     return _in_window(x) * (1.0 - x.cfg.track_position_slope * _distance(x))
 
 
 @term(5.0)
-def track_heading(x: RewardInputs) -> np.ndarray:
-    return _in_window(x) * (1.0 - 0.5 * np.abs(wrap_angle(x.heading - x.target_heading)))
+def track_heading(x: RewardInputs) -> Tensor:
+    return _in_window(x) * (1.0 - 0.5 * wrap_angle(x.heading - x.target_heading).abs())
 
 
 @term(-1e-3, "regularizer")
-def joint_velocity(x: RewardInputs) -> np.ndarray:
-    return np.sum(x.state.joint_vel ** 2, axis=1)
+def joint_velocity(x: RewardInputs) -> Tensor:
+    return (x.state.joint_vel ** 2).sum(1)
 
 
 @term(-1e-5, "regularizer")
-def torque(x: RewardInputs) -> np.ndarray:
-    return np.sum(x.state.torque ** 2, axis=1)
+def torque(x: RewardInputs) -> Tensor:
+    return (x.state.torque ** 2).sum(1)
 
 
 @term(-1.0, "regularizer")
-def joint_velocity_limit(x: RewardInputs) -> np.ndarray:
-    return np.sum(np.maximum(np.abs(x.state.joint_vel) - x.velocity_limit, 0.0), axis=1)
+def joint_velocity_limit(x: RewardInputs) -> Tensor:
+    return (x.state.joint_vel.abs() - x.velocity_limit).clamp(min=0.0).sum(1)
 
 
 @term(-0.2, "regularizer")
-def torque_limit(x: RewardInputs) -> np.ndarray:
+def torque_limit(x: RewardInputs) -> Tensor:
     # The applied torque is clipped by the actuator, so the PD demand is what can exceed the limit.
-    return np.sum(np.maximum(np.abs(x.state.torque_desired) - x.effort_limit, 0.0), axis=1)
+    return (x.state.torque_desired.abs() - x.effort_limit).clamp(min=0.0).sum(1)
 
 
 @term(-1e-3, "regularizer")
-def base_acceleration(x: RewardInputs) -> np.ndarray:
+def base_acceleration(x: RewardInputs) -> Tensor:
     dv = (x.state.lin_vel_b - x.prev.lin_vel_b) / x.dt
     dw = (x.state.ang_vel_b - x.prev.ang_vel_b) / x.dt
-    return np.sum(dv ** 2, axis=1) + 0.02 * np.sum(dw ** 2, axis=1)
+    return (dv ** 2).sum(1) + 0.02 * (dw ** 2).sum(1)
 
 
 @term(-2e-3, "regularizer")
-def feet_acceleration(x: RewardInputs) -> np.ndarray:
-    return np.sum(np.linalg.norm((x.state.foot_vel - x.prev.foot_vel) / x.dt, axis=-1), axis=1)
+def feet_acceleration(x: RewardInputs) -> Tensor:
+    return ((x.state.foot_vel - x.prev.foot_vel) / x.dt).norm(dim=-1).sum(1)
 
 
 @term(-1e-2, "regularizer")
-def action_rate(x: RewardInputs) -> np.ndarray:
-    return np.sum((x.targets - x.prev_targets) ** 2, axis=1)
+def action_rate(x: RewardInputs) -> Tensor:
+    return ((x.targets - x.prev_targets) ** 2).sum(1)
 
 
 @term(-1e-5, "regularizer")
-def feet_force(x: RewardInputs) -> np.ndarray:
-    return np.sum(np.maximum(x.state.foot_force - x.cfg.feet_force_threshold, 0.0) ** 2, axis=1)
+def feet_force(x: RewardInputs) -> Tensor:
+    return ((x.state.foot_force - x.cfg.feet_force_threshold).clamp(min=0.0) ** 2).sum(1)
 
 
 @term(-1.0)
-def dont_wait(x: RewardInputs) -> np.ndarray:
-    slow = np.linalg.norm(x.state.lin_vel_b, axis=1) < x.cfg.dont_wait_speed
+def dont_wait(x: RewardInputs) -> Tensor:
+    slow = x.state.lin_vel_b.norm(dim=1) < x.cfg.dont_wait_speed
     if not x.cfg.dont_wait_at_target:
         slow &= ~x.at_target
-    return slow.astype(np.float64)
+    return _real(x, slow)
 
 
 @term(-0.5)
-def stand_at_target(x: RewardInputs) -> np.ndarray:
-    return x.at_target * np.linalg.norm(x.state.joint_pos - x.default_pose, axis=1)
+def stand_at_target(x: RewardInputs) -> Tensor:
+    return x.at_target * (x.state.joint_pos - x.default_pose).norm(dim=1)
 
 
 @term(-1.0, "regularizer")
-def collision(x: RewardInputs) -> np.ndarray:
-    return x.state.collision.astype(np.float64)
+def collision(x: RewardInputs) -> Tensor:
+    return _real(x, x.state.collision)
 
 
 @term(-2e3)
-def termination(x: RewardInputs) -> np.ndarray:
-    return x.terminated.astype(np.float64)
+def termination(x: RewardInputs) -> Tensor:
+    return _real(x, x.terminated)
 
 
 @term(0.0, "exploration")
-def move_to_target(x: RewardInputs) -> np.ndarray:
+def move_to_target(x: RewardInputs) -> Tensor:
     """Exploration term (Rudin et al. 2022): cosine between base velocity and the direction to the target."""
     to_target = x.target_pos[:, :2] - x.state.base_pos[:, :2]
     v = x.state.lin_vel_w[:, :2]
-    cos = np.sum(v * to_target, 1) / (np.linalg.norm(v, axis=1) * np.linalg.norm(to_target, axis=1) + 1e-6)
+    cos = (v * to_target).sum(1) / (v.norm(dim=1) * to_target.norm(dim=1) + 1e-6)
     far = _distance(x) > 0.25  # at the target, standing still is right
-    return np.where(far, cos * np.minimum(np.linalg.norm(v, axis=1), 1.0), 0.0)
+    return (cos * v.norm(dim=1).clamp(max=1.0)).where(far, 0.0)
 
 
 @term(0.0, "exploration")
-def velocity_to_target(x: RewardInputs) -> np.ndarray:
+def velocity_to_target(x: RewardInputs) -> Tensor:
     """Exploration term in legged_gym's velocity-tracking form: exp(-|v_xy - v*|^2 / sigma^2), v* pointing at the
     target at the course speed (zero once there). Unlike `move_to_target` it pays something for standing, so a fall
     (which ends the episode) costs the reward that would have followed — the signal that teaches not to fall."""
     to_target = x.target_pos[:, :2] - x.state.base_pos[:, :2]
-    dist = np.linalg.norm(to_target, axis=1, keepdims=True)
+    dist = to_target.norm(dim=1, keepdim=True)
     speed = x.cfg.target_speed
     if x.cfg.brake_distance is not None:
-        speed = speed * np.minimum(dist / x.cfg.brake_distance, 1.0)
-    v_ref = np.where(dist > 0.25, to_target / np.maximum(dist, 1e-6) * speed, 0.0)
-    err = np.sum((x.state.lin_vel_w[:, :2] - v_ref) ** 2, axis=1)
-    return np.exp(-err / x.cfg.velocity_sigma ** 2)
+        speed = speed * (dist / x.cfg.brake_distance).clamp(max=1.0)
+    v_ref = (to_target / dist.clamp(min=1e-6) * speed).where(dist > 0.25, 0.0)
+    err = ((x.state.lin_vel_w[:, :2] - v_ref) ** 2).sum(1)
+    return (-err / x.cfg.velocity_sigma ** 2).exp()
 
 
 # Views of the entries above, for the config (default weights, known names) and the logs.
-TERMS: dict[str, Callable[[RewardInputs], np.ndarray]] = {n: e.func for n, e in REGISTRY.items()}
+TERMS: dict[str, Callable[[RewardInputs], Tensor]] = {n: e.func for n, e in REGISTRY.items()}
 # Table 2 of the paper, name -> weight. Not in Table 2, kept at 0 unless a config switches them on: the exploration
 # terms `move_to_target` (Rudin et al. 2022, the position-command paper the experts follow) and `velocity_to_target`
 # (the same direction in legged_gym's velocity-tracking kernel).
@@ -187,11 +193,11 @@ EXPLORATION = tuple(n for n, e in REGISTRY.items() if e.group == "exploration")
 REGULARIZERS = tuple(n for n, e in REGISTRY.items() if e.group == "regularizer")
 
 
-def compute(x: RewardInputs) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+def compute(x: RewardInputs) -> tuple[Tensor, dict[str, Tensor]]:
     """Total reward and each weighted term (for logging)."""
     scale = x.dt if x.cfg.scale_by_dt else 1.0
     p, start = x.shaping_progress, x.cfg.penalty_start_scale
-    total = np.zeros(x.state.base_pos.shape[0])
+    total = x.state.base_pos.new_zeros(x.state.base_pos.shape[0])
     terms = {}
     for name, weight in x.cfg.weights.items():
         if weight == 0.0:
@@ -206,7 +212,7 @@ def compute(x: RewardInputs) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         if name not in x.cfg.unclipped:
             total += value
     if x.cfg.only_positive:
-        total = np.maximum(total, 0.0)
+        total = total.clamp(min=0.0)
     for name in x.cfg.unclipped:
         total += terms.get(name, 0.0)
     return total, terms

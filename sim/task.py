@@ -1,24 +1,29 @@
 """The position-command task (Rudin et al. 2022, Table 1): target (r*, psi*, t*), success S_L, and the curriculum.
 
-Each env lives on one tile (row = difficulty level, col = terrain). Promote a row on success, demote on failure;
+Success runs on the env's tensors; the curriculum moves on the host, once per ended episode. Each env lives on one tile
+(row = difficulty level, col = terrain). Promote a row on success, demote on failure;
 a robot that solves the top row is sent to a random row so the top does not fill up (legged_gym's rule).
 """
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from sim.math import wrap_angle
+
+if TYPE_CHECKING:
+    from torch import Tensor
 
 SUCCESS_DISTANCE = 0.25  # m, Table 1's S_L
 SUCCESS_HEADING = 0.5  # rad
 
 
-def success(base_xy: np.ndarray, heading: np.ndarray, target_xy: np.ndarray, target_heading: np.ndarray
-            ) -> np.ndarray:
-    """S_L = 1{|r_xy - r*_xy| < 0.25} 1{|psi - psi*| < 0.5}."""
-    close = np.linalg.norm(base_xy - target_xy, axis=1) < SUCCESS_DISTANCE
-    aligned = np.abs(wrap_angle(heading - target_heading)) < SUCCESS_HEADING
+def success(base_xy: Tensor, heading: Tensor, target_xy: Tensor, target_heading: Tensor) -> Tensor:
+    """S_L = 1{|r_xy - r*_xy| < 0.25} 1{|psi - psi*| < 0.5}, on the env's tensors."""
+    close = (base_xy - target_xy).norm(dim=1) < SUCCESS_DISTANCE
+    aligned = wrap_angle(heading - target_heading).abs() < SUCCESS_HEADING
     return close & aligned
 
 

@@ -106,7 +106,9 @@ class TaskSample:
 
 
 class HeightSampler:
-    """Vectorised lookup of a height raster (samples at (i*res, j*res)), linear on MuJoCo's hfield triangles.
+    """Vectorised lookup of a height raster (samples at (i*res, j*res)), linear on MuJoCo's hfield triangles: numpy
+    for numpy queries and CPU tensors (through a zero-copy view: numpy's gather is the faster one there), torch on a
+    GPU. Both kernels compute the same float operations in the same order (tests check them equal bit for bit).
 
     The 4 corners of every cell are packed into one 16-byte record, so a query costs one random memory access
     instead of three (~3x faster on large worlds: ~4 ms for 256 robots x 322 points on a 10 x 9 world)."""
@@ -115,9 +117,19 @@ class HeightSampler:
         r = raster.astype(np.float32)
         corners = np.stack([r[:-1, :-1], r[1:, :-1], r[:-1, 1:], r[1:, 1:]], -1)  # h00, h10, h01, h11
         self._cells = np.ascontiguousarray(corners).view(np.complex128).reshape(-1)
+        self._device_cells: dict[str, object] = {}  # device -> the records as a complex128 tensor there
         self._shape, self._inv_res, self._outside = raster.shape, 1.0 / resolution, np.float32(outside)
 
-    def __call__(self, xy: np.ndarray) -> np.ndarray:
+    def __call__(self, xy):
+        if type(xy).__module__.startswith("torch"):
+            if xy.device.type == "cpu":
+                import torch
+
+                return torch.from_numpy(self._numpy(xy.numpy()))
+            return self._torch(xy)
+        return self._numpy(xy)
+
+    def _numpy(self, xy: np.ndarray) -> np.ndarray:
         xy = np.asarray(xy, float)
         lead = xy.shape[:-1]
         xy = xy.reshape(-1, 2)
@@ -131,6 +143,26 @@ class HeightSampler:
         h00, h10, h01, h11 = c[:, 0], c[:, 1], c[:, 2], c[:, 3]
         z = np.where(u >= v, h00 + u * (h10 - h00) + v * (h11 - h10), h00 + v * (h01 - h00) + u * (h11 - h01))
         return np.where(inside, z, self._outside).reshape(lead)
+
+    def _torch(self, xy):
+        """`_numpy`'s operations on a tensor's device."""
+        import torch
+
+        key = str(xy.device)
+        if key not in self._device_cells:
+            self._device_cells[key] = torch.from_numpy(self._cells).to(xy.device)
+        lead = xy.shape[:-1]
+        xy = xy.reshape(-1, 2)
+        nx, ny = self._shape
+        fx, fy = xy[:, 0] * self._inv_res, xy[:, 1] * self._inv_res
+        inside = (fx >= 0) & (fx <= nx - 1) & (fy >= 0) & (fy <= ny - 1)
+        fx, fy = fx.clamp(0.0, nx - 1.0), fy.clamp(0.0, ny - 1.0)
+        i, j = fx.long().clamp(max=nx - 2), fy.long().clamp(max=ny - 2)
+        u, v = (fx - i).float(), (fy - j).float()
+        c = self._device_cells[key].index_select(0, i * (ny - 1) + j).view(torch.float32).reshape(-1, 4)
+        h00, h10, h01, h11 = c[:, 0], c[:, 1], c[:, 2], c[:, 3]
+        z = torch.where(u >= v, h00 + u * (h10 - h00) + v * (h11 - h10), h00 + v * (h01 - h00) + u * (h11 - h01))
+        return z.masked_fill(~inside, float(self._outside)).reshape(lead)
 
 
 class World:
@@ -199,9 +231,9 @@ class World:
         cols = np.clip(np.floor(xy[..., 1] / TILE_SIZE), 0, self.num_cols - 1).astype(np.int64)
         return rows, cols
 
-    def heights(self, xy: np.ndarray) -> np.ndarray:
+    def heights(self, xy):
         """Top-surface height (box tops included) at world points xy (..., 2), linear on MuJoCo's hfield triangles
-        (float32). Outside the grid: 0, the border's top."""
+        (float32; a tensor on xy's device for a tensor xy). Outside the grid: 0, the border's top."""
         return self._sampler(xy)
 
     # --- tasks ----------------------------------------------------------------------------------------------------

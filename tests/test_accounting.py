@@ -48,7 +48,7 @@ def test_a_nan_action_is_counted_and_reset_not_fed_to_the_physics():
     assert extras["log"]["/sim/nan_actions"] == 1.0 and extras["log"]["/sim/nan_resets"] == 1.0
     assert done.tolist() == [False, False, True] and torch.isfinite(reward).all()
     assert all(torch.isfinite(v).all() for v in obs.values())
-    assert np.isfinite(env.backend.state().joint_pos).all()
+    assert env.backend.state().joint_pos.isfinite().all()
 
 
 class DivergingStage:

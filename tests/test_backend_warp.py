@@ -115,13 +115,13 @@ def test_env_steps_pushes_and_resets_a_diverged_world(warp_env):
     env.reset()
     obs, rew, done, _ = env.step(torch.zeros(4, 12))
     assert all(torch.isfinite(v).all() for v in obs.values()) and torch.isfinite(rew).all()
-    before = env.backend.state().lin_vel_w[:, :2].copy()
+    before = env.backend.state().numpy().lin_vel_w[:, :2]
     env.backend.apply_push(np.array([2]), np.array([[0.5, -0.5]]))
-    np.testing.assert_allclose(env.backend.state().lin_vel_w[2, :2] - before[2], [0.5, -0.5], atol=1e-5)
+    np.testing.assert_allclose(env.backend.state().numpy().lin_vel_w[2, :2] - before[2], [0.5, -0.5], atol=1e-5)
     env.backend._qvel[1, 6] = np.nan  # a diverged world: NaN in one joint velocity
     obs, rew, done, extras = env.step(torch.zeros(4, 12))
     assert done[1] and extras["log"]["/sim/nan_resets"] >= 1 and rew[1] == 0
-    assert np.isfinite(env.backend.state().joint_vel).all()  # reset, and the others untouched by it
+    assert env.backend.state().joint_vel.isfinite().all()  # reset, and the others untouched by it
     assert not env.backend.nan_resets[[0, 2, 3]].any()
 
 

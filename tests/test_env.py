@@ -99,14 +99,14 @@ def test_rsl_rl_on_policy_runner_runs_two_iterations_unmodified(tmp_path):
 def test_nan_state_resets_that_env_only():
     env = ParkourEnv(EnvConfig(num_envs=3, num_rows=1, nthread=1))
     env.step(torch.zeros(3, 12))
-    before = env.backend.state().base_pos.copy()
+    before = env.backend.state().base_pos.clone()
     env.backend._qvel[1, 6] = np.nan  # corrupt one env's joint velocity
     obs, rew, done, extras = env.step(torch.zeros(3, 12))
     assert done.tolist() == [False, True, False]
     assert extras["log"]["/sim/nan_resets"] == 1.0
     assert torch.isfinite(obs["proprio"]).all() and torch.isfinite(rew).all()
     after = env.backend.state().base_pos
-    assert np.allclose(after[[0, 2]], before[[0, 2]], atol=0.05)  # the others kept walking in place
+    assert torch.allclose(after[[0, 2]], before[[0, 2]], atol=0.05)  # the others kept walking in place
 
 
 def test_bad_input():
@@ -142,7 +142,7 @@ def test_training_state_round_trip_restores_the_curriculum():
 def test_desynchronize_spreads_the_episode_phases():
     env = ParkourEnv(EnvConfig(num_envs=32, nthread=1))
     env.desynchronize()
-    start = env.episode_length_buf.numpy()
-    assert (start < env.time_limit).all() and len(np.unique(start)) > 16
+    start, limit = env.episode_length_buf.numpy(), env.time_limit.numpy()
+    assert (start < limit).all() and len(np.unique(start)) > 16
     assert np.allclose(env.get_observations()["command"][:, -1].numpy(),
-                       np.maximum((env.time_limit - start) * env.dt - env.cfg.episode_margin_s, 0), atol=1e-5)
+                       np.maximum((limit - start) * env.dt - env.cfg.episode_margin_s, 0), atol=1e-5)

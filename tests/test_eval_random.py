@@ -64,6 +64,7 @@ def test_every_roll_out_of_a_cell_runs_on_a_course_of_its_own():
     """Roll-out e = n * m + j (episode n of slice env j) runs on course e: the same for every slice, whatever order
     the episodes end in; the first T roll-outs on T different tiles, T * lanes on different courses."""
     import numpy as np
+    import torch
 
     from stages.evaluate.courses import CoursePlan
     from stages.evaluate.runner import make_env
@@ -76,14 +77,14 @@ def test_every_roll_out_of_a_cell_runs_on_a_course_of_its_own():
     assert all(not np.array_equal(heights[0], h) for h in heights[1:])  # every tile is a draw of its own
     env.course_plan = plan = CoursePlan.for_env(env, 3)
     env.reset()
-    first = (env.curriculum.rows.copy(), env.curriculum.cols.copy(), env.target_pos.copy())
+    first = (env.curriculum.rows.copy(), env.curriculum.cols.copy(), env.target_pos.clone())
     for k in range(2):
         assert (first[0][:3] == first[0][3:]).all() and (first[1][:3] == first[1][3:]).all()  # slices alike
-        assert np.allclose(first[2][:3], first[2][3:])
+        assert torch.allclose(first[2][:3], first[2][3:])
     # slice 2's env 0 ends before slice 1's: both still get course 3 for their second episode
     env._reset_envs(np.array([3]))
     env._reset_envs(np.array([0]))
-    assert env.curriculum.cols[0] == env.curriculum.cols[3] and np.allclose(env.target_pos[0], env.target_pos[3])
+    assert env.curriculum.cols[0] == env.curriculum.cols[3] and torch.allclose(env.target_pos[0], env.target_pos[3])
     tiles = {(int(r), int(c)) for r, c in zip(env.curriculum.rows[[0, 1, 2]], env.curriculum.cols[[0, 1, 2]])}
     assert len(tiles) == 3 and (int(env.curriculum.rows[0]), int(env.curriculum.cols[0])) not in {
         (int(first[0][0]), int(first[1][0]))}

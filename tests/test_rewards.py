@@ -1,11 +1,36 @@
-"""Each Table-2 reward term against a hand-computed case."""
+"""Each Table-2 reward term against a hand-computed case. The terms run on tensors; the cases are written in numpy
+and the results read back as numpy."""
 
 import numpy as np
 import pytest
+import torch
 
-from sim import rewards
+from sim import rewards as reward_module
 from sim.backend import State
 from sim.config import PAPER_REWARDS, RewardConfig
+
+
+def _t(v):
+    return torch.as_tensor(v) if isinstance(v, np.ndarray) else v
+
+
+def _np(v):
+    if isinstance(v, torch.Tensor):
+        return v.numpy()
+    if isinstance(v, tuple):
+        return tuple(_np(x) for x in v)
+    return {k: _np(x) for k, x in v.items()} if isinstance(v, dict) else v
+
+
+class _NumpyResults:
+    """`sim.rewards` with each function's tensors returned as numpy arrays."""
+
+    def __getattr__(self, name):
+        f = getattr(reward_module, name)
+        return (lambda *a, **k: _np(f(*a, **k))) if callable(f) and not isinstance(f, type) else f
+
+
+rewards = _NumpyResults()
 
 
 def _state(**overrides) -> State:
@@ -17,17 +42,17 @@ def _state(**overrides) -> State:
         torque=np.zeros((n, 12)), torque_desired=np.zeros((n, 12)), foot_force=np.zeros((n, 4)),
         foot_vel=np.zeros((n, 4, 3)), collision=np.zeros(n, dtype=bool))
     base.update(overrides)
-    return State(**base)
+    return State(**{k: _t(v) for k, v in base.items()})
 
 
-def _inputs(state=None, prev=None, **overrides) -> rewards.RewardInputs:
+def _inputs(state=None, prev=None, **overrides) -> reward_module.RewardInputs:
     base = dict(
         state=state or _state(), prev=prev or _state(), targets=np.zeros((1, 12)), prev_targets=np.zeros((1, 12)),
         target_pos=np.array([[1.0, 3.0, 0.5]]), target_heading=np.array([0.0]), heading=np.array([0.0]),
         time_left=np.array([0.5]), at_target=np.array([False]), terminated=np.array([False]), dt=0.02,
         default_pose=np.zeros(12), velocity_limit=8.5, effort_limit=80.0, cfg=RewardConfig())
     base.update(overrides)
-    return rewards.RewardInputs(**base)
+    return reward_module.RewardInputs(**{k: _t(v) for k, v in base.items()})
 
 
 def test_every_table2_term_exists_with_its_paper_weight():
@@ -105,7 +130,7 @@ def test_overriding_one_weight_keeps_the_paper_values_of_the_others():
 def test_exploration_term_scaled_by_the_fade():
     cfg = RewardConfig(weights={"move_to_target": 2.0})
     moving = _state()
-    moving.lin_vel_w[:] = [0.0, 1.0, 0.0]  # from (1, 2) straight at the target (1, 3)
+    moving.lin_vel_w[:] = torch.tensor([0.0, 1.0, 0.0])  # from (1, 2) straight at the target (1, 3)
     full = rewards.compute(_inputs(cfg=cfg, state=moving))[1]["move_to_target"]
     half = rewards.compute(_inputs(cfg=cfg, state=moving, shaping_progress=0.5))[1]["move_to_target"]
     assert full[0] > 0 and half == pytest.approx(full / 2)
@@ -135,7 +160,7 @@ def test_unclipped_task_penalties_count_even_when_the_clipped_total_is_zero():
 def test_velocity_to_target_peaks_at_the_course_speed_towards_the_target():
     def at(v):
         s = _state()
-        s.lin_vel_w[:] = v
+        s.lin_vel_w[:] = torch.tensor(v)
         return rewards.velocity_to_target(_inputs(state=s))[0]  # target straight ahead along +y
 
     assert at([0.0, 0.8, 0.0]) == pytest.approx(1.0)
@@ -146,7 +171,7 @@ def test_velocity_to_target_peaks_at_the_course_speed_towards_the_target():
 def test_brake_distance_lowers_the_reference_speed_near_the_target():
     def at(v, brake):
         s = _state()
-        s.lin_vel_w[:] = v
+        s.lin_vel_w[:] = torch.tensor(v)
         return rewards.velocity_to_target(_inputs(state=s, cfg=RewardConfig(brake_distance=brake)))[0]
 
     # 1 m from the target: with a 2 m brake distance the reference is half the course speed

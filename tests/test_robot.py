@@ -25,7 +25,7 @@ def _stand(spec: RobotSpec, seconds: float, num_envs: int = 2) -> BatchBackend:
 
 def test_anymal_stands_five_seconds_at_nominal_height():
     spec = anymal_d()
-    state = _stand(spec, 5.0).state()
+    state = _stand(spec, 5.0).state().numpy()
     assert np.all(np.abs(state.base_pos[:, 2] - spec.nominal_base_height) < 0.05)
     assert np.all(np.abs(state.base_pos[:, :2]) < 0.05)  # did not walk off
     # four feet carry the weight (51.5 kg), no knee touches the ground
@@ -52,7 +52,7 @@ def test_torque_is_clipped_at_the_effort_limit():
     far = spec.default_pose() + 3.0  # a target the PD cannot reach without saturating
     backend.set_targets(far[None])
     backend.step(1)
-    state = backend.state()
+    state = backend.state().numpy()
     assert np.all(np.abs(state.torque) <= spec.effort_limit + 1e-6)
     assert np.any(np.abs(state.torque_desired) > spec.effort_limit)
 

@@ -187,3 +187,18 @@ def test_bodies_collide_with_hfield_and_boxes(world):
     mujoco.mj_step(model, data, nstep=int(2.0 / model.opt.timestep))
     for name, (_, _, z_top) in drops.items():
         assert data.body(name).xpos[2] == pytest.approx(z_top + 0.1, abs=0.02), name
+
+
+def test_height_sampler_kernels_agree_bit_for_bit():
+    """The torch kernel (a GPU's) computes what the numpy one (the CPU's) does, inside the raster and beyond it."""
+    import torch
+
+    from sim.world import HeightSampler
+
+    rng = np.random.default_rng(0)
+    sampler = HeightSampler(rng.random((60, 40)), 0.05)
+    xy = rng.uniform(-0.5, 3.5, size=(32, 50, 2))
+    ref = sampler(xy)
+    assert ref.dtype == np.float32 and (ref == 0).any() and (ref != 0).any()
+    np.testing.assert_array_equal(sampler._torch(torch.from_numpy(xy)).numpy(), ref)
+    np.testing.assert_array_equal(sampler(torch.from_numpy(xy)).numpy(), ref)

@@ -24,19 +24,37 @@ def grid_points(spec: ElevationGridSpec) -> np.ndarray:
     return np.stack([gx.ravel(), gy.ravel()], -1)
 
 
-def sample_elevation(height_fn: Callable[[np.ndarray], np.ndarray], base_pos: np.ndarray, yaw: np.ndarray,
-                     spec: ElevationGridSpec, clip: tuple[float, float] = HEIGHT_CLIP) -> np.ndarray:
-    """(N, 3) base positions, (N,) yaw -> (N, nx, ny) float32: base z minus terrain height, clipped to `clip`.
+def _grid_on(spec: ElevationGridSpec, like):
+    """grid_points(spec) as a tensor on like's device and dtype, made once per spec and device."""
+    key = (spec, like.device, like.dtype)
+    if key not in _GRIDS:
+        import torch
+
+        _GRIDS[key] = torch.as_tensor(grid_points(spec), dtype=like.dtype, device=like.device)
+    return _GRIDS[key]
+
+
+_GRIDS: dict = {}
+
+
+def sample_elevation(height_fn: Callable, base_pos, yaw, spec: ElevationGridSpec,
+                     clip: tuple[float, float] = HEIGHT_CLIP):
+    """(N, 3) base positions, (N,) yaw -> (N, nx, ny) float32: base z minus terrain height, clipped to `clip`. Tensors
+    in: a tensor out on their device; numpy in: numpy out.
 
     `height_fn` maps world xy (..., 2) to terrain heights (...,) — the world's top-surface sampler.
     """
-    base_pos = np.asarray(base_pos, dtype=np.float64)
-    n = len(base_pos)
-    yaw = np.asarray(yaw, dtype=np.float64).reshape(n)
-    pts = grid_points(spec)  # (P, 2)
-    c, s = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
+    import torch
+
+    if not isinstance(base_pos, torch.Tensor):
+        as_t = lambda a: torch.as_tensor(np.asarray(a, dtype=np.float64))  # noqa: E731
+        return sample_elevation(height_fn, as_t(base_pos), as_t(yaw), spec, clip).numpy()
+    n = base_pos.shape[0]
+    yaw = yaw.reshape(n)
+    pts = _grid_on(spec, base_pos)  # (P, 2)
+    c, s = yaw.cos()[:, None], yaw.sin()[:, None]
     wx = base_pos[:, 0:1] + c * pts[None, :, 0] - s * pts[None, :, 1]
     wy = base_pos[:, 1:2] + s * pts[None, :, 0] + c * pts[None, :, 1]
-    heights = np.asarray(height_fn(np.stack([wx, wy], -1)))  # (N, P)
-    rel = np.clip(base_pos[:, 2:3] - heights, *clip)
-    return rel.reshape(n, *spec.shape).astype(np.float32)
+    heights = torch.as_tensor(height_fn(torch.stack([wx, wy], -1)), device=base_pos.device)  # (N, P)
+    rel = (base_pos[:, 2:3] - heights).clamp(*clip)
+    return rel.reshape(n, *spec.shape).float()

@@ -74,7 +74,7 @@ def record(artifact_dir: str | Path, terrain: str, difficulty: float, *, name: s
                 if step % every == 0:
                     img = recorder.frame(env.backend.qpos(i))
                     rec.frames.append(caption(img, f"{art.name}  {terrain} @ {difficulty:g}  t {t:4.1f} s"))
-                prev, target, psi = env._state, env.target_pos[i].copy(), env.target_heading[i]
+                prev, target, psi = env._state, env.target_pos[i].cpu().numpy(), float(env.target_heading[i])
                 obs, _, dones, extras = env.step(policy(obs))
                 if hasattr(policy, "reset"):
                     policy.reset(dones)
@@ -83,6 +83,7 @@ def record(artifact_dir: str | Path, terrain: str, difficulty: float, *, name: s
                     won = bool(np.asarray(extras["episode_end"]["success"])[ended.index(i)])
                     rec.outcome = "success" if won else ("timeout" if bool(extras["time_outs"][i]) else "fell")
                     rec.seconds = (step + 1) * env.dt
+                    prev = prev.numpy()
                     rec.distance = float(np.linalg.norm(prev.base_pos[i, :2] - target[:2]))
                     heading_error = abs(float(wrap_angle(mat_yaw(prev.rot[i:i + 1])[0] - psi)))
                     rec.frames.append(caption(rec.frames[-1], f"{rec.outcome}: {rec.distance:.2f} m, "
@@ -90,7 +91,7 @@ def record(artifact_dir: str | Path, terrain: str, difficulty: float, *, name: s
                     break
             else:
                 rec.outcome, rec.seconds = "cut", max_seconds
-                rec.distance = float(np.linalg.norm(env._state.base_pos[i, :2] - env.target_pos[i, :2]))
+                rec.distance = float(np.linalg.norm(env._state.numpy().base_pos[i, :2] - target[:2]))
     finally:
         recorder.close()
     return rec

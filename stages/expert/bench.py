@@ -73,7 +73,7 @@ class Yardstick:
         return time.perf_counter() - t0, time.process_time() - c0
 
     def _time_warp(self, policy_steps: int) -> tuple[float, float]:
-        s, nstep = self.env.backend.state(), self.env.cfg.decimation
+        s, nstep = self.env.backend.state().numpy(), self.env.cfg.decimation
         self.warp.reset(np.arange(self.env.num_envs), s.base_pos, s.base_quat, s.joint_pos)
         self.warp.set_targets(self.env.targets)
         t0, c0 = time.perf_counter(), time.process_time()
