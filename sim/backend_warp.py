@@ -3,8 +3,9 @@ CPU device or a CUDA GPU.
 
 Live state is read through zero-copy views of the Warp arrays: numpy on the CPU device, torch tensors
 (`wp.to_torch`) on CUDA. `state()` hands the env torch tensors on the backend's device as `BatchBackend` does (float64
-on the CPU, as MuJoCo's; Warp's float32 on CUDA), so a CUDA step leaves its state on the GPU. Per-env randomisation writes per-world model fields
-(`put_model(batch_sizes=…)`) and `set_const` refreshes what depends on them, as `Batch.set_const` does.
+on the CPU, as MuJoCo's; Warp's float32 on CUDA), so a CUDA step leaves its state on the GPU. Per-env randomisation
+writes per-world model fields (`put_model(batch_sizes=…)`) and `set_const` refreshes what depends on them, as
+`Batch.set_const` does.
 """
 
 from __future__ import annotations
