@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, create_model, field_validator, model_validator
 
 from sim.layout import CRITIC_OBS, EXPERT_OBS, GROUPS
-from sim.rewards import PAPER_REWARDS
+from sim.rewards import PAPER_REWARDS, PARAMS
 from sim.robot import ANYMAL_D
 from sim.variants import ROBOT_FIELD, variant_of, with_variant
 
@@ -16,32 +16,19 @@ class FrozenModel(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
 
-class RewardConfig(FrozenModel):
-    """Table 2's reward terms (sim/rewards.py) and the shaping for small sample budgets, all off by default."""
+# the reward terms' parameters, each declared beside its term (sim/rewards.py, `@term(params=...)`)
+_TermParams = create_model("_TermParams", __base__=FrozenModel, **{
+    name: (p.field_type(), Field(p.default, description=p.description, **p.bounds())) for name, p in PARAMS.items()})
+
+
+class RewardConfig(_TermParams):
+    """Table 2's reward terms (sim/rewards.py), their parameters (declared with each term) and the shaping for
+    small sample budgets, all off by default."""
 
     weights: dict[str, float] = Field(default_factory=lambda: dict(PAPER_REWARDS), description="term -> weight; "
                                       "Table 2's as each term's definition records them (sim/rewards.py, `@term`). "
                                       "Overriding one keeps the rest; 0 switches a term off")
     scale_by_dt: bool = Field(True, description="a weight is per second of simulated time (legged_gym's convention)")
-    tracking_window_s: float = Field(1.0, description="the last seconds of an episode that pay the position and "
-                                     "heading terms: Table 2's 1{t* < 1}")
-    track_position_slope: float = Field(0.5, gt=0, description="the 0.5 of Table 2's `track_position`, "
-                                        "1 - 0.5 |r - r*|: steeper, standing 0.3 m from the target earns less")
-    feet_force_threshold: float = Field(700.0, description="N: contact force above which `feet_force` charges a "
-                                        "foot (squared excess)")
-    dont_wait_speed: float = Field(0.2, description="m/s: below this base speed `dont_wait` counts the robot as "
-                                   "standing still")
-    dont_wait_at_target: bool = Field(True, description="Table 2 charges standing still everywhere, at the target "
-                                      "too, where `stand_at_target` asks the robot to stand; false exempts S_L = 1 "
-                                      "(Rudin et al. 2022's stall penalty applies only away from the target). A "
-                                      "climb-down expert continued with false stopped 0.9 m short")
-    target_speed: float = Field(0.8, gt=0, description="m/s of `velocity_to_target`: the course speed that sizes "
-                                "the goal time t*")
-    velocity_sigma: float = Field(0.5, gt=0, description="m/s, the kernel width of `velocity_to_target` "
-                                  "(legged_gym's sqrt(0.25))")
-    brake_distance: float | None = Field(None, gt=0, description="m: within it the reference speed of "
-                                         "`velocity_to_target` falls linearly towards 0; null: full speed up to the "
-                                         "success radius, where the experts braked early and stood 0.3 m short")
     exploration_fade_success: float | None = Field(0.5, gt=0, le=1, description="the exploration terms' weight "
                                                    "fades linearly to 0 as the running success rate rises to this, "
                                                    "and never comes back (Rudin et al. 2022 drop them once the task "

@@ -34,16 +34,26 @@ import torch
 import sim
 from sim import config, rewards
 from sim.env import ParkourEnv
-from tests.test_one_definition import test_a_reward_term_is_one_entry
+from tests.test_one_definition import test_a_reward_parameter_is_one_entry, test_a_reward_term_is_one_entry
 
 assert sim.__file__.startswith({str(tmp_path)!r}), sim.__file__
 entry = rewards.REGISTRY[{name!r}]
 assert entry.paper_weight == 0.0 and config.RewardConfig().weights[{name!r}] == 0.0  # off unless switched on
 test_a_reward_term_is_one_entry()
-cfg = config.EnvConfig(num_envs=2, num_rows=1, nthread=1, rewards={{"weights": {{{name!r}: -1.0}}}})
-env = ParkourEnv(cfg)
-_, _, _, extras = env.step(torch.zeros(2, 12))
-assert "/reward/{name}" in extras["log"], sorted(extras["log"])
+test_a_reward_parameter_is_one_entry()
+assert entry.params, "the example shows a term with a parameter"
+for param, spec in entry.params.items():  # each a RewardConfig field, set in YAML under its name
+    assert config.RewardConfig.model_fields[param].default == spec.default
+logged = []
+for scale in (1.0, 2.0):
+    params = {{p: s.default * scale for p, s in entry.params.items()}}
+    cfg = config.EnvConfig(num_envs=2, num_rows=1, nthread=1, rewards={{"weights": {{{name!r}: -1.0}}, **params}})
+    assert all(getattr(cfg.rewards, p) == v for p, v in params.items())
+    env = ParkourEnv(cfg)
+    _, _, _, extras = env.step(torch.zeros(2, 12))
+    assert "/reward/{name}" in extras["log"], sorted(extras["log"])
+    logged.append(float(extras["log"]["/reward/{name}"]))
+assert logged[0] != logged[1], logged  # the term reads its parameter
 """
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), str(ROOT)])}
     done = subprocess.run([sys.executable, "-c", check], cwd=tmp_path, env=env, capture_output=True, text=True)

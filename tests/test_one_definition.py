@@ -107,6 +107,42 @@ def test_a_reward_term_is_one_entry():
     assert _defining(r"[\"']track_position[\"']\s*:\s*10") == []  # no weight table beside the entries
 
 
+def test_a_reward_parameter_is_one_entry():
+    import inspect
+
+    import pytest
+
+    from sim import config, rewards
+
+    fields, own = config.RewardConfig.model_fields, set(config.RewardConfig.__annotations__)  # own: the shaping's
+    assert set(fields) == set(rewards.PARAMS) | own and not set(rewards.PARAMS) & own
+    source = Path(rewards.__file__).read_text()  # the module imported (the docs test's copy holds its example)
+    owner: dict[str, str] = {}
+    for name, entry in rewards.REGISTRY.items():
+        assert set(entry.uses) <= set(owner), name  # declared by an earlier term, named here
+        read = set(re.findall(r"\bx\.cfg\.(\w+)", inspect.getsource(entry.func))) & set(rewards.PARAMS)
+        assert read <= set(entry.params) | set(entry.uses), name  # a term reads what it declares or names
+        for param, spec in entry.params.items():
+            owner[param] = name
+            assert len(re.findall(rf"[\"']{param}[\"']\s*:\s*Param\(", source)) == 1, param
+            f = fields[param]
+            assert (f.annotation, f.default, f.description) == (spec.field_type(), spec.default, spec.description)
+            bounds = {k: getattr(m, k) for m in f.metadata for k in ("gt", "ge", "le") if hasattr(m, k)}
+            assert bounds == spec.bounds(), param
+    assert owner.keys() == rewards.PARAMS.keys()
+    assert set(re.findall(r"\bcfg\.(\w+)", source)) <= set(fields)
+    assert _defining(r"^\s+(" + "|".join(rewards.PARAMS) + r")\s*:.*=\s*Field\(") == []  # no field by hand
+
+    def probe(x):
+        return x
+
+    with pytest.raises(ValueError, match="declared twice"):
+        rewards.term(1.0, params={"track_position_slope": rewards.Param(1.0, "again")})(probe)
+    with pytest.raises(ValueError, match="undeclared"):
+        rewards.term(1.0, uses=("track_position_slop",))(probe)
+    assert "probe" not in rewards.REGISTRY
+
+
 def test_pipeline_defaults_merge_in_one_place():
     assert _defining(r"^def _?merge\b") == ["orchestrator/profiles.py"]  # the loader's defaults and the profiles'
 
