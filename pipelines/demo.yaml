@@ -47,7 +47,7 @@ stages:
 
   distill:
     kind: distill
-    # one thread: a rerun then draws the same floats (docs/design.md §7, "Threads"), and this is the run the A/B measured
+    # one thread: a rerun then draws the same floats (docs/design.md §7, "Threads")
     threads: 1
     # the walk student goes on learning from two experts: walk by its own teacher, tables by the tables expert
     inputs:
@@ -62,6 +62,7 @@ stages:
 
   finetune:
     kind: finetune
+    threads: 1  # as the distillation: a fresh store draws the same floats
     inputs: {start: "${distill}"}
     config:
       terrains: {walk: 0.35, tables: 0.35, parkour_line: 0.3}
