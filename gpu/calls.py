@@ -66,7 +66,7 @@ def check(repo: Path, seconds: int, minutes: float) -> int:
     print(f"Make call 2 as the very next action after call 1 replies: the machine stays warm {GAP_S} s, and part A "
           f"with it. About {budget / 60:.1f} of the 15 device minutes, the machine's start included. If call 2 says "
           "part A is missing, the machine went cold: make call 1 again at once (the machine that answered is warm), "
-          "then the cold-restart call 2 (docs/design.md §10). Then `make gpu-restore` (a watchdog does it on its own "
+          "then 'call 2 after a cold restart' above. Then `make gpu-restore` (a watchdog does it on its own "
           "otherwise), and `make gpu-eval BACK=<call 2's files_at>`.")
     return 0
 

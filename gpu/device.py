@@ -1,4 +1,4 @@
-"""The GPU machine's side of `make gpu-check` (docs/design.md §10). Standard library only: it installs the rest.
+"""The GPU machine's side of `make gpu-check`. Standard library only: it installs the rest.
 
     python3 gpu/device.py 1                 # call 1: part A arrived whole (it stays while the machine is warm)
     python3 gpu/device.py 2 --seconds 540   # call 2: join A + B, install, measure, train, return the policy

@@ -32,7 +32,7 @@ HERE = Path(__file__).resolve().parent
 PACKAGES = HERE / "packages.txt"
 LOCK = HERE / "wheels.lock"
 # warp-clang.so is Warp's CPU compiler only, loaded only if the file exists; CUDA kernels compile through the NVRTC
-# inside warp.so (docs/design.md §10). Tests, examples and bytecode are not needed to run.
+# inside warp.so. Tests, examples and bytecode are not needed to run.
 DROP = ("warp/bin/warp-clang.so", "warp/tests/*", "warp/examples/*", "*/__pycache__/*", "*.pyc")
 PLATFORMS = ("manylinux_2_28_x86_64", "manylinux_2_27_x86_64", "manylinux_2_17_x86_64", "manylinux2014_x86_64",
              "manylinux1_x86_64", "manylinux_2_34_x86_64", "manylinux_2_31_x86_64", "manylinux_2_24_x86_64")

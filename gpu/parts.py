@@ -1,7 +1,7 @@
 """The carried pack: one tar.xz stream of installed packages, cut into parts that travel in separate device calls,
 with a manifest of checksums. Standard library only: this module also runs on the GPU machine, which has no index.
 
-Layout (docs/design.md §10): `.gpu/a/{manifest.json, pack.a}` and `.gpu/b/{manifest.json, pack.b}`; the same manifest
+Layout: `.gpu/a/{manifest.json, pack.a}` and `.gpu/b/{manifest.json, pack.b}`; the same manifest
 rides with each part so that the device can tell a stale part A (from another pack) from the right one.
 """
 

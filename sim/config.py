@@ -205,7 +205,7 @@ class EnvConfig(FrozenModel):
     pd_damping: float = Field(2.0, ge=0, description="joint PD damping, N m s/rad (legged_gym's: 2)")
     leg_capsules: bool = Field(True, description="the thigh and shank capsules collide with the terrain; false: only "
                                "the sphere feet and knees (and the base) do: ~1.14x faster physics, but experts "
-                               "trained with the capsules succeed far less without them (docs/design.md §5)")
+                               "trained with the capsules succeed far less without them")
     episode_margin_s: float = Field(1.0, description="s: episode = goal time t* + margin, so the final-second reward "
                                     "can be earned")
     termination_tilt_deg: float = Field(135.0, description="deg of base tilt that ends an episode as a fall")

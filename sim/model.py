@@ -23,8 +23,7 @@ SIM_DT = 0.005
 class Solver:
     """MuJoCo constraint-solver options of the compiled model; the defaults are the ones every committed policy was
     trained with (Newton, implicit-fast integration). On the walk world Newton converges in 1-2 iterations on average
-    (5 at most), so fewer iterations buy nothing there; elliptic cones cost ~10 % more per step
-    (experiments/throughput/physics_probe.py)."""
+    (5 at most), so fewer iterations buy nothing there; elliptic cones cost ~10 % more per step."""
 
     cone: Literal["pyramidal", "elliptic"] = "pyramidal"
     iterations: int = 100

@@ -156,7 +156,7 @@ def _anymal_mjcf(leg_capsules: bool = True) -> str:
 def anymal_d(stiffness: float = 80.0, damping: float = 2.0, effort_limit: float = 80.0,
              leg_capsules: bool = True) -> RobotSpec:
     """`leg_capsules=False`: only the sphere feet and knees (and the base) of the legs collide, as in MuJoCo's batch
-    Go1 example; ~1.1x faster physics on the walk world (experiments/throughput/physics_probe.py), not what the
+    Go1 example; ~1.1x faster physics on the walk world, not what the
     committed policies had."""
     return RobotSpec(
         name=ANYMAL_D,

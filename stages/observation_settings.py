@@ -1,7 +1,7 @@
 """The observation settings a dataset is recorded with, and the check that a student reads the same ones.
 
 Behaviour cloning on images rendered with another camera aim, image size or noise model teaches a student features
-it never sees again, so the distill stage refuses such a dataset by field before it trains (docs/design.md §7)."""
+it never sees again, so the distill stage refuses such a dataset by field before it trains."""
 
 from __future__ import annotations
 

@@ -15,7 +15,7 @@ every sample is used as often (rsl_rl draws one permutation for all epochs).
 critic with one optimizer, so a KL-adaptive schedule that must take the student's steps down to 1e-5 takes a fresh
 critic's with them. `anchor_pull` draws the actor back towards the weights it started from after every optimizer
 step (decoupled, as AdamW's decay, but towards the start instead of 0: L2-SP, Li et al. 2018), which bounds a random
-walk of noisy steps. Neither stopped the student's collapse in laptop-scale fine-tuning (experiments/results-history.md).
+walk of noisy steps. Neither stopped the student's collapse in laptop-scale fine-tuning.
 """
 
 from __future__ import annotations

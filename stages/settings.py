@@ -42,13 +42,13 @@ class PPOSettings(FrozenModel):
     symmetry_augmentation: bool = True
     mirror_loss_coeff: float = Field(0.0, ge=0)
     # mirror only this share of each mini-batch (<= 0.5; 1: all of it, rsl_rl's): at 0.5 the update costs what it
-    # costs without symmetry (stages.ppo), but in a four-seed A/B it ended 0.45 against 0.64 training success
-    # (docs/results.md), so the default mirrors all of it
+    # costs without symmetry (stages.ppo), but in a four-seed A/B it ended 0.45 against 0.64 training success,
+    # so the default mirrors all of it
     symmetry_fraction: float = Field(1.0, gt=0, le=1)
     # rsl_rl's bf16 autocast of the update (the collection stays fp32): ~2x faster matmuls on a CPU with AVX-512
     # BF16; the action means are rounded to bf16, so the first epoch's PPO ratios are 1 +- ~1 %. "auto": on where
     # the CPU has bf16 dot products (stages.rl_config.cpu_has_bf16); an artifact's runner config records the choice.
-    # Off by default: in a four-seed A/B it ended 0.53 against 0.64 training success (docs/results.md)
+    # Off by default: in a four-seed A/B it ended 0.53 against 0.64 training success
     mixed_precision: bool | Literal["auto"] = False
 
     @field_validator("symmetry_fraction")

@@ -6,8 +6,8 @@ import os
 import typer
 
 # torch's OpenMP threads spin while they wait for work: on a machine busier than its cores (stages side by side,
-# other jobs) a 2-thread PPO update ran 5-9x slower than on 1 thread, with sleeping waiters 2.1-2.6x faster
-# (experiments/throughput/threads_probe.py). Read once, when torch loads (in a command, or a stage's worker that
+# other jobs) a 2-thread PPO update ran 5-9x slower than on 1 thread, with sleeping waiters 2.1-2.6x faster.
+# Read once, when torch loads (in a command, or a stage's worker that
 # inherits it); a user's own setting wins.
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 

@@ -1,4 +1,4 @@
-"""Behaviour cloning on a recorded dataset before DAgger (docs/design.md §7, "Record once, learn many times").
+"""Behaviour cloning on a recorded dataset before DAgger: record once (physics and rendering), learn many times.
 
 The student learns from the experts' own roll-outs (a `dataset` artifact, `stages.record`) for `bc_epochs` passes,
 then DAgger fixes the states it visits itself. Each batch of `bc_batch_sequences` stored sequences is put into an

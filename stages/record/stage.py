@@ -83,7 +83,7 @@ class RecordStage(Stage):
     def _record(self, env, teacher: MultiExpertTeacher, writer: DatasetWriter, ctx: StageContext,
                 start: int) -> list[dict]:
         """Chunks `start` .. `sequences_per_env` of `sequence_length` steps of every env; a progress row each. A
-        resumed recording starts from a fresh env (as a resumed training does: docs/design.md §7)."""
+        resumed recording starts from a fresh env, as a resumed training does; the chunks already written stay."""
         cfg: RecordConfig = self.config
         noise = torch.Generator().manual_seed(cfg.seed + 7919 * start)  # the action noise's own stream
         tracker = EpisodeTracker(list(env.world.terrain_names))
