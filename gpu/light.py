@@ -1,7 +1,7 @@
 """Make the checkout light enough to travel to the GPU machine, and put it back.
 
 A device call sends the session's checkout: its tracked files, its untracked files git does not ignore, and the
-carried paths, 64 MiB in all. checkpoints/ and experiments/ (~130 MB) are tracked, so for the calls they are taken
+carried paths, 64 MiB in all. checkpoints/ and experiments/ (~40 MB) are tracked, so for the calls they are taken
 out of the index (the files stay on disk, untouched) and ignored through .git/info/exclude; `restore` puts the saved
 index entries back exactly (staged content included) and drops the exclude lines.
 
