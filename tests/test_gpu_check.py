@@ -228,3 +228,12 @@ def test_the_pack_list_holds_nothing_the_image_has():
     assert not set(listed) & image and {"warp-lang", "mujoco-warp", "mujoco", "mlflow-skinny"} <= set(listed)
     lock = json.loads((REPO / "gpu" / "wheels.lock").read_text())
     assert {n: e["version"] for n, e in lock.items()} == listed  # the lock pins exactly the list
+
+
+def test_the_tracked_tree_fits_one_device_call_as_it_is():
+    """Every clone carries it, and a device call sends the checkout: it stays well under the call's limit."""
+    if not (REPO / ".git").exists():
+        pytest.skip("not a git checkout")
+    names = subprocess.run(["git", "-C", str(REPO), "ls-files", "-z"], capture_output=True, check=True).stdout
+    size = sum((REPO / n).stat().st_size for n in names.decode().split("\0") if n and (REPO / n).is_file())
+    assert size < parts.CALL_LIMIT * 0.75, f"tracked files: {size / parts.MIB:.1f} MiB"
