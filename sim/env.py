@@ -69,8 +69,8 @@ class ParkourEnv(VecEnv):
         self._make_buffers()
         self.push_steps = max(1, int(round(cfg.randomization.push_interval_s / self.dt)))
         self.common_step = 0
-        self.nan_reset_count = 0
-        self.nan_action_count = 0  # actions that were NaN or infinite, counted in nan_resets too
+        self.nan_reset_count: torch.Tensor | int = 0  # a 0-d tensor on the device once stepped
+        self.nan_action_count: torch.Tensor | int = 0  # actions that were NaN or infinite, counted in nan_resets too
         self.success_mean = 0.0  # running S_L over recent episodes (horizon: a few hundred episodes)
         self.shaping_progress = 0.0  # 0 -> 1 as the task gets solved: see RewardConfig.exploration_fade_success
         self._reset_envs(np.arange(self.num_envs))
@@ -101,8 +101,9 @@ class ParkourEnv(VecEnv):
 
         done = terminated | timeouts | nan
         ended_t = done.nonzero().squeeze(1)
-        ended = ended_t.cpu().numpy()  # read on the host: the curriculum and the resets move there
-        won = (timeouts & at_target)[ended_t].cpu().numpy()
+        # the step's one read on the host: the ended episodes' ids and outcomes move the curriculum and the resets
+        ended, won = torch.stack([ended_t, (timeouts & at_target)[ended_t].long()]).cpu().numpy()
+        won = won.astype(bool)
         log = self._step_log(terms, ended, won, terminated, nan, bad_action)
         if ended.size:
             self._reset_envs(ended)
@@ -180,7 +181,8 @@ class ParkourEnv(VecEnv):
         episode's end)."""
         real = lambda x: x.to(self.dtype)  # noqa: E731
         counts = [real(terminated).mean(), real(nan).sum(), real(bad_action).sum()]
-        *means, termination_rate, nans, bad = torch.stack([real(v).mean() for v in terms.values()] + counts).tolist()
+        # 0-d tensors on the env's device: the consumer sums them there and reads them once an iteration
+        *means, termination_rate, nans, bad = torch.stack([real(v).mean() for v in terms.values()] + counts).unbind()
         log = {f"/reward/{k}": m for k, m in zip(terms, means)}
         if ended.size:
             for t, name in enumerate(self.world.terrain_names):
@@ -190,10 +192,10 @@ class ParkourEnv(VecEnv):
             self.curriculum.update(ended, won)
             self._track_success(won)
             log["/curriculum/mean_row"] = float(self.curriculum.rows.mean())
-        self.nan_reset_count += int(nans)
-        self.nan_action_count += int(bad)
-        log["/sim/nan_resets"] = float(self.nan_reset_count)
-        log["/sim/nan_actions"] = float(self.nan_action_count)
+        self.nan_reset_count = self.nan_reset_count + nans
+        self.nan_action_count = self.nan_action_count + bad
+        log["/sim/nan_resets"] = self.nan_reset_count
+        log["/sim/nan_actions"] = self.nan_action_count
         log["/episode/termination_rate"] = termination_rate
         log["/episode/success_mean"] = self.success_mean
         log["/curriculum/shaping_progress"] = self.shaping_progress
@@ -215,41 +217,62 @@ class ParkourEnv(VecEnv):
                                added_mass=self.rng.uniform(*dr.added_mass_range, size=n),
                                motor_strength=self.rng.uniform(*dr.motor_strength_range, size=n))
 
+    def _on_device(self) -> bool:
+        """Whether the scan, the depth cameras and the per-step observation noise run on the physics' device (Warp
+        rays, torch schedule, noise and generator) instead of the host (Embree, numpy): on a GPU, so no image or
+        draw crosses per step."""
+        return self.sim_device != "cpu"
+
     def _make_sensors(self) -> None:
         groups = self.cfg.obs_groups
         scan = depth = None
+        on_device = self._on_device()
         if "scan" in groups or "depth" in groups:
-            from sim.sensors.raycast import RayCaster
-
-            if self.sim_device == "cpu":  # Embree; on a GPU the rays go where the physics is
-                caster = RayCaster(self.world.mesh)
-            else:
+            if on_device:
                 from sim.sensors.warp_raycast import WarpRayCaster
 
                 caster = WarpRayCaster(self.world.mesh, device=self.sim_device)
+            else:
+                from sim.sensors.raycast import RayCaster
+
+                caster = RayCaster(self.world.mesh)
             if "scan" in groups:
                 from sim.sensors.scan import LidarScan
 
                 scan = LidarScan(caster)
             if "depth" in groups:
-                from sim.robot import CameraMount
-                from sim.sensors.depth import DepthCameras
-                from sim.sensors.noise import DepthNoiseModel
-                from sim.sensors.stream import DepthStream
-
-                pitch = self.cfg.camera_pitch_deg
-                if unknown := sorted(set(pitch) - {c.name for c in self.robot.cameras}):
-                    raise ValueError(f"env.camera_pitch_deg: {unknown} are not cameras of {self.robot.name}; it has "
-                                     f"{[c.name for c in self.robot.cameras]}")
-                mounts = [CameraMount(name=c.name, position=c.position, pitch_deg=pitch.get(c.name, c.pitch_deg),
-                                      yaw_deg=c.yaw_deg) for c in self.robot.cameras]
-                cams = DepthCameras(caster, mounts)
-                noise = DepthNoiseModel(self.cfg.depth_noise, self.num_envs, len(mounts), self.rng)
-                depth = DepthStream(cams, noise, self.num_envs, policy_dt=self.dt, rate_hz=self.cfg.depth_rate_hz,
-                                    delay_range_s=self.cfg.randomization.camera_delay_range_s, rng=self.rng)
+                depth = self._depth_stream(caster, on_device)
         self.depth = depth
+        # per-step draws on the device (a GPU): a torch generator seeded from the config, not the host's numpy one
+        draws = torch.Generator(device=self.sim_device).manual_seed(self.cfg.seed) if on_device else None
         self.observations = ObservationBuilder(groups, self.world.heights, scan=scan, depth=depth,
-                                               noise=self.cfg.noise, rng=self.rng)
+                                               noise=self.cfg.noise, rng=self.rng, generator=draws)
+
+    def _depth_stream(self, caster, on_device: bool):
+        from sim.robot import CameraMount
+        from sim.sensors.depth import DepthCameras
+
+        pitch = self.cfg.camera_pitch_deg
+        if unknown := sorted(set(pitch) - {c.name for c in self.robot.cameras}):
+            raise ValueError(f"env.camera_pitch_deg: {unknown} are not cameras of {self.robot.name}; it has "
+                             f"{[c.name for c in self.robot.cameras]}")
+        mounts = [CameraMount(name=c.name, position=c.position, pitch_deg=pitch.get(c.name, c.pitch_deg),
+                              yaw_deg=c.yaw_deg) for c in self.robot.cameras]
+        cams = DepthCameras(caster, mounts)
+        timing = dict(policy_dt=self.dt, rate_hz=self.cfg.depth_rate_hz,
+                      delay_range_s=self.cfg.randomization.camera_delay_range_s, rng=self.rng)
+        if on_device:
+            from sim.sensors.noise_torch import DeviceDepthNoise
+            from sim.sensors.stream_torch import DeviceDepthStream
+
+            frames = torch.Generator(device=self.sim_device).manual_seed(self.cfg.seed + 1)  # per-frame draws
+            noise = DeviceDepthNoise(self.cfg.depth_noise, self.num_envs, len(mounts), self.rng, frames)
+            return DeviceDepthStream(cams, noise, self.num_envs, self.sim_device, **timing)
+        from sim.sensors.noise import DepthNoiseModel
+        from sim.sensors.stream import DepthStream
+
+        noise = DepthNoiseModel(self.cfg.depth_noise, self.num_envs, len(mounts), self.rng)
+        return DepthStream(cams, noise, self.num_envs, **timing)
 
     @_normal_tensors
     def _reset_envs(self, ids: np.ndarray) -> None:
@@ -281,8 +304,9 @@ class ParkourEnv(VecEnv):
         task = TaskView(target_pos=self.target_pos, target_heading=self.target_heading, heading=mat_yaw(state.rot),
                         time_left=self._time_left(self.episode_length_buf), terrain_id=self.terrain_id)
         images = None
-        if self.depth is not None:  # rendered on the host (Embree)
-            images, changed = self.depth.step(state.base_pos.cpu().numpy(), state.base_quat.cpu().numpy())
+        if self.depth is not None:
+            pose = (state.base_pos, state.base_quat)
+            images, changed = self.depth.step(*(pose if self.depth.on_device else (p.cpu().numpy() for p in pose)))
             self.observations.depth_changed = changed
         return self.observations.build(state, task, self.device_pose, self.last_action, images)
 

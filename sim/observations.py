@@ -1,8 +1,9 @@
 """Observation groups of Table 1, computed only for the groups a config asks for (experts never pay for depth).
 
 Proprio, command and elevation maps are computed in torch on the state's device; the scan and depth cameras cast
-their rays on the host (Embree) and come back as tensors. Noise is drawn from the env's numpy generator, so a seed
-gives the same observations on every device.
+their rays on the host (Embree) and come back as tensors. The noise is drawn from the env's numpy generator, so a
+seed gives the same observations wherever the physics runs on the host. On a GPU the scan's rays (Warp) and the
+per-step noise (a torch generator there) stay on the device: the same episodes for a seed, other noise samples.
 """
 
 from __future__ import annotations
@@ -50,15 +51,27 @@ def _noise_widths(noise: ObsNoise) -> np.ndarray:
     return width
 
 
-def add_proprio_noise(obs: torch.Tensor, noise: ObsNoise, rng: np.random.Generator) -> torch.Tensor:
+def uniform(low: float, high: float, shape: tuple[int, ...], device, rng: np.random.Generator,
+            generator: torch.Generator | None = None) -> torch.Tensor:
+    """Uniform draws on `device`: from the env's numpy generator (the host path: the same samples on every device),
+    or from `generator` on the device itself (a GPU's path: nothing is copied up per step). float64, as numpy's."""
+    if generator is None:
+        return torch.from_numpy(rng.uniform(low, high, size=shape)).to(device)
+    return torch.rand(shape, generator=generator, device=device, dtype=torch.float64) * (high - low) + low
+
+
+def add_proprio_noise(obs: torch.Tensor, noise: ObsNoise, rng: np.random.Generator,
+                      generator: torch.Generator | None = None) -> torch.Tensor:
     if not noise.enabled:
         return obs
-    draw = torch.from_numpy(rng.uniform(-1.0, 1.0, size=tuple(obs.shape))).to(obs.device)
+    draw = uniform(-1.0, 1.0, tuple(obs.shape), obs.device, rng, generator)
     width = torch.from_numpy(_noise_widths(noise)).to(obs.device)
     return obs + (draw * width).float()
 
 
-def _on(x: np.ndarray, device) -> torch.Tensor:
+def _on(x, device) -> torch.Tensor:
+    if isinstance(x, torch.Tensor):  # a sensor on the device already
+        return x.to(device=device, dtype=torch.float32)
     return torch.from_numpy(np.ascontiguousarray(x, dtype=np.float32)).to(device)
 
 
@@ -66,8 +79,10 @@ class ObservationBuilder:
     """Computes the requested groups from one state; sensors are created lazily by the env and passed in."""
 
     def __init__(self, groups: tuple[str, ...], heights_fn, scan=None, depth=None, noise: ObsNoise | None = None,
-                 rng: np.random.Generator | None = None):
+                 rng: np.random.Generator | None = None, generator: torch.Generator | None = None):
         self.groups, self.heights_fn, self.scan, self.depth = groups, heights_fn, scan, depth
+        # on a GPU: the noise drawn there, the scan's rays cast from the state's tensors (no host copies)
+        self.generator = generator
         self.noise, self.rng = noise or ObsNoise(enabled=False), rng or np.random.default_rng(0)
         self.depth_changed: np.ndarray | None = None
 
@@ -76,8 +91,8 @@ class ObservationBuilder:
 
         h = sample_elevation(self.heights_fn, state.base_pos, task.heading, spec).reshape(state.base_pos.shape[0], -1)
         if self.noise.enabled and self.noise.elevation > 0:
-            draw = self.rng.uniform(-self.noise.elevation, self.noise.elevation, size=tuple(h.shape))
-            h = h + torch.from_numpy(draw).to(h.device)
+            e = self.noise.elevation
+            h = h + uniform(-e, e, tuple(h.shape), h.device, self.rng, self.generator)
         return h.float()
 
     def build(self, state: State, task: TaskView, default_pose: torch.Tensor, last_action: torch.Tensor,
@@ -86,7 +101,7 @@ class ObservationBuilder:
         out: dict[str, torch.Tensor] = {}
         for g in self.groups:
             if g == "proprio":
-                x = add_proprio_noise(proprio(state, default_pose, last_action), self.noise, self.rng)
+                x = add_proprio_noise(proprio(state, default_pose, last_action), self.noise, self.rng, self.generator)
             elif g == "command":
                 x = command(state, task)
             elif g == "elevation_fine":
@@ -94,7 +109,9 @@ class ObservationBuilder:
             elif g == "elevation_coarse":
                 x = self._elevation(state, task, ELEVATION_COARSE)
             elif g == "scan":
-                x = _on(self.scan.sample(state.base_pos.cpu().numpy(), task.heading.cpu().numpy()), device)
+                pose = (state.base_pos, task.heading)
+                x = _on(self.scan.sample(*(pose if self.generator is not None else (p.cpu().numpy() for p in pose))),
+                        device)
             elif g == "depth":
                 x = _on(depth_images, device)
             elif g == "terrain_id":

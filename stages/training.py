@@ -131,7 +131,7 @@ def _collect(runner, env, obs, tracker: EpisodeTracker, nan_seen: float) -> tupl
     alg, device = runner.alg, runner.device
     rewards_sum = torch.zeros((), device=device)
     nan_total = nan_seen
-    env_logs: dict[str, float] = defaultdict(float)
+    env_logs: dict[str, float | torch.Tensor] = defaultdict(float)
     with torch.inference_mode():
         for _ in range(runner.cfg["num_steps_per_env"]):
             actions = alg.act(obs)
@@ -141,9 +141,9 @@ def _collect(runner, env, obs, tracker: EpisodeTracker, nan_seen: float) -> tupl
             tracker.add(extras)
             rewards_sum = rewards_sum + rewards.mean()
             log = extras.get("log", {})
-            for k, v in log.items():
-                if isinstance(v, float) and k.startswith(_CURVE_LOGS):
-                    env_logs[k] += v
+            for k, v in log.items():  # floats and the env's 0-d tensors, summed where they are (no read a step)
+                if k.startswith(_CURVE_LOGS) and (isinstance(v, float) or getattr(v, "ndim", None) == 0):
+                    env_logs[k] = env_logs[k] + v
             nan_total = log.get("/sim/nan_resets", nan_total)
         alg.compute_returns(obs)
     return obs, {"rewards_sum": rewards_sum, "env_logs": env_logs, "nan_total": nan_total}
@@ -161,7 +161,7 @@ def _iteration_row(runner, env, phase: str, it: int, times: tuple[float, float, 
            "mean_step_reward": float(rollout["rewards_sum"]) / n, "mean_row": float(env.curriculum.rows.mean()),
            "learning_rate": float(getattr(alg, "learning_rate", 0.0)),
            "action_std": float(policy.output_std.detach().mean()) if hasattr(policy, "output_std") else 0.0}
-    row.update({k.strip("/").replace("/", "_"): v / n for k, v in rollout["env_logs"].items()})
+    row.update({k.strip("/").replace("/", "_"): float(v) / n for k, v in rollout["env_logs"].items()})
     row.update({f"loss_{k}": float(v) for k, v in losses.items()})
     row["sim_nan_resets"] = float(rollout["nan_total"] - nan_seen)  # this iteration's: curves, MLflow
     return row

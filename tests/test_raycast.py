@@ -86,8 +86,8 @@ def test_packets_match_single_rays_on_a_world_mesh():
     # the kernel's own rotation against directions rotated beforehand (numpy), both as packets
     cams = DepthCameras(packed)
     rot, cam = quat_to_mat(quat), np.arange(64) % 4
-    world_dirs = np.matmul(cams._dirs_base[cam], rot.astype(np.float32).transpose(0, 2, 1))
-    inside = packed.cast_cameras(base, rot, cams._dirs_base, cam, 3.0)
+    world_dirs = np.matmul(cams.dirs_base[cam], rot.astype(np.float32).transpose(0, 2, 1))
+    inside = packed.cast_cameras(base, rot, cams.dirs_base, cam, 3.0)
     outside = packed.cast_bundles(base, world_dirs, 3.0)
     assert (np.isfinite(inside) != np.isfinite(outside)).mean() < 1e-4
     both = np.isfinite(inside) & np.isfinite(outside)

@@ -46,10 +46,10 @@ class DepthCameras:
         self.ray_dirs_cam = rays / norm[:, None]  # (P, 3) unit, camera frame, row-major over (H, W)
         self.z_per_t = 1.0 / norm  # z-depth = ray length * cos(angle to the axis)
         self._mount_rot = np.stack([m.rotation() for m in self.mounts])  # (C, 3, 3)
-        self._mount_pos = np.array([m.position for m in self.mounts], dtype=np.float64)  # (C, 3)
+        self.mount_pos = np.array([m.position for m in self.mounts], dtype=np.float64)  # (C, 3)
         # Ray directions of each mount in the base frame, so a render is one rotation per (env, camera).
-        self._dirs_base = np.einsum("cij,pj->cpi", self._mount_rot, self.ray_dirs_cam).astype(np.float32)  # (C, P, 3)
-        self._z_per_t32 = self.z_per_t.astype(np.float32)
+        self.dirs_base = np.einsum("cij,pj->cpi", self._mount_rot, self.ray_dirs_cam).astype(np.float32)  # (C, P, 3)
+        self.z_per_t32 = self.z_per_t.astype(np.float32)
 
     @property
     def num_cams(self) -> int:
@@ -83,9 +83,9 @@ class DepthCameras:
         q = np.asarray(base_quat, dtype=np.float64)[env_ids]
         rot = quat_to_mat(q / np.linalg.norm(q, axis=-1, keepdims=True))  # (K, 3, 3)
         pos = np.asarray(base_pos, dtype=np.float64)[env_ids]
-        origins = pos + np.einsum("kij,kj->ki", rot, self._mount_pos[cam_ids])  # (K, 3)
+        origins = pos + np.einsum("kij,kj->ki", rot, self.mount_pos[cam_ids])  # (K, 3)
         far = [d for d in (self.max_depth, max_depth) if d is not None]
         tfar = (min(far) / self.z_per_t).astype(np.float32) if far else None  # (P,): ray length at the far plane
-        depth = self.caster.cast_cameras(origins, rot, self._dirs_base, cam_ids, max_dist=tfar)
-        depth *= self._z_per_t32
+        depth = self.caster.cast_cameras(origins, rot, self.dirs_base, cam_ids, max_dist=tfar)
+        depth *= self.z_per_t32
         return depth.reshape(k, self.height, self.width)

@@ -4,7 +4,8 @@ Same steps, same order, same config; (B, H, W) float32 tensors in and out. The n
 tests check each step here against it on CPU tensors (equal, or within float32 rounding where a filter sums in
 another order). Randomness is drawn by a `torch.Generator` on the images' device, per pixel (`EdgeDraws`), so
 nothing goes to the host; the numpy model draws per edge pixel from its own generator, so the two are samples of
-the same model, not the same sample. The Perlin hole field stays `sim.sensors.perlin` (its sample is an input).
+the same model, not the same sample. `DeviceDepthNoise` holds the model's per-camera state on the device (the
+Perlin field: `sim.sensors.perlin_torch`).
 """
 
 from __future__ import annotations
@@ -12,10 +13,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import cv2
+import numpy as np
 import torch
 import torch.nn.functional as F
 
 from sim.config import DepthNoiseConfig
+from sim.sensors.perlin import unit_vectors
+from sim.sensors.perlin_torch import TorchPerlinField
 
 
 def _pad(x: torch.Tensor, r: int) -> torch.Tensor:
@@ -116,3 +120,49 @@ def apply(depth: torch.Tensor, cfg: DepthNoiseConfig, generator: torch.Generator
             raise ValueError("noise_torch.apply: blind_spot needs each image's blind_cols")
         x = blind_spot(x, blind_cols, cfg)
     return gaussian_blur(x, cfg) if cfg.blur else x
+
+
+class DeviceDepthNoise:
+    """`DepthNoiseModel` on the images' device: per env and camera state (Perlin field, hole threshold, blind-spot
+    width) as tensors there, the five steps above. A reset's state is drawn from the env's numpy generator in the
+    numpy model's order (the same holes and blind spots for a seed on every device); per-frame draws (edge noise, new
+    Perlin slices) come from `generator`, so a frame is noised without the host."""
+
+    def __init__(self, cfg: DepthNoiseConfig, num_envs: int, num_cams: int, rng: np.random.Generator,
+                 generator: torch.Generator) -> None:
+        self.cfg, self.num_envs, self.num_cams, self.rng, self.generator = cfg, int(num_envs), int(num_cams), rng, \
+            generator
+        h, w = cfg.image_hw
+        slots, dev = self.num_envs * self.num_cams, generator.device
+        self.perlin = TorchPerlinField(slots, h, w, cfg.hole_cell_px, generator)
+        self.hole_threshold = torch.zeros(slots, dtype=torch.float64, device=dev)
+        self.blind_cols = torch.zeros(slots, dtype=torch.long, device=dev)
+        # the numpy field draws every lattice once when it is made, before the model's first reset: drawn here too
+        # (and overwritten), so the env's generator goes on in step with the host path
+        self.perlin.reset(torch.arange(slots, device=dev),
+                          torch.as_tensor(unit_vectors(rng, (slots, 2, self.perlin.lattice_size)), device=dev),
+                          torch.as_tensor(rng.random(slots), device=dev))
+        self.reset(np.arange(self.num_envs))
+
+    def reset(self, env_ids: np.ndarray) -> None:
+        """New hole fields, thresholds and blind-spot widths for every camera of these envs (host ids)."""
+        env_ids = np.asarray(env_ids, dtype=np.int64).ravel()
+        slots = (env_ids[:, None] * self.num_cams + np.arange(self.num_cams)[None, :]).ravel()
+        dev, n = self.generator.device, len(slots)
+        grad = unit_vectors(self.rng, (n, 2, self.perlin.lattice_size))
+        phase = self.rng.random(n)
+        lo, hi = self.cfg.blind_spot_cols_range
+        threshold, cols = self.rng.uniform(*self.cfg.hole_threshold_range, n), self.rng.integers(lo, hi + 1, n)
+        at = torch.as_tensor(slots, device=dev)
+        self.perlin.reset(at, torch.as_tensor(grad, device=dev), torch.as_tensor(phase, device=dev))
+        self.hole_threshold[at] = torch.as_tensor(threshold, device=dev)
+        self.blind_cols[at] = torch.as_tensor(cols, device=dev)
+
+    def apply(self, depth: torch.Tensor, slots: torch.Tensor) -> torch.Tensor:
+        """Noisy (K, H, W) float32 frames of the state slots `slots` (env * num_cams + cam); advances their holes."""
+        cfg = self.cfg
+        field = self.perlin.sample(slots) if cfg.holes else None
+        out = apply(depth, cfg, self.generator, field, self.hole_threshold[slots], self.blind_cols[slots])
+        if cfg.holes:
+            self.perlin.advance(slots, cfg.hole_speed)
+        return out

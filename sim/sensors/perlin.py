@@ -21,12 +21,12 @@ def _fade(t: np.ndarray) -> np.ndarray:
     return t * t * t * (t * (t * 6 - 15) + 10)
 
 
-def _unit_vectors(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
+def unit_vectors(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
     v = rng.standard_normal((*shape, 3))
     return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-12)
 
 
-def _axis_weights(n: int, cell_px: float) -> tuple[np.ndarray, np.ndarray]:
+def axis_weights(n: int, cell_px: float) -> tuple[np.ndarray, np.ndarray]:
     """For n pixel centres on one axis: fade weights (n, L) of the lattice points and the same times the offset
     from each point (the gradient's lever arm); L = lattice points on the axis, two non-zeros per row."""
     f = (np.arange(n) + 0.5) / cell_px
@@ -50,8 +50,8 @@ class PerlinField:
         self.num_fields, self.height, self.width = int(num_fields), int(height), int(width)
         self.cell_px = float(cell_px)
         self.rng = rng
-        wy, wyo = _axis_weights(self.height, cell_px)
-        wx, wxo = _axis_weights(self.width, cell_px)
+        wy, wyo = axis_weights(self.height, cell_px)
+        wx, wxo = axis_weights(self.width, cell_px)
         self.lattice = (wy.shape[1], wx.shape[1])  # lattice points along rows, columns
         k = wy.shape[1] * wx.shape[1]
         self._left = np.concatenate([wy, wyo], axis=1).astype(np.float32)  # (H, 2 Ly): [Wy | WyO]
@@ -67,7 +67,7 @@ class PerlinField:
     def reset(self, ids: np.ndarray) -> None:
         """Fresh lattices and a random time phase for the given fields."""
         ids = np.asarray(ids, dtype=np.int64).ravel()
-        self.grad[ids] = _unit_vectors(self.rng, (len(ids), 2, self.grad.shape[2]))
+        self.grad[ids] = unit_vectors(self.rng, (len(ids), 2, self.grad.shape[2]))
         self.t[ids] = self.rng.random(len(ids))
 
     def advance(self, ids: np.ndarray, dt: float) -> None:
@@ -80,7 +80,7 @@ class PerlinField:
                 break
             sel = ids[cross]
             self.grad[sel, 0] = self.grad[sel, 1]
-            self.grad[sel, 1] = _unit_vectors(self.rng, (len(sel), self.grad.shape[2]))
+            self.grad[sel, 1] = unit_vectors(self.rng, (len(sel), self.grad.shape[2]))
             t[cross] -= 1.0
         self.t[ids] = t
 

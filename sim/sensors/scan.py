@@ -19,7 +19,10 @@ class LidarScan:
         self.angles = 2 * np.pi * np.arange(self.num_rays) / self.num_rays  # relative to the base heading
 
     def sample(self, base_pos: np.ndarray, yaw: np.ndarray) -> np.ndarray:
-        """(N, 3) base positions, (N,) yaw -> (N, num_rays) float32 ranges, max_range where nothing is hit."""
+        """(N, 3) base positions, (N,) yaw -> (N, num_rays) float32 ranges, max_range where nothing is hit. Torch
+        tensors (a caster on their device: `WarpRayCaster`) give a tensor there, without the host."""
+        if type(base_pos).__module__.startswith("torch"):
+            return self._sample_tensor(base_pos, yaw)
         base_pos = np.asarray(base_pos, dtype=np.float64)
         n = len(base_pos)
         a = np.asarray(yaw, dtype=np.float64).reshape(n, 1) + self.angles[None, :]
@@ -27,3 +30,13 @@ class LidarScan:
         origins = np.repeat(base_pos + np.array([0.0, 0.0, self.height]), self.num_rays, axis=0)
         r = self.caster.cast(origins, dirs, max_dist=self.max_range)
         return np.minimum(r, self.max_range).reshape(n, self.num_rays).astype(np.float32)
+
+    def _sample_tensor(self, base_pos, yaw):
+        import torch
+
+        n, pos = len(base_pos), base_pos.to(torch.float64)
+        a = yaw.to(torch.float64).reshape(n, 1) + torch.as_tensor(self.angles, device=pos.device)[None, :]
+        dirs = torch.stack([a.cos(), a.sin(), torch.zeros_like(a)], -1).reshape(-1, 3)
+        origins = (pos + pos.new_tensor([0.0, 0.0, self.height])).repeat_interleave(self.num_rays, dim=0)
+        r = self.caster.cast(origins, dirs, max_dist=self.max_range)
+        return r.clamp(max=self.max_range).reshape(n, self.num_rays).to(torch.float32)

@@ -18,27 +18,51 @@ from sim.sensors.noise import DepthNoiseModel
 _EPS = 1e-9  # float slack so a capture exactly on a step boundary counts once
 
 
+def check_stream(cameras, noise, num_envs: int, policy_dt: float, rate_hz: float,
+                 delay_range_s: tuple[float, float], rng, name: str = "DepthStream") -> float:
+    """A stream's settings checked against its cameras and noise model; returns the frame period (s)."""
+    if rng is None:
+        raise ValueError(f"{name}: pass a seeded np.random.Generator as rng")
+    period = 1.0 / rate_hz if rate_hz > 0 else 0.0
+    if not (0 < rate_hz and period >= policy_dt - _EPS):
+        raise ValueError(f"{name}: rate_hz must be in (0, 1/policy_dt = {1 / policy_dt:g}], got {rate_hz}")
+    lo, hi = delay_range_s
+    if not (0 <= lo <= hi < period):
+        raise ValueError(f"{name}: delay_range_s must satisfy 0 <= low <= high < 1/rate_hz = {period:.4f} s "
+                         f"(one frame in flight per camera), got {delay_range_s}")
+    if noise.num_envs != num_envs or noise.num_cams != cameras.num_cams:
+        raise ValueError(f"{name}: noise model is for {noise.num_envs} envs x {noise.num_cams} cams, "
+                         f"stream for {num_envs} x {cameras.num_cams}")
+    if tuple(noise.cfg.image_hw) != (cameras.height, cameras.width):
+        raise ValueError(f"{name}: noise config image_hw {tuple(noise.cfg.image_hw)} != camera image "
+                         f"{(cameras.height, cameras.width)}")
+    return period
+
+
+def reset_draws(stream, env_ids, base_pos, base_quat) -> tuple[np.ndarray, ...]:
+    """A reset's host part, shared by both streams: (ids, those envs' poses, first captures, delays), the draws from
+    the stream's numpy generator in this order (none for no ids)."""
+    ids = np.asarray(env_ids, dtype=np.int64).ravel()
+    base_pos, base_quat = np.asarray(base_pos), np.asarray(base_quat)
+    if len(ids) == 0:
+        return ids, base_pos, base_quat, None, None
+    if len(base_pos) != len(ids):
+        base_pos, base_quat = base_pos[ids], base_quat[ids]
+    shape = (len(ids), stream.cameras.num_cams)
+    return (ids, base_pos, base_quat, stream.rng.uniform(0.0, stream.period, shape),
+            stream.rng.uniform(*stream.delay_range_s, shape))
+
+
 class DepthStream:
     """Holds the latest delivered noisy frame per env and camera; `step` returns them with a changed mask."""
+
+    on_device = False  # host arrays in and out (Embree, numpy); the GPU's is `stream_torch.DeviceDepthStream`
 
     def __init__(self, cameras: DepthCameras, noise: DepthNoiseModel, num_envs: int, policy_dt: float = 0.02,
                  rate_hz: float = 15.0, delay_range_s: tuple[float, float] = (0.0, 0.04),
                  rng: np.random.Generator | None = None) -> None:
-        if rng is None:
-            raise ValueError("DepthStream: pass a seeded np.random.Generator as rng")
-        period = 1.0 / rate_hz if rate_hz > 0 else 0.0
-        if not (0 < rate_hz and period >= policy_dt - _EPS):
-            raise ValueError(f"DepthStream: rate_hz must be in (0, 1/policy_dt = {1 / policy_dt:g}], got {rate_hz}")
+        period = check_stream(cameras, noise, num_envs, policy_dt, rate_hz, delay_range_s, rng)
         lo, hi = delay_range_s
-        if not (0 <= lo <= hi < period):
-            raise ValueError(f"DepthStream: delay_range_s must satisfy 0 <= low <= high < 1/rate_hz = {period:.4f} s "
-                             f"(one frame in flight per camera), got {delay_range_s}")
-        if noise.num_envs != num_envs or noise.num_cams != cameras.num_cams:
-            raise ValueError(f"DepthStream: noise model is for {noise.num_envs} envs x {noise.num_cams} cams, "
-                             f"stream for {num_envs} x {cameras.num_cams}")
-        if tuple(noise.cfg.image_hw) != (cameras.height, cameras.width):
-            raise ValueError(f"DepthStream: noise config image_hw {tuple(noise.cfg.image_hw)} != camera image "
-                             f"{(cameras.height, cameras.width)}")
         self.cameras, self.noise, self.num_envs = cameras, noise, int(num_envs)
         self.policy_dt, self.period, self.delay_range_s, self.rng = float(policy_dt), period, (lo, hi), rng
         n, c = self.num_envs, cameras.num_cams
@@ -59,16 +83,12 @@ class DepthStream:
         base_pos / base_quat are those envs' poses ((len(env_ids), ...)), or all envs' ((num_envs, ...)).
         Returns the new images of those envs.
         """
-        ids = np.asarray(env_ids, dtype=np.int64).ravel()
+        ids, base_pos, base_quat, phase, delay = reset_draws(self, env_ids, base_pos, base_quat)
         if len(ids) == 0:
             return self.images[ids]
-        base_pos, base_quat = np.asarray(base_pos), np.asarray(base_quat)
-        if len(base_pos) != len(ids):
-            base_pos, base_quat = base_pos[ids], base_quat[ids]
         c = self.cameras.num_cams
         self.time[ids] = 0.0
-        self.next_capture[ids] = self.rng.uniform(0.0, self.period, (len(ids), c))
-        self.delay[ids] = self.rng.uniform(*self.delay_range_s, (len(ids), c))
+        self.next_capture[ids], self.delay[ids] = phase, delay
         self._has_pending[ids] = False
         self.noise.reset(ids)
         frames = self.cameras.render(base_pos, base_quat, self.far_plane)

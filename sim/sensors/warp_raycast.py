@@ -1,6 +1,7 @@
 """Ray casting on Warp's mesh BVH (`wp.Mesh` + `wp.mesh_query_ray`), on the CPU device or a CUDA GPU, as Isaac Lab's
 ray caster does: a drop-in for `RayCaster` (`cast`, `cast_cameras`) over the same static world mesh, so depth
-cameras, the scan and elevation maps can be computed where the physics runs. Embree stays the CPU path and the
+cameras, the scan and elevation maps can be computed where the physics runs. Torch tensors on the caster's device
+go in and come out without a copy (`wp.from_torch` / `wp.to_torch`); numpy arrays as `RayCaster`'s. Embree stays the CPU path and the
 reference these rays are checked against (`parkour sim compare-backends`).
 """
 
@@ -14,6 +15,17 @@ import trimesh
 from sim.backend_warp import import_warp
 
 _kernels: dict = {}
+
+
+def _torch():
+    import torch
+
+    return torch
+
+
+def _is_tensor(x) -> bool:
+    """A torch tensor, without importing torch for numpy callers."""
+    return type(x).__module__.startswith("torch")
 
 
 def _build_kernels(wp) -> dict:
@@ -59,26 +71,41 @@ class WarpRayCaster:
         self._faces = wp.array(faces.astype(np.int32).ravel(), dtype=int, device=device)
         self._mesh = wp.Mesh(points=self._points, indices=self._faces)
 
-    def _arr(self, x: np.ndarray, dtype):
+    def _arr(self, x, dtype):
+        """A Warp array of `x` on the caster's device: a torch tensor there is shared, not copied (the GPU path)."""
+        if _is_tensor(x):
+            want = {int: "int32"}.get(dtype, "float32")
+            t = x.to(dtype=getattr(_torch(), want)).contiguous()
+            return self._wp.from_torch(t, dtype={int: self._wp.int32, float: self._wp.float32}.get(dtype, dtype))
         return self._wp.array(np.ascontiguousarray(x, dtype=np.float32 if dtype is not int else np.int32),
                               dtype=dtype, device=self.device)
+
+    def _out(self, out, like):
+        """Distances as `like` came: a torch tensor on the device (no copy), else numpy."""
+        return self._wp.to_torch(out) if _is_tensor(like) else out.numpy()
 
     def cast(self, origins: np.ndarray, dirs: np.ndarray, max_dist: np.ndarray | float | None = None) -> np.ndarray:
         """Distances along unit `dirs` from `origins` (both (M, 3)) to the first hit, float32 (M,)."""
         wp = self._wp
-        origins, dirs = np.asarray(origins), np.asarray(dirs)
+        like = origins
+        if not _is_tensor(origins):
+            origins, dirs = np.asarray(origins), np.asarray(dirs)
         if origins.shape != dirs.shape or origins.ndim != 2 or origins.shape[1] != 3:
             raise ValueError(f"WarpRayCaster.cast: origins and dirs must both be (M, 3), got {origins.shape} / "
                              f"{dirs.shape}")
         m = len(origins)
         if m == 0:
-            return np.zeros(0, dtype=np.float32)
-        tmax = np.broadcast_to(np.asarray(np.inf if max_dist is None else max_dist, np.float32), (m,))
+            return self._out(wp.empty(0, dtype=float, device=self.device), like)
+        if _is_tensor(origins):  # the bound made on the device, not copied up
+            tmax = max_dist if _is_tensor(max_dist) else origins.new_full((m,), np.inf if max_dist is None else
+                                                                           float(max_dist), dtype=_torch().float32)
+        else:
+            tmax = np.broadcast_to(np.asarray(np.inf if max_dist is None else max_dist, np.float32), (m,))
         out = wp.empty(m, dtype=float, device=self.device)
         wp.launch(self._k["cast"], dim=m, device=self.device,
-                  inputs=[self._mesh.id, self._arr(origins - self.offset, wp.vec3), self._arr(dirs, wp.vec3),
+                  inputs=[self._mesh.id, self._arr(self._centred(origins), wp.vec3), self._arr(dirs, wp.vec3),
                           self._arr(tmax, float)], outputs=[out])
-        return out.numpy()
+        return self._out(out, like)
 
     def cast_cameras(self, origins: np.ndarray, rot: np.ndarray, dirs: np.ndarray, cam_ids: np.ndarray,
                      max_dist: np.ndarray | float | None = None) -> np.ndarray:
@@ -87,14 +114,21 @@ class WarpRayCaster:
         wp = self._wp
         k, p = len(origins), dirs.shape[1]
         if k == 0:
-            return np.zeros((0, p), dtype=np.float32)
-        tmax = np.broadcast_to(np.asarray(np.inf if max_dist is None else max_dist, np.float32), (p,))
+            return self._out(wp.empty((0, p), dtype=float, device=self.device), origins)
+        if not _is_tensor(max_dist):
+            max_dist = np.broadcast_to(np.asarray(np.inf if max_dist is None else max_dist, np.float32), (p,))
         out = wp.empty((k, p), dtype=float, device=self.device)
         wp.launch(self._k["cast_cameras"], dim=(k, p), device=self.device,
-                  inputs=[self._mesh.id, self._arr(np.asarray(origins) - self.offset, wp.vec3),
+                  inputs=[self._mesh.id, self._arr(self._centred(origins), wp.vec3),
                           self._arr(rot, wp.mat33), self._arr(dirs, wp.vec3), self._arr(cam_ids, int),
-                          self._arr(tmax, float)], outputs=[out])
-        return out.numpy()
+                          self._arr(max_dist, float)], outputs=[out])
+        return self._out(out, origins)
+
+    def _centred(self, origins):
+        """Origins in the centred mesh's frame (float64 until here, so far from the origin keeps millimetres)."""
+        if _is_tensor(origins):
+            return origins - origins.new_tensor(self.offset)
+        return np.asarray(origins) - self.offset
 
     @property
     def uses_packets(self) -> bool:
