@@ -9,7 +9,8 @@
 # Three seeds at once, one thread each (on 2 cores, beside other work):
 #   PARKOUR_HOME=/tmp/nine_foundation parkour pipeline run experiments/nine_foundation/pipeline.yaml
 # then the start and the three seeds on the nine terrains at the working difficulty, each alone on 24 envs, as the
-# working matrix judges its columns (`make results`), so the cells read against that matrix's experts.
+# working matrix judges its columns (`make results`), so the cells read against that matrix's experts; the same after
+# a second sitting of 400 iterations (`foundation2`, `evaluate2`). The tables: experiments/nine_foundation/table.py.
 name: nine_foundation
 name_prefix: nf_
 executor: {kind: local, threads: 3}
@@ -26,16 +27,17 @@ stages:
   beams: {kind: import, config: {path: ../../checkpoints/lt_expert_beams3}}
   stones: {kind: import, config: {path: ../../checkpoints/lt_expert_stones7}}
   student_start: {kind: import, config: {path: ../../checkpoints/lt_distill6_det}}
+  walk_matrix: {kind: import, config: {path: ../../checkpoints/lt_expert_walk_window_fixed}}  # the matrix's walk expert
 
   foundation:
     kind: distill
     seeds: [0, 1, 2]
     threads: 1
     inputs:
-      experts: ["${walk}", "${climb}", "${climb_down}", "${jump}", "${tables}", "${rock_pile}", "${low_wall}",
-                "${beams}", "${stones}"]
+      experts: &experts ["${walk}", "${climb}", "${climb_down}", "${jump}", "${tables}", "${rock_pile}",
+                         "${low_wall}", "${beams}", "${stones}"]
       start: "${student_start}"
-    config:
+    config: &recipe
       terrains: {walk: 1.0, climb: 1.0, climb_down: 1.0, jump: 1.0, tables: 1.0, rock_pile: 1.0, low_wall: 1.0,
                  beams: 1.0, stepping_stones: 1.0}
       num_envs: 90
@@ -54,7 +56,7 @@ stages:
     kind: evaluate
     threads: 2
     inputs: {policies: ["${student_start}", "${foundation[*]}"]}
-    config:
+    config: &judged
       terrains: [walk, climb, climb_down, jump, tables, rock_pile, low_wall, beams, stepping_stones]
       difficulty: 0.0
       terrain_difficulty: {walk: 0.15, climb: 0.1, climb_down: 0.1, jump: 0.1, tables: 0.25, rock_pile: 0.0,
@@ -62,3 +64,32 @@ stages:
       episodes: 24
       num_envs: 24
       max_envs: 24
+
+  # the second sitting: each seed 400 iterations more with the same recipe, from where its first sitting ended
+  foundation2:
+    kind: distill
+    threads: 1
+    inputs: {experts: *experts, start: "${foundation}"}
+    config: *recipe
+  evaluate2:
+    kind: evaluate
+    threads: 2
+    inputs: {policies: ["${student_start}", "${foundation2[*]}"]}
+    config: *judged
+
+  # each terrain's expert of the matrix on its own terrain, judged as the students are (the reference of the 80 %)
+  judge_walk: {kind: evaluate, threads: 2, inputs: {policies: ["${walk_matrix}"]},
+               config: {<<: *judged, terrains: [walk]}}
+  judge_climb: {kind: evaluate, threads: 2, inputs: {policies: ["${climb}"]}, config: {<<: *judged, terrains: [climb]}}
+  judge_climb_down: {kind: evaluate, threads: 2, inputs: {policies: ["${climb_down}"]},
+                     config: {<<: *judged, terrains: [climb_down]}}
+  judge_jump: {kind: evaluate, threads: 2, inputs: {policies: ["${jump}"]}, config: {<<: *judged, terrains: [jump]}}
+  judge_tables: {kind: evaluate, threads: 2, inputs: {policies: ["${tables}"]},
+                 config: {<<: *judged, terrains: [tables]}}
+  judge_rock_pile: {kind: evaluate, threads: 2, inputs: {policies: ["${rock_pile}"]},
+                    config: {<<: *judged, terrains: [rock_pile]}}
+  judge_low_wall: {kind: evaluate, threads: 2, inputs: {policies: ["${low_wall}"]},
+                   config: {<<: *judged, terrains: [low_wall]}}
+  judge_beams: {kind: evaluate, threads: 2, inputs: {policies: ["${beams}"]}, config: {<<: *judged, terrains: [beams]}}
+  judge_stepping_stones: {kind: evaluate, threads: 2, inputs: {policies: ["${stones}"]},
+                          config: {<<: *judged, terrains: [stepping_stones]}}
