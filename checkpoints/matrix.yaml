@@ -37,5 +37,5 @@ terrains: [walk, climb, climb_down, jump, tables, rock_pile, low_wall, beams, st
 policies:  # column groups in Table 3's order: the nine experts, foundation students, fine-tuned students
   expert: [lt_expert_walk_window_fixed, lt_expert_climb, lt_expert_climb_down11, lt_expert_jump6, lt_expert_tables2,
            lt_expert_rock_pile9, lt_expert_low_wall16, lt_expert_beams3, lt_expert_stones7]
-  foundation: [lt_distill_walk, lt_distill6_det]
+  foundation: [lt_distill_walk, lt_distill6_det, lt_foundation9]
   finetuned: [lt_finetune_std10]

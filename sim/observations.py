@@ -82,7 +82,7 @@ class ObservationBuilder:
                  rng: np.random.Generator | None = None, generator: torch.Generator | None = None):
         self.groups, self.heights_fn, self.scan, self.depth = groups, heights_fn, scan, depth
         # on a GPU: the noise drawn there, the scan's rays cast from the state's tensors (no host copies)
-        self.generator = generator
+        self.generator, self.on_device = generator, generator is not None
         self.noise, self.rng = noise or ObsNoise(enabled=False), rng or np.random.default_rng(0)
         self.depth_changed: np.ndarray | None = None
 
@@ -110,8 +110,7 @@ class ObservationBuilder:
                 x = self._elevation(state, task, ELEVATION_COARSE)
             elif g == "scan":
                 pose = (state.base_pos, task.heading)
-                x = _on(self.scan.sample(*(pose if self.generator is not None else (p.cpu().numpy() for p in pose))),
-                        device)
+                x = _on(self.scan.sample(*(pose if self.on_device else (p.cpu().numpy() for p in pose))), device)
             elif g == "depth":
                 x = _on(depth_images, device)
             elif g == "terrain_id":

@@ -1,8 +1,8 @@
 """Ray casting on Warp's mesh BVH (`wp.Mesh` + `wp.mesh_query_ray`), on the CPU device or a CUDA GPU, as Isaac Lab's
 ray caster does: a drop-in for `RayCaster` (`cast`, `cast_cameras`) over the same static world mesh, so depth
 cameras, the scan and elevation maps can be computed where the physics runs. Torch tensors on the caster's device
-go in and come out without a copy (`wp.from_torch` / `wp.to_torch`); numpy arrays as `RayCaster`'s. Embree stays the CPU path and the
-reference these rays are checked against (`parkour sim compare-backends`).
+go in and come out without a copy (`wp.from_torch` / `wp.to_torch`); numpy arrays as `RayCaster`'s. Embree stays
+the CPU path and the reference these rays are checked against (`parkour sim compare-backends`).
 """
 
 from __future__ import annotations
