@@ -49,9 +49,12 @@ def main(home: Path, evaluation: str = "nf_evaluate", stage: str = "nf_foundatio
         ratio = mean.value / e if e else float("nan")
         reached += ratio >= 0.8
         per_seed = " / ".join(f"{100 * s.per_seed[k][t]:.0f}" for k in sorted(s.per_seed))
-        print(f"| {t} | {100 * e:.0f} | {80 * e:.0f} | {100 * found[start][t].successes / found[start][t].episodes:.0f} | {per_seed} "
-              f"| {mean.text(digits=0)} | {ratio:.2f} |")
-    print(f"| IQM over the nine | | | | | {s.iqm.text(digits=0)} | |")
+        at_start = found[start][t].successes / found[start][t].episodes
+        print(f"| {t} | {100 * e:.0f} | {80 * e:.0f} | {100 * at_start:.0f} | {per_seed} | {mean.text(digits=0)} "
+              f"| {ratio:.2f} |")
+    # the start's IQM is a point (one policy): its own generator leaves the foundation's draws as they were
+    start_iqm = summarize(Group("start", {0: found[start]}), TERRAINS, np.random.default_rng(1)).iqm.value
+    print(f"| IQM over the nine | | | {100 * start_iqm:.0f} | | {s.iqm.text(digits=0)} | |")
     print(f"\nterrains where the mean over seeds reaches 80 % of the expert: {reached} of {len(TERRAINS)}")
     c = compare(foundation, Group("start", {0: found[start]}), TERRAINS, rng)
     print(f"against the start, IQM over the nine: {c.difference.text(digits=0)} points, "
