@@ -5,7 +5,8 @@ stages/evaluate/stats.py), the start, and each terrain's expert judged the same 
 
     python experiments/nine_foundation/table.py /tmp/nine_foundation [EVALUATION] [STAGE]
 
-EVALUATION (default nf_evaluate) and STAGE (default nf_foundation) name a later sitting's evaluation and stage.
+EVALUATION (default nf_evaluate) and STAGE (default nf_foundation) name a later sitting's evaluation and stage; for
+one, the table is followed by its comparison with the first sitting, seed for seed.
 """
 import sys
 from pathlib import Path
@@ -59,6 +60,15 @@ def main(home: Path, evaluation: str = "nf_evaluate", stage: str = "nf_foundatio
     c = compare(foundation, Group("start", {0: found[start]}), TERRAINS, rng)
     print(f"against the start, IQM over the nine: {c.difference.text(digits=0)} points, "
           f"P(improvement) {c.improvement.text(1.0, 2)}; {c.verdict.split(' (')[0]}")
+    if evaluation != "nf_evaluate":  # a later sitting against the first, seed for seed
+        first = cells(home, "nf_evaluate")
+        earlier = Group("first sitting", {k: first[f"nf_foundation-s{k}@v1"] for k in range(len(seeds))})
+        rng = np.random.default_rng(0)
+        for terrains in [TERRAINS] + [[t] for t in TERRAINS]:
+            c = compare(foundation, earlier, terrains, rng)
+            what = "IQM over the nine" if len(terrains) > 1 else terrains[0]
+            print(f"against the first sitting, {what}: {c.difference.text(digits=0)} points, "
+                  f"P(improvement) {c.improvement.text(1.0, 2)}; {c.verdict.split(' (')[0]}")
 
 
 if __name__ == "__main__":
