@@ -1,10 +1,11 @@
 # `make demo`: the paper's distill -> fine-tune -> evaluate, starting from trained experts instead of training them.
-# The experts and the students are committed in checkpoints/, each with its lineage.json; experiments/README.md says
-# which experiment made which. The `import` stages register them in this store. The demo's own stages are short (a
+# The experts and the students are committed in checkpoints/, each with its lineage.json naming the pipeline and
+# stage that made it and every ancestor. The `import` stages register them in this store. The demo's own stages are short (a
 # few minutes on 2 cores): the distillation teaches a committed walk-only student the tables skill (multi-expert DAgger,
 # each env labelled by its own terrain's expert: walk by the expert the student was distilled from, tables by the
 # tables expert), and a short fine-tuning on walk, tables and the parkour line follows. With nine teachers instead,
-# 40 iterations lost the student's walking (experiments/demo_gain, docs/results.md "The demo's distillation").
+# 40 iterations lost the student's walking (each terrain got a ninth of the envs); these two teachers, walk labelled
+# by the student's own teacher, kept it.
 # Beside them, the committed foundation and fine-tuned students show what the same stages reach in hours.
 name: demo
 name_prefix: demo_
@@ -47,7 +48,7 @@ stages:
 
   distill:
     kind: distill
-    # one thread: a rerun then draws the same floats (docs/design.md §7, "Threads")
+    # one thread: torch splits its reductions by thread, so only a fixed count makes a rerun draw the same floats
     threads: 1
     # the walk student goes on learning from two experts: walk by its own teacher, tables by the tables expert
     inputs:

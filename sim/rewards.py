@@ -52,7 +52,7 @@ class Param:
     """A term's tunable parameter: the `RewardConfig` field of the name it is declared under."""
 
     default: Any
-    description: str  # the field's description, in docs/config.md
+    description: str  # the field's description (the generated config reference shows it)
     annotation: Any = None  # the field's type; None: the default's
     gt: float | None = None
     ge: float | None = None
