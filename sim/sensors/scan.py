@@ -7,6 +7,7 @@ a gravity-aligned scan — one every 360 / num_rays degrees starting straight ah
 from __future__ import annotations
 
 import numpy as np
+import torch
 
 from sim.sensors.raycast import RayCaster
 
@@ -21,7 +22,7 @@ class LidarScan:
     def sample(self, base_pos: np.ndarray, yaw: np.ndarray) -> np.ndarray:
         """(N, 3) base positions, (N,) yaw -> (N, num_rays) float32 ranges, max_range where nothing is hit. Torch
         tensors (a caster on their device: `WarpRayCaster`) give a tensor there, without the host."""
-        if type(base_pos).__module__.startswith("torch"):
+        if isinstance(base_pos, torch.Tensor):
             return self._sample_tensor(base_pos, yaw)
         base_pos = np.asarray(base_pos, dtype=np.float64)
         n = len(base_pos)
@@ -31,9 +32,7 @@ class LidarScan:
         r = self.caster.cast(origins, dirs, max_dist=self.max_range)
         return np.minimum(r, self.max_range).reshape(n, self.num_rays).astype(np.float32)
 
-    def _sample_tensor(self, base_pos, yaw):
-        import torch
-
+    def _sample_tensor(self, base_pos: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
         n, pos = len(base_pos), base_pos.to(torch.float64)
         a = yaw.to(torch.float64).reshape(n, 1) + torch.as_tensor(self.angles, device=pos.device)[None, :]
         dirs = torch.stack([a.cos(), a.sin(), torch.zeros_like(a)], -1).reshape(-1, 3)

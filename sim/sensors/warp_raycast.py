@@ -10,22 +10,12 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+import torch
 import trimesh
 
 from sim.backend_warp import import_warp
 
 _kernels: dict = {}
-
-
-def _torch():
-    import torch
-
-    return torch
-
-
-def _is_tensor(x) -> bool:
-    """A torch tensor, without importing torch for numpy callers."""
-    return type(x).__module__.startswith("torch")
 
 
 def _build_kernels(wp) -> dict:
@@ -73,22 +63,23 @@ class WarpRayCaster:
 
     def _arr(self, x, dtype):
         """A Warp array of `x` on the caster's device: a torch tensor there is shared, not copied (the GPU path)."""
-        if _is_tensor(x):
-            want = {int: "int32"}.get(dtype, "float32")
-            t = x.to(dtype=getattr(_torch(), want)).contiguous()
-            return self._wp.from_torch(t, dtype={int: self._wp.int32, float: self._wp.float32}.get(dtype, dtype))
+        if isinstance(x, torch.Tensor):
+            if dtype is int:
+                return self._wp.from_torch(x.to(torch.int32).contiguous(), dtype=self._wp.int32)
+            return self._wp.from_torch(x.to(torch.float32).contiguous(), dtype=self._wp.float32 if dtype is float
+                                       else dtype)
         return self._wp.array(np.ascontiguousarray(x, dtype=np.float32 if dtype is not int else np.int32),
                               dtype=dtype, device=self.device)
 
     def _out(self, out, like):
         """Distances as `like` came: a torch tensor on the device (no copy), else numpy."""
-        return self._wp.to_torch(out) if _is_tensor(like) else out.numpy()
+        return self._wp.to_torch(out) if isinstance(like, torch.Tensor) else out.numpy()
 
     def cast(self, origins: np.ndarray, dirs: np.ndarray, max_dist: np.ndarray | float | None = None) -> np.ndarray:
         """Distances along unit `dirs` from `origins` (both (M, 3)) to the first hit, float32 (M,)."""
         wp = self._wp
         like = origins
-        if not _is_tensor(origins):
+        if not isinstance(origins, torch.Tensor):
             origins, dirs = np.asarray(origins), np.asarray(dirs)
         if origins.shape != dirs.shape or origins.ndim != 2 or origins.shape[1] != 3:
             raise ValueError(f"WarpRayCaster.cast: origins and dirs must both be (M, 3), got {origins.shape} / "
@@ -96,9 +87,9 @@ class WarpRayCaster:
         m = len(origins)
         if m == 0:
             return self._out(wp.empty(0, dtype=float, device=self.device), like)
-        if _is_tensor(origins):  # the bound made on the device, not copied up
-            tmax = max_dist if _is_tensor(max_dist) else origins.new_full((m,), np.inf if max_dist is None else
-                                                                           float(max_dist), dtype=_torch().float32)
+        if isinstance(origins, torch.Tensor):  # the bound made on the device, not copied up
+            tmax = max_dist if isinstance(max_dist, torch.Tensor) else origins.new_full(
+                (m,), np.inf if max_dist is None else float(max_dist), dtype=torch.float32)
         else:
             tmax = np.broadcast_to(np.asarray(np.inf if max_dist is None else max_dist, np.float32), (m,))
         out = wp.empty(m, dtype=float, device=self.device)
@@ -115,7 +106,7 @@ class WarpRayCaster:
         k, p = len(origins), dirs.shape[1]
         if k == 0:
             return self._out(wp.empty((0, p), dtype=float, device=self.device), origins)
-        if not _is_tensor(max_dist):
+        if not isinstance(max_dist, torch.Tensor):
             max_dist = np.broadcast_to(np.asarray(np.inf if max_dist is None else max_dist, np.float32), (p,))
         out = wp.empty((k, p), dtype=float, device=self.device)
         wp.launch(self._k["cast_cameras"], dim=(k, p), device=self.device,
@@ -126,7 +117,7 @@ class WarpRayCaster:
 
     def _centred(self, origins):
         """Origins in the centred mesh's frame (float64 until here, so far from the origin keeps millimetres)."""
-        if _is_tensor(origins):
+        if isinstance(origins, torch.Tensor):
             return origins - origins.new_tensor(self.offset)
         return np.asarray(origins) - self.offset
 
