@@ -60,15 +60,6 @@ def uniform(low: float, high: float, shape: tuple[int, ...], device, rng: np.ran
     return torch.rand(shape, generator=generator, device=device, dtype=torch.float64) * (high - low) + low
 
 
-def add_proprio_noise(obs: torch.Tensor, noise: ObsNoise, rng: np.random.Generator,
-                      generator: torch.Generator | None = None) -> torch.Tensor:
-    if not noise.enabled:
-        return obs
-    draw = uniform(-1.0, 1.0, tuple(obs.shape), obs.device, rng, generator)
-    width = torch.from_numpy(_noise_widths(noise)).to(obs.device)
-    return obs + (draw * width).float()
-
-
 def _on(x, device) -> torch.Tensor:
     if isinstance(x, torch.Tensor):  # a sensor on the device already
         return x.to(device=device, dtype=torch.float32)
@@ -85,6 +76,15 @@ class ObservationBuilder:
         self.generator, self.on_device = generator, generator is not None
         self.noise, self.rng = noise or ObsNoise(enabled=False), rng or np.random.default_rng(0)
         self.depth_changed: np.ndarray | None = None
+        self._widths: torch.Tensor | None = None  # the proprio noise's half-widths, once on the state's device
+
+    def _proprio_noise(self, obs: torch.Tensor) -> torch.Tensor:
+        if not self.noise.enabled:
+            return obs
+        if self._widths is None or self._widths.device != obs.device:
+            self._widths = torch.from_numpy(_noise_widths(self.noise)).to(obs.device)
+        draw = uniform(-1.0, 1.0, tuple(obs.shape), obs.device, self.rng, self.generator)
+        return obs + (draw * self._widths).float()
 
     def _elevation(self, state: State, task: TaskView, spec) -> torch.Tensor:
         from sim.sensors.elevation import sample_elevation
@@ -101,7 +101,7 @@ class ObservationBuilder:
         out: dict[str, torch.Tensor] = {}
         for g in self.groups:
             if g == "proprio":
-                x = add_proprio_noise(proprio(state, default_pose, last_action), self.noise, self.rng, self.generator)
+                x = self._proprio_noise(proprio(state, default_pose, last_action))
             elif g == "command":
                 x = command(state, task)
             elif g == "elevation_fine":
