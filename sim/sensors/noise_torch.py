@@ -11,6 +11,7 @@ Perlin field: `sim.sensors.perlin_torch`).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import cv2
 import numpy as np
@@ -30,17 +31,28 @@ def _pad(x: torch.Tensor, r: int) -> torch.Tensor:
 def clip_depth(depth: torch.Tensor, cfg: DepthNoiseConfig) -> torch.Tensor:
     """Step 1: > max -> max; < min, NaN or inf -> max (empty)."""
     d = depth.to(torch.float32)
-    far = torch.tensor(cfg.max_depth, dtype=torch.float32, device=d.device)
-    return torch.minimum(torch.where(d >= cfg.min_depth, d, far), far)  # `not >= min` holds for NaN and -inf
+    # `not >= min` holds for NaN and -inf; +inf meets the clamp
+    return torch.where(d >= cfg.min_depth, d, cfg.max_depth).clamp(max=cfg.max_depth)
 
 
 _SOBEL_X = ((-1.0, 0.0, 1.0), (-2.0, 0.0, 2.0), (-1.0, 0.0, 1.0))
 
 
+# the filters' constant kernels, made once per device: on a GPU a kernel built per frame is a host copy per frame
+@lru_cache(maxsize=None)
+def _sobel(device: torch.device) -> torch.Tensor:
+    kx = torch.tensor(_SOBEL_X, dtype=torch.float32, device=device)
+    return torch.stack([kx, kx.T])[:, None]
+
+
+@lru_cache(maxsize=None)
+def _gaussian(ksize: int, sigma: float, device: torch.device) -> torch.Tensor:
+    return torch.as_tensor(cv2.getGaussianKernel(ksize, sigma, cv2.CV_32F)[:, 0], device=device)
+
+
 def edge_mask(depth: torch.Tensor, cfg: DepthNoiseConfig) -> torch.Tensor:
     """Pixels within `edge_width_px` of a depth-gradient magnitude above `edge_threshold` (m/px), as (B, H, W) bool."""
-    kx = torch.tensor(_SOBEL_X, dtype=torch.float32, device=depth.device)
-    g = F.conv2d(_pad(depth, 1), torch.stack([kx, kx.T])[:, None])  # (B, 2, H, W): d/dx, d/dy
+    g = F.conv2d(_pad(depth, 1), _sobel(depth.device))  # (B, 2, H, W): d/dx, d/dy
     edges = g.square().sum(1).sqrt() > 8.0 * cfg.edge_threshold  # Sobel of a unit ramp is 8
     r = cfg.edge_width_px
     if r > 0:  # dilation by a (2r+1)^2 square with replicated borders
@@ -84,7 +96,7 @@ def holes(depth: torch.Tensor, field: torch.Tensor, threshold: torch.Tensor, cfg
     model does: float32 noise against the largest float32 <= the float64 threshold (`noise._below_f32`)."""
     t64 = threshold.to(device=depth.device, dtype=torch.float64)
     t = t64.to(torch.float32)
-    t = torch.where(t.to(torch.float64) > t64, torch.nextafter(t, torch.tensor(-torch.inf, device=t.device)), t)
+    t = torch.where(t.to(torch.float64) > t64, torch.nextafter(t, torch.full_like(t, -torch.inf)), t)
     return depth.masked_fill(field.to(torch.float32) > t[:, None, None], cfg.max_depth)
 
 
@@ -96,8 +108,7 @@ def blind_spot(depth: torch.Tensor, cols: torch.Tensor, cfg: DepthNoiseConfig) -
 
 def gaussian_blur(depth: torch.Tensor, cfg: DepthNoiseConfig) -> torch.Tensor:
     """Step 5: OpenCV's Gaussian kernel for (blur_ksize, blur_sigma), separable, borders replicated."""
-    k = torch.as_tensor(cv2.getGaussianKernel(cfg.blur_ksize, cfg.blur_sigma, cv2.CV_32F)[:, 0],
-                        device=depth.device)
+    k = _gaussian(cfg.blur_ksize, cfg.blur_sigma, depth.device)
     x = _pad(depth, cfg.blur_ksize // 2)
     x = F.conv2d(x, k[None, None, :, None])  # down the columns, then along the rows
     return F.conv2d(x, k[None, None, None, :])[:, 0]
