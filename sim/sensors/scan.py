@@ -18,6 +18,7 @@ class LidarScan:
             raise ValueError(f"LidarScan: need num_rays >= 1 and max_range > 0, got {num_rays}, {max_range}")
         self.caster, self.num_rays, self.max_range, self.height = caster, int(num_rays), float(max_range), float(height)
         self.angles = 2 * np.pi * np.arange(self.num_rays) / self.num_rays  # relative to the base heading
+        self._angles_t: torch.Tensor | None = None  # the angles on the device of the tensors sampled
 
     def sample(self, base_pos: np.ndarray, yaw: np.ndarray) -> np.ndarray:
         """(N, 3) base positions, (N,) yaw -> (N, num_rays) float32 ranges, max_range where nothing is hit. Torch
@@ -34,8 +35,11 @@ class LidarScan:
 
     def _sample_tensor(self, base_pos: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
         n, pos = len(base_pos), base_pos.to(torch.float64)
-        a = yaw.to(torch.float64).reshape(n, 1) + torch.as_tensor(self.angles, device=pos.device)[None, :]
+        if self._angles_t is None or self._angles_t.device != pos.device:  # once, not a host copy per step
+            self._angles_t = torch.as_tensor(self.angles, device=pos.device)
+        a = yaw.to(torch.float64).reshape(n, 1) + self._angles_t[None, :]
         dirs = torch.stack([a.cos(), a.sin(), torch.zeros_like(a)], -1).reshape(-1, 3)
-        origins = (pos + pos.new_tensor([0.0, 0.0, self.height])).repeat_interleave(self.num_rays, dim=0)
+        origins = pos.repeat_interleave(self.num_rays, dim=0)
+        origins[:, 2] += self.height
         r = self.caster.cast(origins, dirs, max_dist=self.max_range)
         return r.clamp(max=self.max_range).reshape(n, self.num_rays).to(torch.float32)

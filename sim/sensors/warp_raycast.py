@@ -56,6 +56,7 @@ class WarpRayCaster:
         self._wp, self.device = wp, device
         self._k = _build_kernels(wp)
         self.offset = 0.5 * (vertices.min(axis=0) + vertices.max(axis=0))
+        self._offset_t: torch.Tensor | None = None  # the offset on the device of the tensors cast
         self.num_triangles = len(faces)
         self._points = wp.array((vertices - self.offset).astype(np.float32), dtype=wp.vec3, device=device)
         self._faces = wp.array(faces.astype(np.int32).ravel(), dtype=int, device=device)
@@ -118,7 +119,9 @@ class WarpRayCaster:
     def _centred(self, origins):
         """Origins in the centred mesh's frame (float64 until here, so far from the origin keeps millimetres)."""
         if isinstance(origins, torch.Tensor):
-            return origins - origins.new_tensor(self.offset)
+            if self._offset_t is None or self._offset_t.device != origins.device:  # once, not a host copy per cast
+                self._offset_t = torch.as_tensor(self.offset, device=origins.device)
+            return origins - self._offset_t.to(origins.dtype)
         return np.asarray(origins) - self.offset
 
     @property
